@@ -1,0 +1,34 @@
+//! `ribbon-actuator`: a simulated twist-actuated snapping ribbon.
+//!
+//! An elastic ribbon is bent into a semicircular arch between two rotary stages; turning the
+//! stages twists it until a narrow ribbon snaps inside out (Sano & Wada). This crate is the
+//! simulation core: a discrete elastic rod of the clamped arch, static equilibrium tracking
+//! with stability, the snap, and the linear theory it is checked against. It imports no
+//! middleware.
+//!
+//! Conventions (frames, stage angles, signs) are those of `../shared/PHYSICS.md`: lab `x`
+//! from the left clamp to the right one, `z` to the apex; stage angles `phi_left`,
+//! `phi_right` in rad; stage torque `tau_i = dE/dphi_i`.
+//!
+//! # Layout
+//! - [`ribbon`]: geometry, material, stiffnesses and scales.
+//! - [`params`]: the declared parameters, ROS 2 parameter files, validation.
+//! - [`rod`]: the discrete elastic rod: discretization, frames, strains, energy terms.
+//! - [`linalg`]: banded symmetric matrices and their `L D Lᵀ` factorization.
+//! - [`solver`]: Newton equilibrium, stability, continuation in the stage angles, the snap.
+//! - [`observe`]: observables of a state (centerline, `y0`, torques, wrenches, ...).
+//! - [`theory`]: the linearized Kirchhoff theory of the arch and the paper's closed forms.
+
+// Numerical kernels index several arrays with one loop variable; iterators would obscure them.
+#![allow(clippy::needless_range_loop)]
+
+pub mod linalg;
+pub mod observe;
+pub mod params;
+pub mod ribbon;
+pub mod rod;
+pub mod solver;
+pub mod theory;
+
+/// The scalar type of the simulation.
+pub type Real = f64;

@@ -1,0 +1,121 @@
+//! Observables of an evaluated state: centerline, material frames, `y0`, stage torques,
+//! clamp wrenches, the midpoint frame, where the twist sits.
+//!
+//! Stage torque: `tau_i = dE/dphi_i = -dE/dtheta_i` for the clamped twist `theta_i = -phi_i`
+//! (at equilibrium the total and partial derivatives agree).
+//!
+//! Clamp wrench: the force and moment that a stage exerts on the ribbon, in the lab frame,
+//! about the clamp centre `(∓R, 0, 0)`. With `g = dE/dq` at equilibrium, the stage holds its
+//! two nodes with forces `g_x` and its twist with a moment `g_theta` about the clamped
+//! tangent `t`: `F = sum g_x`, `M = sum (x - c) × g_x + g_theta t`. The stage torque is the
+//! moment about the stage's own positive axis (`-z` left, `+z` right).
+
+use crate::Real;
+use crate::rod::energy::{Evaluation, TermEnergies};
+use crate::rod::{RodModel, RodState};
+use nalgebra::Vector3;
+
+/// Force (N) and moment (N m) in the lab frame.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Wrench {
+    /// Force.
+    pub force: [Real; 3],
+    /// Moment about the clamp centre.
+    pub torque: [Real; 3],
+}
+
+/// Observables of one evaluated state.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Observables {
+    /// Stage angles `(phi_left, phi_right)` (rad).
+    pub stage: [Real; 2],
+    /// `y0 = y(s = 0)` (m).
+    pub y0: Real,
+    /// Stage torques `tau_i = dE/dphi_i` (N m).
+    pub stage_torque: [Real; 2],
+    /// Wrench of each stage on the ribbon.
+    pub wrench: [Wrench; 2],
+    /// Energy by term (J).
+    pub energy: TermEnergies,
+    /// `d2(s = 0) · y`: +1 in the base state, -1 for the arch turned inside out.
+    pub flip_indicator: Real,
+    /// Fraction of the total `|twist|` in the outer fifth of the arch at each end.
+    pub end_twist_fraction: Real,
+}
+
+/// Computes the observables of `state`, given an evaluation at `state.q` of level
+/// [`crate::rod::energy::Level::Gradient`] or more.
+pub fn observe(model: &RodModel, state: &RodState, eval: &Evaluation) -> Observables {
+    let n = model.segments;
+    let [il, ir] = model.clamp_theta_indices();
+    let g = &eval.grad;
+    let kin = &eval.kin;
+    let r = model.ribbon.arch_radius;
+    let wrench = |nodes: [usize; 2], theta: usize, edge: usize, c: Vector3<Real>| {
+        let mut f = Vector3::zeros();
+        let mut m = kin.tangent[edge] * g[theta];
+        for k in nodes {
+            let gk = Vector3::new(g[4 * k], g[4 * k + 1], g[4 * k + 2]);
+            f += gk;
+            m += (state.node(k) - c).cross(&gk);
+        }
+        Wrench {
+            force: f.into(),
+            torque: m.into(),
+        }
+    };
+    let (y0, mid_d2) = if n % 2 == 0 {
+        let e = n / 2;
+        (0.5 * (state.node(e)[1] + state.node(e + 1)[1]), kin.d2[e])
+    } else {
+        let k = n.div_ceil(2);
+        (state.node(k)[1], (kin.d2[k - 1] + kin.d2[k]).normalize())
+    };
+    // Vertex i (1..=N) sits at s = -L_d/2 + (i - 1/2) l; the outer fifths are |s| > 0.3 L_d.
+    let (mut outer, mut all) = (0.0, 0.0);
+    for v in 0..n {
+        let m = (eval.kin.ref_twist[v] + state.q[4 * (v + 1) + 3] - state.q[4 * v + 3]).abs();
+        let s = (v as Real + 0.5) / n as Real - 0.5;
+        all += m;
+        if s.abs() > 0.3 {
+            outer += m;
+        }
+    }
+    Observables {
+        stage: state.stage,
+        y0,
+        stage_torque: [-g[il], -g[ir]],
+        wrench: [
+            wrench([0, 1], il, 0, Vector3::new(-r, 0.0, 0.0)),
+            wrench([n, n + 1], ir, n, Vector3::new(r, 0.0, 0.0)),
+        ],
+        energy: eval.energy,
+        flip_indicator: mid_d2[1],
+        end_twist_fraction: if all > 0.0 { outer / all } else { 0.0 },
+    }
+}
+
+/// Centerline node positions between the clamp centres, from `s = -L/2` to `s = L/2`:
+/// the left clamp centre, nodes `1..=N`, the right clamp centre.
+pub fn centerline(model: &RodModel, state: &RodState) -> Vec<Vector3<Real>> {
+    let n = model.segments;
+    let mut pts = Vec::with_capacity(n + 2);
+    pts.push(0.5 * (state.node(0) + state.node(1)));
+    for k in 1..=n {
+        pts.push(state.node(k));
+    }
+    pts.push(0.5 * (state.node(n) + state.node(n + 1)));
+    pts
+}
+
+/// Closest distance between centerline nodes more than `gap` nodes apart, relative to `w`.
+pub fn min_distance_over_width(model: &RodModel, state: &RodState, gap: usize) -> Real {
+    let n = model.segments;
+    let mut best = Real::INFINITY;
+    for i in 1..=n {
+        for j in (i + gap + 1)..=n {
+            best = best.min((state.node(i) - state.node(j)).norm());
+        }
+    }
+    best / model.ribbon.width
+}

@@ -1,0 +1,641 @@
+//! Parameters: the declared table, ROS 2 parameter files, `KEY=VALUE` overrides, and the
+//! validated [`SimConfig`] built from them.
+//!
+//! Names are the ROS dotted names (`ribbon.width`, `model.segments`, ...). A parameter file
+//! is the ROS 2 format:
+//!
+//! ```yaml
+//! ribbon_actuator:
+//!   ros__parameters:
+//!     ribbon:
+//!       width: 0.008
+//! ```
+//!
+//! Nested maps flatten to dotted names. The node name key may also be the wildcard `/**`.
+//! Every key must be declared in [`PARAMETERS`]; values are checked against their declared
+//! type and range when the [`SimConfig`] is built.
+
+use crate::Real;
+use crate::ribbon::Ribbon;
+use nalgebra::Vector3;
+use std::collections::BTreeMap;
+use std::fmt;
+use thiserror::Error;
+use yaml_rust2::{Yaml, YamlLoader};
+
+/// The name of the node, and so of the top-level key of its parameter files.
+pub const NODE_NAME: &str = "ribbon_actuator";
+
+/// A parameter value, as ROS 2 types them.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ParamValue {
+    /// `bool`.
+    Bool(bool),
+    /// `integer` (i64).
+    Integer(i64),
+    /// `double`.
+    Double(f64),
+    /// `string`.
+    String(String),
+    /// `double_array`.
+    DoubleArray(Vec<f64>),
+}
+
+impl fmt::Display for ParamValue {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ParamValue::Bool(b) => write!(f, "{b}"),
+            ParamValue::Integer(i) => write!(f, "{i}"),
+            ParamValue::Double(x) => write!(f, "{x}"),
+            ParamValue::String(s) => write!(f, "{s:?}"),
+            ParamValue::DoubleArray(v) => write!(f, "{v:?}"),
+        }
+    }
+}
+
+/// The declared type and allowed range of a parameter.
+#[derive(Debug, Clone, Copy)]
+pub enum ParamKind {
+    /// A finite double; `range` says in words which values are allowed, `check` decides.
+    Double {
+        /// Allowed values, in words.
+        range: &'static str,
+        /// Accepts the allowed values.
+        check: fn(f64) -> bool,
+    },
+    /// An integer with a lower bound.
+    Integer {
+        /// Smallest allowed value.
+        min: i64,
+        /// Largest allowed value.
+        max: i64,
+    },
+    /// Three finite doubles.
+    Vector3,
+    /// One of a fixed list of strings.
+    Choice(&'static [&'static str]),
+}
+
+/// One declared parameter.
+#[derive(Debug, Clone, Copy)]
+pub struct ParamSpec {
+    /// ROS dotted name.
+    pub name: &'static str,
+    /// Type and range.
+    pub kind: ParamKind,
+    /// Default value, as a YAML scalar or flow sequence.
+    pub default: &'static str,
+    /// One line for humans, with the unit.
+    pub doc: &'static str,
+}
+
+fn positive(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}
+
+fn poisson(x: f64) -> bool {
+    x.is_finite() && x > -1.0 && x <= 0.5
+}
+
+/// The names of the ribbon in-plane stretching forms (see [`crate::rod::energy`]).
+pub const RIBBON_STRETCH_FORMS: &[&str] = &["off", "quartic", "quartic-1mnu", "saturating", "auto"];
+
+/// Every parameter the simulation core reads.
+pub const PARAMETERS: &[ParamSpec] = &[
+    ParamSpec {
+        name: "ribbon.width",
+        kind: ParamKind::Double {
+            range: "finite and > 0",
+            check: positive,
+        },
+        default: "0.008",
+        doc: "ribbon width w (m)",
+    },
+    ParamSpec {
+        name: "ribbon.thickness",
+        kind: ParamKind::Double {
+            range: "finite and > 0",
+            check: positive,
+        },
+        default: "0.0002",
+        doc: "ribbon thickness h (m)",
+    },
+    ParamSpec {
+        name: "ribbon.arch_radius",
+        kind: ParamKind::Double {
+            range: "finite and > 0",
+            check: positive,
+        },
+        default: "0.108",
+        doc: "radius R of the semicircular arch; the ribbon length is pi R (m)",
+    },
+    ParamSpec {
+        name: "ribbon.young_modulus",
+        kind: ParamKind::Double {
+            range: "finite and > 0",
+            check: positive,
+        },
+        default: "200.0e9",
+        doc: "Young modulus E (Pa)",
+    },
+    ParamSpec {
+        name: "ribbon.poisson_ratio",
+        kind: ParamKind::Double {
+            range: "finite and in (-1, 0.5]",
+            check: poisson,
+        },
+        default: "0.3",
+        doc: "Poisson ratio nu (1)",
+    },
+    ParamSpec {
+        name: "ribbon.density",
+        kind: ParamKind::Double {
+            range: "finite and > 0",
+            check: positive,
+        },
+        default: "7900.0",
+        doc: "mass density rho (kg/m^3)",
+    },
+    ParamSpec {
+        name: "model.segments",
+        kind: ParamKind::Integer { min: 4, max: 100_000 },
+        default: "50",
+        doc: "number N of rod segments of the arch between the clamp centres (1)",
+    },
+    ParamSpec {
+        name: "model.gravity",
+        kind: ParamKind::Vector3,
+        default: "[0.0, 0.0, 0.0]",
+        doc: "gravitational acceleration in the lab frame (m/s^2)",
+    },
+    ParamSpec {
+        name: "model.ribbon_stretch",
+        kind: ParamKind::Choice(RIBBON_STRETCH_FORMS),
+        default: "auto",
+        doc: "ribbon in-plane stretching term: off | quartic | quartic-1mnu | saturating | auto",
+    },
+    ParamSpec {
+        name: "solver.tolerance",
+        kind: ParamKind::Double {
+            range: "finite and > 0",
+            check: positive,
+        },
+        default: "1.0e-10",
+        doc: "Newton convergence: largest step, relative to R and in rad (1)",
+    },
+    ParamSpec {
+        name: "solver.max_iterations",
+        kind: ParamKind::Integer { min: 1, max: 100_000 },
+        default: "200",
+        doc: "most Newton iterations for one equilibrium (1)",
+    },
+];
+
+/// Looks a parameter up in [`PARAMETERS`].
+pub fn spec(name: &str) -> Option<&'static ParamSpec> {
+    PARAMETERS.iter().find(|p| p.name == name)
+}
+
+/// A parameter problem, naming the file (if any), the key and what is wrong.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {reason}")]
+    Io {
+        /// Path of the file.
+        file: String,
+        /// The OS error.
+        reason: String,
+    },
+    /// The file is not valid YAML or not a ROS 2 parameter file.
+    #[error("{file}: {reason}")]
+    Malformed {
+        /// Path of the file.
+        file: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A key that is not declared.
+    #[error("{origin}: unknown parameter '{key}' (known: {known})")]
+    Unknown {
+        /// File path or `--set`.
+        origin: String,
+        /// The key.
+        key: String,
+        /// The declared names.
+        known: String,
+    },
+    /// A value of the wrong type or outside its range.
+    #[error("{origin}: parameter '{key}' = {value}: must be {expected}")]
+    Invalid {
+        /// File path, `--set` or `default`.
+        origin: String,
+        /// The key.
+        key: String,
+        /// The value that was given.
+        value: String,
+        /// What is allowed.
+        expected: String,
+    },
+}
+
+/// Raw parameter values by dotted name, each remembering where it came from.
+#[derive(Debug, Clone, Default)]
+pub struct ParamMap {
+    values: BTreeMap<String, (ParamValue, String)>,
+}
+
+impl ParamMap {
+    /// The declared defaults.
+    pub fn defaults() -> Self {
+        let mut map = Self::default();
+        for p in PARAMETERS {
+            let value = yaml_scalar_value(&YamlLoader::load_from_str(p.default).expect("default")[0])
+                .expect("declared defaults are valid");
+            map.values.insert(p.name.to_string(), (value, "default".into()));
+        }
+        map
+    }
+
+    /// Sets one value; the key must be declared.
+    pub fn set(&mut self, key: &str, value: ParamValue, origin: &str) -> Result<(), ConfigError> {
+        if spec(key).is_none() {
+            return Err(unknown(origin, key));
+        }
+        self.values.insert(key.to_string(), (value, origin.to_string()));
+        Ok(())
+    }
+
+    /// Parses `KEY=VALUE` (VALUE a YAML scalar or flow sequence) and sets it.
+    pub fn set_from_str(&mut self, assignment: &str, origin: &str) -> Result<(), ConfigError> {
+        let (key, text) = assignment.split_once('=').ok_or_else(|| ConfigError::Invalid {
+            origin: origin.into(),
+            key: assignment.into(),
+            value: String::new(),
+            expected: "of the form KEY=VALUE".into(),
+        })?;
+        let key = key.trim();
+        if spec(key).is_none() {
+            return Err(unknown(origin, key));
+        }
+        let invalid = |why: String| ConfigError::Invalid {
+            origin: origin.into(),
+            key: key.into(),
+            value: text.into(),
+            expected: why,
+        };
+        let docs = YamlLoader::load_from_str(text).map_err(|e| invalid(format!("a YAML value ({e})")))?;
+        let doc = docs.first().ok_or_else(|| invalid("a value".into()))?;
+        let value = yaml_scalar_value(doc).ok_or_else(|| invalid("a number, string, bool or list".into()))?;
+        self.set(key, value, origin)
+    }
+
+    /// Reads a ROS 2 parameter file and sets every value in it.
+    pub fn load_file(&mut self, path: &std::path::Path) -> Result<(), ConfigError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+            file: file.clone(),
+            reason: e.to_string(),
+        })?;
+        self.load_str(&text, &file)
+    }
+
+    /// Parses the text of a ROS 2 parameter file; `file` names it in errors.
+    pub fn load_str(&mut self, text: &str, file: &str) -> Result<(), ConfigError> {
+        let malformed = |reason: String| ConfigError::Malformed {
+            file: file.to_string(),
+            reason,
+        };
+        let docs = YamlLoader::load_from_str(text).map_err(|e| malformed(format!("not valid YAML: {e}")))?;
+        let doc = docs.first().ok_or_else(|| malformed("empty file".into()))?;
+        let top = doc
+            .as_hash()
+            .ok_or_else(|| malformed(format!("expected a map with the node name '{NODE_NAME}' at the top")))?;
+        for (node, body) in top {
+            let node = node.as_str().unwrap_or("");
+            if node != NODE_NAME && node != "/**" && node.trim_start_matches('/') != NODE_NAME {
+                return Err(malformed(format!(
+                    "top-level key '{node}' is not this node ('{NODE_NAME}' or '/**')"
+                )));
+            }
+            let params = body
+                .as_hash()
+                .and_then(|h| h.get(&Yaml::String("ros__parameters".into())))
+                .ok_or_else(|| malformed(format!("'{node}' has no 'ros__parameters' map")))?;
+            if body.as_hash().map(|h| h.len()) != Some(1) {
+                return Err(malformed(format!("'{node}' must hold only 'ros__parameters'")));
+            }
+            let mut flat = Vec::new();
+            flatten(params, String::new(), &mut flat).map_err(malformed)?;
+            for (key, yaml) in flat {
+                let value = yaml_scalar_value(yaml).ok_or_else(|| ConfigError::Invalid {
+                    origin: file.into(),
+                    key: key.clone(),
+                    value: format!("{yaml:?}"),
+                    expected: "a number, string, bool or list of numbers".into(),
+                })?;
+                self.set(&key, value, file)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Every value with its origin, by name.
+    pub fn iter(&self) -> impl Iterator<Item = (&str, &ParamValue, &str)> {
+        self.values.iter().map(|(k, (v, o))| (k.as_str(), v, o.as_str()))
+    }
+
+    fn get(&self, key: &str) -> (&ParamValue, &str) {
+        let (v, o) = self.values.get(key).expect("every declared key has a default");
+        (v, o.as_str())
+    }
+
+    fn invalid(&self, key: &str, expected: impl Into<String>) -> ConfigError {
+        let (v, o) = self.get(key);
+        ConfigError::Invalid {
+            origin: o.into(),
+            key: key.into(),
+            value: v.to_string(),
+            expected: expected.into(),
+        }
+    }
+
+    /// A double parameter, checked against its declared range.
+    pub fn double(&self, key: &str) -> Result<f64, ConfigError> {
+        let Some(ParamSpec {
+            kind: ParamKind::Double { range, check },
+            ..
+        }) = spec(key)
+        else {
+            panic!("{key} is not a declared double");
+        };
+        let x = match self.get(key).0 {
+            ParamValue::Double(x) => *x,
+            ParamValue::Integer(i) => *i as f64,
+            _ => return Err(self.invalid(key, format!("a double, {range}"))),
+        };
+        if check(x) {
+            Ok(x)
+        } else {
+            Err(self.invalid(key, *range))
+        }
+    }
+
+    /// An integer parameter, checked against its declared range.
+    pub fn integer(&self, key: &str) -> Result<i64, ConfigError> {
+        let Some(ParamSpec {
+            kind: ParamKind::Integer { min, max },
+            ..
+        }) = spec(key)
+        else {
+            panic!("{key} is not a declared integer");
+        };
+        match self.get(key).0 {
+            ParamValue::Integer(i) if (*min..=*max).contains(i) => Ok(*i),
+            _ => Err(self.invalid(key, format!("an integer in [{min}, {max}]"))),
+        }
+    }
+
+    /// A 3-vector parameter of finite doubles.
+    pub fn vector3(&self, key: &str) -> Result<Vector3<f64>, ConfigError> {
+        match self.get(key).0 {
+            ParamValue::DoubleArray(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => {
+                Ok(Vector3::new(v[0], v[1], v[2]))
+            }
+            _ => Err(self.invalid(key, "a list of 3 finite numbers")),
+        }
+    }
+
+    /// A choice parameter.
+    pub fn choice(&self, key: &str) -> Result<&str, ConfigError> {
+        let Some(ParamSpec {
+            kind: ParamKind::Choice(options),
+            ..
+        }) = spec(key)
+        else {
+            panic!("{key} is not a declared choice");
+        };
+        match self.get(key).0 {
+            ParamValue::String(s) if options.contains(&s.as_str()) => Ok(s),
+            _ => Err(self.invalid(key, format!("one of {}", options.join(" | ")))),
+        }
+    }
+}
+
+fn unknown(origin: &str, key: &str) -> ConfigError {
+    ConfigError::Unknown {
+        origin: origin.into(),
+        key: key.into(),
+        known: PARAMETERS.iter().map(|p| p.name).collect::<Vec<_>>().join(", "),
+    }
+}
+
+fn flatten<'a>(node: &'a Yaml, prefix: String, out: &mut Vec<(String, &'a Yaml)>) -> Result<(), String> {
+    match node {
+        Yaml::Hash(h) => {
+            for (k, v) in h {
+                let k = k
+                    .as_str()
+                    .ok_or_else(|| format!("key {k:?} under '{prefix}' is not a string"))?;
+                let name = if prefix.is_empty() {
+                    k.to_string()
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                flatten(v, name, out)?;
+            }
+            Ok(())
+        }
+        _ => {
+            out.push((prefix, node));
+            Ok(())
+        }
+    }
+}
+
+fn yaml_scalar_value(y: &Yaml) -> Option<ParamValue> {
+    Some(match y {
+        Yaml::Boolean(b) => ParamValue::Bool(*b),
+        Yaml::Integer(i) => ParamValue::Integer(*i),
+        Yaml::Real(_) => ParamValue::Double(y.as_f64()?),
+        Yaml::String(s) => ParamValue::String(s.clone()),
+        Yaml::Array(a) => ParamValue::DoubleArray(
+            a.iter()
+                .map(|v| match v {
+                    Yaml::Integer(i) => Some(*i as f64),
+                    Yaml::Real(_) => v.as_f64(),
+                    _ => None,
+                })
+                .collect::<Option<Vec<_>>>()?,
+        ),
+        _ => return None,
+    })
+}
+
+/// Which ribbon in-plane stretching energy a scene uses (see [`crate::rod::energy`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RibbonStretchForm {
+    /// No in-plane stretching term.
+    Off,
+    /// `E h w⁵ tau⁴ / 1440` per unit length.
+    Quartic,
+    /// `E (1 - nu) h w⁵ tau⁴ / 1440` per unit length.
+    Quartic1MinusNu,
+    /// `(A2 / 2) tau⁴ / (zeta⁻² + kappa²)` per unit length.
+    Saturating,
+}
+
+impl RibbonStretchForm {
+    /// The parameter value naming this form.
+    pub fn name(self) -> &'static str {
+        match self {
+            RibbonStretchForm::Off => "off",
+            RibbonStretchForm::Quartic => "quartic",
+            RibbonStretchForm::Quartic1MinusNu => "quartic-1mnu",
+            RibbonStretchForm::Saturating => "saturating",
+        }
+    }
+}
+
+/// Share of the in-plane stretching energy in the twist energy at twist density `1/R`,
+/// `(1 + nu) w⁴ / (120 R² h²)` (the ratio of `E h w⁵ tau⁴ / 1440` to `C tau² / 2`).
+pub fn ribbon_stretch_share(r: &Ribbon) -> Real {
+    (1.0 + r.poisson_ratio) * r.width.powi(4) / (120.0 * (r.arch_radius * r.thickness).powi(2))
+}
+
+/// Share below which `auto` leaves the in-plane stretching term out.
+pub const RIBBON_STRETCH_AUTO_SHARE: Real = 0.01;
+
+/// Resolves `auto`: the saturating form where [`ribbon_stretch_share`] exceeds
+/// [`RIBBON_STRETCH_AUTO_SHARE`], otherwise off.
+pub fn resolve_ribbon_stretch(choice: &str, r: &Ribbon) -> RibbonStretchForm {
+    match choice {
+        "off" => RibbonStretchForm::Off,
+        "quartic" => RibbonStretchForm::Quartic,
+        "quartic-1mnu" => RibbonStretchForm::Quartic1MinusNu,
+        "saturating" => RibbonStretchForm::Saturating,
+        _ if ribbon_stretch_share(r) > RIBBON_STRETCH_AUTO_SHARE => RibbonStretchForm::Saturating,
+        _ => RibbonStretchForm::Off,
+    }
+}
+
+/// Newton solver settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverParams {
+    /// Convergence: the largest Newton step, relative to `R` for positions and in rad for
+    /// twist angles (default: 1e-10).
+    pub tolerance: Real,
+    /// Most Newton iterations for one equilibrium (default: 200).
+    pub max_iterations: usize,
+}
+
+/// Everything the simulation core needs, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimConfig {
+    /// Geometry and material.
+    pub ribbon: Ribbon,
+    /// Number `N` of segments of the arch between the clamp centres.
+    pub segments: usize,
+    /// Gravitational acceleration, lab frame (m/s², default zero).
+    pub gravity: Vector3<Real>,
+    /// The requested in-plane stretching form (`auto` unresolved).
+    pub ribbon_stretch_choice: String,
+    /// The in-plane stretching form in use.
+    pub ribbon_stretch: RibbonStretchForm,
+    /// Solver settings.
+    pub solver: SolverParams,
+}
+
+impl SimConfig {
+    /// Builds and validates a configuration from raw values.
+    pub fn from_params(p: &ParamMap) -> Result<Self, ConfigError> {
+        let ribbon = Ribbon {
+            width: p.double("ribbon.width")?,
+            thickness: p.double("ribbon.thickness")?,
+            arch_radius: p.double("ribbon.arch_radius")?,
+            young_modulus: p.double("ribbon.young_modulus")?,
+            poisson_ratio: p.double("ribbon.poisson_ratio")?,
+            density: p.double("ribbon.density")?,
+        };
+        let choice = p.choice("model.ribbon_stretch")?.to_string();
+        Ok(Self {
+            ribbon,
+            segments: p.integer("model.segments")? as usize,
+            gravity: p.vector3("model.gravity")?,
+            ribbon_stretch: resolve_ribbon_stretch(&choice, &ribbon),
+            ribbon_stretch_choice: choice,
+            solver: SolverParams {
+                tolerance: p.double("solver.tolerance")?,
+                max_iterations: p.integer("solver.max_iterations")? as usize,
+            },
+        })
+    }
+
+    /// The defaults of [`PARAMETERS`].
+    pub fn default_config() -> Self {
+        Self::from_params(&ParamMap::defaults()).expect("defaults are valid")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_narrow_steel_ribbon() {
+        let c = SimConfig::default_config();
+        assert_eq!(c.ribbon, Ribbon::narrow_steel());
+        assert_eq!(c.segments, 50);
+    }
+
+    #[test]
+    fn nested_file_flattens_and_unknown_key_is_named() {
+        let mut p = ParamMap::defaults();
+        p.load_str(
+            "ribbon_actuator:\n  ros__parameters:\n    ribbon:\n      width: 0.015\n    model:\n      segments: 60\n",
+            "f.yaml",
+        )
+        .unwrap();
+        let c = SimConfig::from_params(&p).unwrap();
+        assert_eq!(c.ribbon.width, 0.015);
+        assert_eq!(c.segments, 60);
+        let err = p
+            .load_str(
+                "ribbon_actuator:\n  ros__parameters:\n    ribbon:\n      widht: 1.0\n",
+                "g.yaml",
+            )
+            .unwrap_err();
+        let msg = err.to_string();
+        assert!(msg.contains("g.yaml") && msg.contains("ribbon.widht"), "{msg}");
+    }
+
+    #[test]
+    fn out_of_range_values_name_key_and_range() {
+        for (set, key, range) in [
+            ("ribbon.thickness=0", "ribbon.thickness", "> 0"),
+            ("ribbon.poisson_ratio=0.6", "ribbon.poisson_ratio", "(-1, 0.5]"),
+            ("ribbon.width=.nan", "ribbon.width", "finite"),
+            ("model.segments=3", "model.segments", "[4, "),
+            ("model.ribbon_stretch=cubic", "model.ribbon_stretch", "saturating"),
+        ] {
+            let mut p = ParamMap::defaults();
+            p.set_from_str(set, "--set").unwrap();
+            let msg = SimConfig::from_params(&p).unwrap_err().to_string();
+            assert!(msg.contains(key) && msg.contains(range), "{set}: {msg}");
+        }
+    }
+
+    #[test]
+    fn malformed_files_are_refused_with_the_file_name() {
+        for text in [
+            "[1, 2",
+            "just a string",
+            "other_node:\n  ros__parameters: {}\n",
+            "ribbon_actuator: {}\n",
+        ] {
+            let mut p = ParamMap::defaults();
+            let msg = p.load_str(text, "bad.yaml").unwrap_err().to_string();
+            assert!(msg.starts_with("bad.yaml"), "{text}: {msg}");
+        }
+    }
+}

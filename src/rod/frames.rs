@@ -1,0 +1,115 @@
+//! Frames along the rod: parallel transport, signed angles, and the kinematics of a
+//! configuration (edges, tangents, reference and material frames, curvature binormals,
+//! reference twist).
+//!
+//! Reference frames are carried by *time*-parallel transport (Bergou et al. 2010): each
+//! edge's reference director `a1` is the parallel transport of its stored value from the
+//! stored tangent to the current one. The reference twist of a vertex is the angle, about
+//! the second edge's tangent, from the space-parallel transport of the first edge's `a1` to
+//! the second edge's `a1`, tracked incrementally so that it may exceed a full turn.
+
+use super::{RodModel, RodState};
+use crate::Real;
+use nalgebra::Vector3;
+
+/// Parallel transport of `v` from unit tangent `t0` to unit tangent `t1`: the rotation about
+/// `t0 × t1` that takes `t0` to `t1` (Rodrigues' formula without normalising the axis).
+#[inline]
+pub fn transport(t0: &Vector3<Real>, t1: &Vector3<Real>, v: &Vector3<Real>) -> Vector3<Real> {
+    let b = t0.cross(t1);
+    let c = t0.dot(t1);
+    if 1.0 + c < 1e-14 {
+        // Antiparallel tangents: no unique transport. A half turn about any axis normal to
+        // t0 is one; the solvers never step that far between two reference updates.
+        let axis = if v.cross(t0).norm_squared() > 0.0 {
+            v.cross(t0).normalize()
+        } else {
+            *v
+        };
+        return rotate(v, &axis, std::f64::consts::PI);
+    }
+    v * c + b.cross(v) + b * (b.dot(v) / (1.0 + c))
+}
+
+/// Rotation of `v` by `angle` about the unit `axis` (right-handed).
+#[inline]
+pub fn rotate(v: &Vector3<Real>, axis: &Vector3<Real>, angle: Real) -> Vector3<Real> {
+    let (s, c) = angle.sin_cos();
+    v * c + axis.cross(v) * s + axis * (axis.dot(v) * (1.0 - c))
+}
+
+/// Signed angle from `u` to `v` about the unit `axis` (both normal to it), in (-pi, pi].
+#[inline]
+pub fn signed_angle(u: &Vector3<Real>, v: &Vector3<Real>, axis: &Vector3<Real>) -> Real {
+    u.cross(v).dot(axis).atan2(u.dot(v))
+}
+
+/// The kinematic quantities of one configuration, kept as reusable buffers.
+#[derive(Debug, Clone, Default)]
+pub struct Kinematics {
+    /// Edge vectors `e_j = x_{j+1} - x_j`.
+    pub edge: Vec<Vector3<Real>>,
+    /// Edge lengths.
+    pub len: Vec<Real>,
+    /// Unit tangents.
+    pub tangent: Vec<Vector3<Real>>,
+    /// Reference directors `a1`, transported to the current tangents.
+    pub ref_d1: Vec<Vector3<Real>>,
+    /// Material directors `d1` (face normal).
+    pub d1: Vec<Vector3<Real>>,
+    /// Material directors `d2` (width direction).
+    pub d2: Vec<Vector3<Real>>,
+    /// Curvature binormal `kb_i = 2 e_{i-1} × e_i / (|e_{i-1}| |e_i| + e_{i-1}·e_i)` at
+    /// vertex `i`, stored at `i - 1`.
+    pub kb: Vec<Vector3<Real>>,
+    /// Reference twist at vertex `i`, stored at `i - 1`.
+    pub ref_twist: Vec<Real>,
+}
+
+impl Kinematics {
+    /// Computes every quantity for the degrees of freedom `q`, with reference frames
+    /// transported from those stored in `state`.
+    pub fn compute(&mut self, model: &RodModel, state: &RodState, q: &[Real]) {
+        let ne = model.edges();
+        let nv = model.segments;
+        self.edge.resize(ne, Vector3::zeros());
+        self.len.resize(ne, 0.0);
+        self.tangent.resize(ne, Vector3::zeros());
+        self.ref_d1.resize(ne, Vector3::zeros());
+        self.d1.resize(ne, Vector3::zeros());
+        self.d2.resize(ne, Vector3::zeros());
+        self.kb.resize(nv, Vector3::zeros());
+        self.ref_twist.resize(nv, 0.0);
+        for j in 0..ne {
+            let x0 = node(q, j);
+            let x1 = node(q, j + 1);
+            let e = x1 - x0;
+            let n = e.norm();
+            let t = e / n;
+            let a1 = transport(&state.ref_tangent[j], &t, &state.ref_d1[j]);
+            // Re-orthonormalise against round-off accumulated over many updates.
+            let a1 = (a1 - t * t.dot(&a1)).normalize();
+            let a2 = t.cross(&a1);
+            let (s, c) = q[4 * j + 3].sin_cos();
+            self.edge[j] = e;
+            self.len[j] = n;
+            self.tangent[j] = t;
+            self.ref_d1[j] = a1;
+            self.d1[j] = a1 * c + a2 * s;
+            self.d2[j] = a2 * c - a1 * s;
+        }
+        for v in 0..nv {
+            let (te, tf) = (&self.tangent[v], &self.tangent[v + 1]);
+            self.kb[v] = te.cross(tf) * (2.0 / (1.0 + te.dot(tf)));
+            let ut = transport(te, tf, &self.ref_d1[v]);
+            let ut = rotate(&ut, tf, state.ref_twist[v]);
+            self.ref_twist[v] = state.ref_twist[v] + signed_angle(&ut, &self.ref_d1[v + 1], tf);
+        }
+    }
+}
+
+/// Position of node `i` in the interleaved degrees of freedom.
+#[inline]
+pub fn node(q: &[Real], i: usize) -> Vector3<Real> {
+    Vector3::new(q[4 * i], q[4 * i + 1], q[4 * i + 2])
+}

@@ -1,0 +1,231 @@
+//! The discrete elastic rod of the clamped arch.
+//!
+//! ## Discretization
+//! The arch between the two clamp centres, of length `L = pi R`, is `N` segments
+//! (`model.segments`). There are `N + 1` edges: edge `j` has its midpoint at arc length
+//! `s_j = -L/2 + j L_d / N`, so the two end edges are centred on the clamp points and held
+//! by the stages, and `N + 2` nodes. Each edge carries a twist angle `theta_j`. The degrees
+//! of freedom are interleaved, `q = (x_0, theta_0, x_1, theta_1, ..., x_N, theta_N, x_{N+1})`,
+//! `4 N + 7` numbers, which makes the Hessian banded with half-bandwidth 10.
+//!
+//! The base state is the polygon circumscribing the semicircle of radius `R`: edge midpoints
+//! on the circle, every edge of the rest length `l = 2 R tan(pi / (2 N))`, so that the
+//! discrete curvature `|kb| / l` is exactly `1 / R` and the base state is an equilibrium
+//! with zero stretch. (The discrete length `L_d = N l` exceeds `pi R` by `O(N⁻²)`.)
+//!
+//! ## Clamps
+//! The left stage holds nodes 0, 1 and `theta_0`; the right stage nodes `N`, `N + 1` and
+//! `theta_N`. The clamped edges' reference frames are the base material frames (`d1 = +x`,
+//! `d2 = +y`, `d3 = +z` at the left; `d1 = -x`, `d2 = +y`, `d3 = -z` at the right), and the
+//! stage angles set `theta_0 = -phi_left`, `theta_N = -phi_right` (PHYSICS.md: each clamp's
+//! frame is rotated by `-phi` about its `d3`). The free degrees of freedom are the contiguous
+//! range [`RodModel::free_range`].
+
+pub mod energy;
+pub mod frames;
+pub mod stencil;
+
+use crate::Real;
+use crate::params::{RibbonStretchForm, SimConfig};
+use crate::ribbon::{RangeError, Ribbon};
+use nalgebra::Vector3;
+use std::f64::consts::PI;
+
+/// Half-bandwidth of the rod's Hessian in the interleaved ordering.
+pub const BANDWIDTH: usize = 10;
+
+/// The rod model: discretization, stiffnesses, masses and the active energy terms.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RodModel {
+    /// Ribbon geometry and material.
+    pub ribbon: Ribbon,
+    /// Number `N` of segments between the clamp centres.
+    pub segments: usize,
+    /// Rest length of every edge (m).
+    pub rest_length: Real,
+    /// Gravitational acceleration in the lab frame (m/s²).
+    pub gravity: Vector3<Real>,
+    /// The ribbon in-plane stretching term in use.
+    pub ribbon_stretch: RibbonStretchForm,
+    /// Stiff bending stiffness `A1` (N m²).
+    pub a1: Real,
+    /// Easy bending stiffness `A2` (N m²).
+    pub a2: Real,
+    /// Twist stiffness `C` (N m²).
+    pub c: Real,
+    /// Axial stiffness `E w h` (N).
+    pub ea: Real,
+    /// Lumped node masses (kg); the nodes inside the stages (0 and `N + 1`) carry none.
+    pub node_mass: Vec<Real>,
+    /// Rotational inertia of each edge about its tangent, `rho (w² + h²) w h l / 12` (kg m²).
+    pub edge_inertia: Vec<Real>,
+}
+
+impl RodModel {
+    /// Builds the model of a validated configuration.
+    pub fn new(cfg: &SimConfig) -> Result<Self, RangeError> {
+        cfg.ribbon.validate()?;
+        if cfg.segments < 4 {
+            return Err(RangeError {
+                name: "model.segments",
+                value: cfg.segments.to_string(),
+                range: "an integer >= 4",
+            });
+        }
+        if !cfg.gravity.iter().all(|g| g.is_finite()) {
+            return Err(RangeError {
+                name: "model.gravity",
+                value: format!("{:?}", cfg.gravity.as_slice()),
+                range: "three finite numbers",
+            });
+        }
+        let r = cfg.ribbon;
+        let n = cfg.segments;
+        let rest_length = 2.0 * r.arch_radius * (PI / (2.0 * n as Real)).tan();
+        let node_m = r.density * r.area() * rest_length;
+        let mut node_mass = vec![node_m; n + 2];
+        node_mass[0] = 0.0;
+        node_mass[n + 1] = 0.0;
+        let edge_inertia =
+            vec![r.density * (r.width.powi(2) + r.thickness.powi(2)) * r.area() * rest_length / 12.0; n + 1];
+        Ok(Self {
+            ribbon: r,
+            segments: n,
+            rest_length,
+            gravity: cfg.gravity,
+            ribbon_stretch: cfg.ribbon_stretch,
+            a1: r.a1(),
+            a2: r.a2(),
+            c: r.twist_stiffness(),
+            ea: r.axial_stiffness(),
+            node_mass,
+            edge_inertia,
+        })
+    }
+
+    /// Number of edges, `N + 1`.
+    pub fn edges(&self) -> usize {
+        self.segments + 1
+    }
+
+    /// Number of nodes, `N + 2`.
+    pub fn nodes(&self) -> usize {
+        self.segments + 2
+    }
+
+    /// Number of degrees of freedom, `4 N + 7`.
+    pub fn dofs(&self) -> usize {
+        4 * self.edges() + 3
+    }
+
+    /// Index of the twist angle of edge `j`.
+    pub fn theta_index(&self, j: usize) -> usize {
+        4 * j + 3
+    }
+
+    /// The contiguous range of free degrees of freedom: nodes `2..=N-1`, twists `1..=N-1`.
+    pub fn free_range(&self) -> std::ops::Range<usize> {
+        7..self.dofs() - 7
+    }
+
+    /// Indices of the clamped twist angles `(theta_0, theta_N)`.
+    pub fn clamp_theta_indices(&self) -> [usize; 2] {
+        [3, self.theta_index(self.segments)]
+    }
+
+    /// Energy scale `A2 L / R²` (J): the bending energy of the base arch, times 2.
+    pub fn energy_scale(&self) -> Real {
+        self.a2 * self.ribbon.length() / self.ribbon.arch_radius.powi(2)
+    }
+
+    /// Lumped mass metric of the degrees of freedom: node masses for positions, edge
+    /// inertias for twists (floored away from zero for the massless clamp nodes).
+    pub fn mass_diagonal(&self) -> Vec<Real> {
+        let mut m = vec![0.0; self.dofs()];
+        let floor = self.node_mass[1];
+        for i in 0..self.nodes() {
+            for k in 0..3 {
+                m[4 * i + k] = self.node_mass[i].max(floor);
+            }
+        }
+        for j in 0..self.edges() {
+            m[4 * j + 3] = self.edge_inertia[j];
+        }
+        m
+    }
+
+    /// The base state: the planar arch, untwisted, stage angles zero.
+    pub fn base_state(&self) -> RodState {
+        let n = self.segments;
+        let r = self.ribbon.arch_radius;
+        let mut q = vec![0.0; self.dofs()];
+        let rv = r / (PI / (2.0 * n as Real)).cos();
+        let half = 0.5 * self.rest_length;
+        let point = |beta: Real, radius: Real| Vector3::new(-radius * beta.cos(), 0.0, radius * beta.sin());
+        let mut set = |i: usize, p: Vector3<Real>| q[4 * i..4 * i + 3].copy_from_slice(p.as_slice());
+        set(0, Vector3::new(-r, 0.0, -half));
+        set(n + 1, Vector3::new(r, 0.0, -half));
+        for k in 1..=n {
+            set(k, point((k as Real - 0.5) * PI / n as Real, rv));
+        }
+        let mut ref_tangent = Vec::with_capacity(n + 1);
+        let mut ref_d1 = Vec::with_capacity(n + 1);
+        for j in 0..=n {
+            let e = frames::node(&q, j + 1) - frames::node(&q, j);
+            let t = e.normalize();
+            ref_tangent.push(t);
+            // d1 = d2 × d3 with d2 = +y.
+            ref_d1.push(Vector3::y().cross(&t));
+        }
+        // The clamped edges are exactly vertical.
+        ref_tangent[0] = Vector3::z();
+        ref_d1[0] = Vector3::x();
+        ref_tangent[n] = -Vector3::z();
+        ref_d1[n] = -Vector3::x();
+        RodState {
+            q,
+            ref_d1,
+            ref_tangent,
+            ref_twist: vec![0.0; n],
+            stage: [0.0, 0.0],
+        }
+    }
+}
+
+/// The state of the rod: degrees of freedom, reference frames and stage angles. Plain data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RodState {
+    /// Interleaved degrees of freedom (m and rad).
+    pub q: Vec<Real>,
+    /// Reference director `a1` of each edge, valid at [`RodState::ref_tangent`].
+    pub ref_d1: Vec<Vector3<Real>>,
+    /// The tangent of each edge at which `ref_d1` was last updated.
+    pub ref_tangent: Vec<Vector3<Real>>,
+    /// Reference twist of each vertex `i = 1..=N`, stored at `i - 1` (rad).
+    pub ref_twist: Vec<Real>,
+    /// Stage angles `(phi_left, phi_right)` (rad), PHYSICS.md convention.
+    pub stage: [Real; 2],
+}
+
+impl RodState {
+    /// Sets the stage angles and the clamped twists that they prescribe.
+    pub fn set_stage(&mut self, model: &RodModel, phi: [Real; 2]) {
+        let [l, r] = model.clamp_theta_indices();
+        self.q[l] = -phi[0];
+        self.q[r] = -phi[1];
+        self.stage = phi;
+    }
+
+    /// Moves the reference frames to the current configuration (time-parallel transport).
+    pub fn update_reference(&mut self, kin: &frames::Kinematics) {
+        // The clamped edges do not move, so for them this is the identity.
+        self.ref_d1.copy_from_slice(&kin.ref_d1);
+        self.ref_tangent.copy_from_slice(&kin.tangent);
+        self.ref_twist.copy_from_slice(&kin.ref_twist);
+    }
+
+    /// Position of node `i`.
+    pub fn node(&self, i: usize) -> Vector3<Real> {
+        frames::node(&self.q, i)
+    }
+}
