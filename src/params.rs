@@ -180,8 +180,8 @@ pub const PARAMETERS: &[ParamSpec] = &[
             range: "finite and > 0",
             check: positive,
         },
-        default: "1.0e-10",
-        doc: "Newton convergence: largest step, relative to R and in rad (1)",
+        default: "1.0e-9",
+        doc: "Newton convergence: the last step's largest component, relative to R and in rad (1)",
     },
     ParamSpec {
         name: "solver.max_iterations",
@@ -522,8 +522,9 @@ pub fn resolve_ribbon_stretch(choice: &str, r: &Ribbon) -> RibbonStretchForm {
 /// Newton solver settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverParams {
-    /// Convergence: the largest Newton step, relative to `R` for positions and in rad for
-    /// twist angles (default: 1e-10).
+    /// Convergence: the largest component of the last Newton step, relative to `R` for
+    /// positions and in rad for twist angles (default: 1e-9). Newton converges
+    /// quadratically here, so the error left after that step is far smaller.
     pub tolerance: Real,
     /// Most Newton iterations for one equilibrium (default: 200).
     pub max_iterations: usize,

@@ -20,6 +20,7 @@
 //! in DisMech.
 
 pub mod continuation;
+pub mod sweep;
 
 use crate::Real;
 use crate::linalg::{BandLdlt, BandMatrix};
@@ -40,14 +41,20 @@ pub enum SolveError {
         /// Iteration.
         iteration: usize,
     },
-    /// Newton steps stopped contracting.
-    #[error("Newton steps stopped contracting at iteration {iteration} (step {step:.3e})")]
-    NotContracting {
+    /// The iterates went farther than allowed from the start.
+    #[error("left the followed branch at iteration {iteration} (travelled {travel:.3e})")]
+    LeftBranch {
         /// Iteration.
         iteration: usize,
-        /// Relative step size.
-        step: Real,
+        /// Distance from the start (relative to R, rad).
+        travel: Real,
     },
+    /// No step length decreased the energy.
+    #[error("line search found no decrease of the energy")]
+    LineSearch,
+    /// A chord iteration was asked for without a factorization.
+    #[error("no factorization to iterate with")]
+    NoFactorization,
     /// The iteration limit was reached.
     #[error("no convergence in {iterations} iterations (last step {step:.3e})")]
     MaxIterations {
@@ -73,6 +80,21 @@ pub struct SolveReport {
     pub negative_eigenvalues: usize,
 }
 
+/// Work counters of a [`Solver`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SolverStats {
+    /// Evaluations with the Hessian.
+    pub hessians: usize,
+    /// Evaluations with the gradient only.
+    pub gradients: usize,
+    /// Evaluations of the energy only (line searches).
+    pub energies: usize,
+    /// Banded factorizations.
+    pub factorizations: usize,
+    /// Banded solves.
+    pub solves: usize,
+}
+
 /// The equilibrium solver of one rod model, with its scratch buffers.
 #[derive(Debug, Clone)]
 pub struct Solver {
@@ -82,6 +104,8 @@ pub struct Solver {
     pub params: SolverParams,
     /// The last evaluation (its kinematics match the last state evaluated).
     pub eval: Evaluation,
+    /// Work done so far.
+    pub stats: SolverStats,
     trial: Evaluation,
     block: BandMatrix,
     ldlt: BandLdlt,
@@ -91,8 +115,13 @@ pub struct Solver {
     eigvec: Vec<Real>,
     work: Vec<Real>,
     trial_q: Vec<Real>,
-    /// Whether `ldlt` holds the unshifted free-DOF Hessian of the current state.
+    /// Whether `ldlt` holds the unshifted free-DOF Hessian of the state `factored_q`.
     factor_current: bool,
+    factored_q: Vec<Real>,
+    /// Columns of the clamped twists in that Hessian, `H[f][theta_0]`, `H[f][theta_N]` for
+    /// the free rows `f`, and `H[theta_0][theta_0]`.
+    clamp_columns: Vec<[Real; 2]>,
+    clamp_diagonal: Real,
 }
 
 impl Solver {
@@ -103,6 +132,7 @@ impl Solver {
         let nf = free.len();
         Self {
             eval: Evaluation::new(&model),
+            stats: SolverStats::default(),
             trial: Evaluation::new(&model),
             block: BandMatrix::zeros(nf, crate::rod::BANDWIDTH),
             ldlt: BandLdlt::new(),
@@ -113,6 +143,9 @@ impl Solver {
             work: vec![0.0; nf],
             trial_q: Vec::new(),
             factor_current: false,
+            factored_q: Vec::new(),
+            clamp_columns: Vec::new(),
+            clamp_diagonal: 0.0,
             model,
             params,
         }
@@ -120,9 +153,13 @@ impl Solver {
 
     /// Evaluates `state` to `level`, moving its reference frames to it.
     pub fn evaluate(&mut self, state: &mut RodState, level: Level) {
+        match level {
+            Level::Hessian => self.stats.hessians += 1,
+            Level::Gradient => self.stats.gradients += 1,
+            Level::Energy => self.stats.energies += 1,
+        }
         evaluate(&self.model, state, &state.q, level, &mut self.eval);
         state.update_reference(&self.eval.kin);
-        self.factor_current = false;
     }
 
     /// Observables of `state` (evaluates its gradient).
@@ -141,6 +178,19 @@ impl Solver {
             .fold(0.0, Real::max)
     }
 
+    /// Records that the unshifted factorization belongs to `state` (within one converged
+    /// Newton step of it).
+    fn mark_factored(&mut self, state: &RodState) {
+        self.factor_current = true;
+        self.factored_q.clone_from(&state.q);
+        let [il, ir] = self.model.clamp_theta_indices();
+        let h = &self.eval.hess;
+        self.clamp_columns.clear();
+        self.clamp_columns
+            .extend(self.model.free_range().map(|f| [h.get(f, il), h.get(f, ir)]));
+        self.clamp_diagonal = h.get(il, il);
+    }
+
     /// Factorizes the free block of the current Hessian plus `mu M`.
     fn factor(&mut self, mu: Real) -> usize {
         let free = self.model.free_range();
@@ -151,7 +201,8 @@ impl Solver {
             self.block.add_diagonal(&self.mass_free, mu);
         }
         self.ldlt.factor(&self.block);
-        self.factor_current = mu == 0.0;
+        self.stats.factorizations += 1;
+        self.factor_current = false;
         self.ldlt.negative_pivots()
     }
 
@@ -162,43 +213,42 @@ impl Solver {
             *s = -g;
         }
         self.ldlt.solve_in_place(&mut self.step);
+        self.stats.solves += 1;
     }
 
-    /// Plain Newton from `state` on a stable branch. Fails on an indefinite Hessian, on
-    /// steps that stop contracting, or at the iteration limit.
+    /// Newton to a stable equilibrium from `state` ([`Solver::descend_within`] without a
+    /// bound on the distance).
     pub fn newton(&mut self, state: &mut RodState) -> Result<SolveReport, SolveError> {
+        self.descend_within(state, Real::INFINITY, self.params.max_iterations)
+    }
+
+    /// Chord iterations: Newton steps with the current factorization (of a nearby state)
+    /// and only gradient evaluations. Converges linearly at the rate of the Hessian's
+    /// change, which for a continuation step is small; fails as soon as a step is not
+    /// below half the previous one. Does not check stability: callers do.
+    pub fn chord(&mut self, state: &mut RodState, max_iterations: usize) -> Result<SolveReport, SolveError> {
+        if !self.factor_current {
+            return Err(SolveError::NoFactorization);
+        }
         let free = self.model.free_range();
         let mut last = Real::INFINITY;
-        for it in 0..self.params.max_iterations {
-            self.evaluate(state, Level::Hessian);
-            let neg = self.factor(0.0);
-            if neg > 0 {
-                return Err(SolveError::Indefinite {
-                    negative: neg,
-                    iteration: it,
-                });
-            }
+        for it in 0..max_iterations {
+            self.evaluate(state, Level::Gradient);
             self.newton_step();
             let size = self.step_size(&self.step);
             if !size.is_finite() {
-                return Err(SolveError::NonFinite { what: "Newton step" });
+                return Err(SolveError::NonFinite { what: "chord step" });
             }
-            // Quadratic convergence shrinks steps fast; a step that is not below half the
-            // previous one (and not already at round-off) means we are outside the basin.
-            if it > 0 && size > 0.5 * last && size > 1e3 * self.params.tolerance {
-                return Err(SolveError::NotContracting {
+            if size > 0.5 * last {
+                return Err(SolveError::LeftBranch {
                     iteration: it,
-                    step: size,
+                    travel: size,
                 });
             }
             for (q, s) in state.q[free.clone()].iter_mut().zip(&self.step) {
                 *q += s;
             }
-            // The factorization no longer matches the state, but it is within one tiny
-            // step of it: keep it for the inertia count and the tangent.
             if size < self.params.tolerance {
-                self.evaluate(state, Level::Gradient);
-                self.factor_current = true;
                 return Ok(SolveReport {
                     iterations: it + 1,
                     negative_eigenvalues: 0,
@@ -207,37 +257,77 @@ impl Solver {
             last = size;
         }
         Err(SolveError::MaxIterations {
-            iterations: self.params.max_iterations,
+            iterations: max_iterations,
             step: last,
         })
     }
 
-    /// Shifted Newton descent to a stable minimum from `state`.
-    pub fn descend(&mut self, state: &mut RodState) -> Result<SolveReport, SolveError> {
+    /// Backtracking (Armijo) along `self.step` from `state`; returns the accepted fraction.
+    fn line_search(&mut self, state: &RodState) -> Result<Real, SolveError> {
         let free = self.model.free_range();
-        let mu0 = 1e-2 * self.model.a2
-            / (self.model.ribbon.density * self.model.ribbon.area() * self.model.ribbon.arch_radius.powi(4));
+        let e0 = self.eval.energy.total();
+        let slope: Real = self
+            .step
+            .iter()
+            .zip(&self.eval.grad[free.clone()])
+            .map(|(s, g)| s * g)
+            .sum();
+        // Room for round-off in the energy near convergence.
+        let slack = 1e-13 * e0.abs().max(self.model.energy_scale());
+        let mut alpha = 1.0;
+        for _ in 0..30 {
+            self.trial_q.clone_from(&state.q);
+            for (q, s) in self.trial_q[free.clone()].iter_mut().zip(&self.step) {
+                *q += alpha * s;
+            }
+            self.stats.energies += 1;
+            evaluate(&self.model, state, &self.trial_q, Level::Energy, &mut self.trial);
+            let e1 = self.trial.energy.total();
+            if e1.is_finite() && e1 <= e0 + 1e-4 * alpha * slope + slack {
+                return Ok(alpha);
+            }
+            alpha *= 0.5;
+        }
+        Err(SolveError::LineSearch)
+    }
+
+    /// Shifted Newton descent to a stable minimum from `state`, with no bound on the
+    /// distance: used to land after a snap.
+    pub fn descend(&mut self, state: &mut RodState) -> Result<SolveReport, SolveError> {
+        // A snap moves the ribbon by O(R) and its twists by O(pi): allow many steps.
+        self.descend_within(state, Real::INFINITY, 20 * self.params.max_iterations)
+    }
+
+    /// Shifted Newton descent, `(H + mu M) dq = -g` with `mu` raised until the matrix is
+    /// positive definite and the step within the trust region, then an Armijo line search
+    /// on the energy. Converges only where the unshifted Hessian is positive definite, so
+    /// it ends on a stable equilibrium. Fails when the iterates travel farther than
+    /// `max_travel` (relative to `R` and in rad) from the start: the continuation's sign
+    /// that the followed equilibrium is gone.
+    pub fn descend_within(
+        &mut self,
+        state: &mut RodState,
+        max_travel: Real,
+        max_iterations: usize,
+    ) -> Result<SolveReport, SolveError> {
+        let free = self.model.free_range();
+        let r = &self.model.ribbon;
+        let mu0 = 1e-2 * self.model.a2 / (r.density * r.area() * r.arch_radius.powi(4));
         // Trust region: the largest step, relative to R and in rad.
-        let max_step = 0.05;
+        let max_step = 0.1;
+        let start = state.q[free.clone()].to_vec();
         let mut mu = 0.0;
         let mut last = Real::INFINITY;
-        for it in 0..self.params.max_iterations {
+        for it in 0..max_iterations {
             self.evaluate(state, Level::Hessian);
-            let e0 = self.eval.energy.total();
-            if !e0.is_finite() {
+            if !self.eval.energy.total().is_finite() {
                 return Err(SolveError::NonFinite { what: "energy" });
             }
-            let mut tries = 0;
             loop {
-                tries += 1;
-                if tries > 60 {
-                    return Err(SolveError::MaxIterations {
-                        iterations: it,
-                        step: last,
-                    });
+                if mu > 1e30 * mu0.max(1.0) {
+                    return Err(SolveError::LineSearch);
                 }
-                let neg = self.factor(mu);
-                if neg > 0 {
+                if self.factor(mu) > 0 {
                     mu = (4.0 * mu).max(mu0);
                     continue;
                 }
@@ -254,38 +344,58 @@ impl Solver {
                     for (q, s) in state.q[free.clone()].iter_mut().zip(&self.step) {
                         *q += s;
                     }
+                    // The factorization is within one converged step of the state: keep
+                    // it for the inertia count and the tangent.
                     self.evaluate(state, Level::Gradient);
-                    self.factor_current = true;
+                    self.mark_factored(state);
                     return Ok(SolveReport {
                         iterations: it + 1,
                         negative_eigenvalues: 0,
                     });
                 }
-                self.trial_q.clone_from(&state.q);
-                for (q, s) in self.trial_q[free.clone()].iter_mut().zip(&self.step) {
-                    *q += s;
+                match self.line_search(state) {
+                    Ok(alpha) => {
+                        for (q, s) in state.q[free.clone()].iter_mut().zip(&self.step) {
+                            *q += alpha * s;
+                        }
+                        last = size * alpha;
+                        // After a full, unshifted Newton step, check convergence with the
+                        // factorization at hand: a gradient costs far less than a Hessian.
+                        if mu == 0.0 && alpha == 1.0 && size < 1e-3 {
+                            self.evaluate(state, Level::Gradient);
+                            self.newton_step();
+                            let next = self.step_size(&self.step);
+                            if next < self.params.tolerance {
+                                for (q, s) in state.q[free.clone()].iter_mut().zip(&self.step) {
+                                    *q += s;
+                                }
+                                self.evaluate(state, Level::Gradient);
+                                self.mark_factored(state);
+                                return Ok(SolveReport {
+                                    iterations: it + 1,
+                                    negative_eigenvalues: 0,
+                                });
+                            }
+                        }
+                        mu = if alpha < 1.0 || mu >= 2.0 * mu0 { mu / 4.0 } else { 0.0 };
+                        if mu < mu0 && alpha == 1.0 {
+                            mu = 0.0;
+                        }
+                        break;
+                    }
+                    Err(_) => mu = (4.0 * mu).max(mu0),
                 }
-                evaluate(&self.model, state, &self.trial_q, Level::Energy, &mut self.trial);
-                let e1 = self.trial.energy.total();
-                let slope: Real = self
-                    .step
-                    .iter()
-                    .zip(&self.eval.grad[free.clone()])
-                    .map(|(s, g)| s * g)
-                    .sum();
-                // Armijo, with room for round-off in the energy near convergence.
-                let slack = 1e-13 * e0.abs().max(self.model.energy_scale());
-                if e1.is_finite() && e1 <= e0 + 1e-4 * slope + slack {
-                    std::mem::swap(&mut state.q, &mut self.trial_q);
-                    last = size;
-                    mu = if mu < 2.0 * mu0 { 0.0 } else { mu / 4.0 };
-                    break;
+            }
+            if max_travel.is_finite() {
+                let travel: Vec<Real> = state.q[free.clone()].iter().zip(&start).map(|(a, b)| a - b).collect();
+                let travel = self.step_size(&travel);
+                if travel > max_travel {
+                    return Err(SolveError::LeftBranch { iteration: it, travel });
                 }
-                mu = (4.0 * mu).max(mu0);
             }
         }
         Err(SolveError::MaxIterations {
-            iterations: self.params.max_iterations,
+            iterations: max_iterations,
             step: last,
         })
     }
@@ -293,9 +403,10 @@ impl Solver {
     /// Ensures the factorization is the unshifted free Hessian of `state`; returns the
     /// number of negative eigenvalues.
     pub fn stability(&mut self, state: &mut RodState) -> usize {
-        if !self.factor_current {
+        if !self.factor_current || self.factored_q != state.q {
             self.evaluate(state, Level::Hessian);
             self.factor(0.0);
+            self.mark_factored(state);
         }
         self.ldlt.negative_pivots()
     }
@@ -327,6 +438,7 @@ impl Solver {
                 self.work[k] = self.mass_free[k] * v[k];
             }
             self.ldlt.solve_in_place(&mut self.work);
+            self.stats.solves += 1;
             let norm = self
                 .work
                 .iter()
@@ -353,6 +465,7 @@ impl Solver {
         if neg > 0 {
             // Restore the unshifted factorization.
             self.factor(0.0);
+            self.mark_factored(state);
         }
         self.eigvec.clone_from(&v);
         (lambda, v)
@@ -362,35 +475,32 @@ impl Solver {
     /// `dphi` per unit of `t`, from the current factorization (`state` must be solved).
     pub fn tangent(&mut self, state: &mut RodState, dphi: [Real; 2]) -> Vec<Real> {
         self.stability(state);
-        let free = self.model.free_range();
-        let [il, ir] = self.model.clamp_theta_indices();
-        let h = &self.eval.hess;
         // theta_i = -phi_i, so dg_free = H_fc dtheta_c = -H_fc dphi.
-        let mut rhs: Vec<Real> = free
-            .clone()
-            .map(|f| h.get(f, il) * dphi[0] + h.get(f, ir) * dphi[1])
+        let mut rhs: Vec<Real> = self
+            .clamp_columns
+            .iter()
+            .map(|c| c[0] * dphi[0] + c[1] * dphi[1])
             .collect();
         self.ldlt.solve_in_place(&mut rhs);
+        self.stats.solves += 1;
         rhs
     }
 
     /// Linear response at `state`: `(dy0/dt, dtau_left/dt)` along the tangent for `dphi`.
     pub fn linear_response(&mut self, state: &mut RodState, dphi: [Real; 2]) -> (Real, Real) {
         let dq = self.tangent(state, dphi);
-        let free = self.model.free_range();
+        let lo = self.model.free_range().start;
         let n = self.model.segments;
-        let y_of = |k: usize| dq[4 * k + 1 - free.start];
+        let y_of = |k: usize| dq[4 * k + 1 - lo];
         let dy0 = if n % 2 == 0 {
             0.5 * (y_of(n / 2) + y_of(n / 2 + 1))
         } else {
             y_of(n.div_ceil(2))
         };
-        let [il, _] = self.model.clamp_theta_indices();
-        let h = &self.eval.hess;
-        // tau_left = -g[il]; d tau = -(H[il, free] dq + H[il, il] dtheta_l).
-        let mut dg = -h.get(il, il) * dphi[0];
-        for (k, f) in free.enumerate() {
-            dg += h.get(il, f) * dq[k];
+        // tau_left = -g[theta_0]; d tau = -(H[theta_0, free] dq + H[theta_0, theta_0] dtheta_0).
+        let mut dg = -self.clamp_diagonal * dphi[0];
+        for (c, d) in self.clamp_columns.iter().zip(&dq) {
+            dg += c[0] * d;
         }
         (dy0, -dg)
     }

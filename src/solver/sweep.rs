@@ -1,0 +1,210 @@
+//! The paper's protocol: `phi_left = phi_right = phi` ramped quasi-statically from 0, with
+//! the snap located and the transition classified.
+//!
+//! ## Classification
+//! - `flip`: a jump (a fold of the followed branch) takes the ribbon inside out: the
+//!   midpoint's width direction `d2(0) · y` changes sign in the jump. `phi*` is the fold.
+//! - `continuous`: no jump, but the ribbon passes inside out along the stable branch
+//!   (`d2(0) · y` changes sign continuously). `phi*` is where the stage torque returns to
+//!   zero (the paper's `T(phi*) = 0`), refined by regula falsi on the branch.
+//! - `fold`: no flip by the end of the path, `y0 < 0`, and the twist gathered near the
+//!   clamps: more than [`FOLD_END_TWIST_FRACTION`] of `∫|Omega3|` in the outer fifths
+//!   (the linear response has 0.54 there).
+//! - `none`: none of these by the end of the path.
+
+use super::continuation::{Continuation, ContinuationError, ContinuationOptions, Jump};
+use super::{SolveError, Solver};
+use crate::Real;
+use crate::observe::Observables;
+use crate::rod::RodState;
+use thiserror::Error;
+
+/// End-twist fraction above which an unflipped ribbon counts as folded.
+pub const FOLD_END_TWIST_FRACTION: Real = 0.7;
+
+/// The outcome of a sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Transition {
+    /// A snap inside out.
+    Flip,
+    /// Localized helices near the clamps, no flip.
+    Fold,
+    /// Inside out without a snap.
+    Continuous,
+    /// Nothing by the end of the path.
+    None,
+}
+
+/// One sample of the sweep, at a multiple of the step.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Sample {
+    /// Stage angle (rad).
+    pub phi: Real,
+    /// Observables.
+    pub obs: Observables,
+    /// Negative eigenvalues of the free-DOF Hessian.
+    pub negative_eigenvalues: usize,
+    /// Lowest eigenvalue of `H v = lambda M v` (1/s²).
+    pub lowest_eigenvalue: Real,
+}
+
+/// Settings of a sweep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepOptions {
+    /// Final angle (rad).
+    pub to: Real,
+    /// Sampling step (rad); also the largest continuation step.
+    pub step: Real,
+    /// Fold location interval (rad; default 0.01 deg).
+    pub locate_tol: Real,
+}
+
+impl Default for SweepOptions {
+    fn default() -> Self {
+        Self {
+            to: std::f64::consts::PI,
+            step: 0.5_f64.to_radians(),
+            locate_tol: 0.01_f64.to_radians(),
+        }
+    }
+}
+
+/// Result of a sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepResult {
+    /// Samples at `0, step, 2 step, ..., to`.
+    pub samples: Vec<Sample>,
+    /// Every jump, in order.
+    pub jumps: Vec<Jump>,
+    /// Overall outcome.
+    pub transition: Transition,
+    /// The flip angle (rad): the fold of a snap or the torque zero of a continuous flip.
+    pub phi_star: Option<Real>,
+    /// `(dy0/dphi)/R` at `phi = 0` (exact tangent of the discrete model).
+    pub y0_slope: Real,
+    /// `(dtau_left/dphi) R / C` at `phi = 0`.
+    pub torque_slope: Real,
+    /// The state at the end of the path.
+    pub final_state: RodState,
+}
+
+/// Why a sweep failed.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SweepError {
+    /// The base state did not converge.
+    #[error("base state: {0}")]
+    Base(#[from] SolveError),
+    /// Continuation failed.
+    #[error(transparent)]
+    Continuation(#[from] ContinuationError),
+}
+
+/// Whether a jump takes the ribbon inside out.
+pub fn is_flip(jump: &Jump) -> bool {
+    jump.before.flip_indicator > 0.0 && jump.after.flip_indicator < 0.0
+}
+
+/// Runs the paper's protocol from the base state. `progress` is called after each sample.
+pub fn sweep(
+    solver: &mut Solver,
+    options: SweepOptions,
+    mut progress: impl FnMut(&Sample),
+) -> Result<SweepResult, SweepError> {
+    let model = solver.model.clone();
+    let mut state = model.base_state();
+    solver.newton(&mut state)?;
+    let (dy0, dtau) = solver.linear_response(&mut state, [1.0, 1.0]);
+    let r = model.ribbon.arch_radius;
+    let cont_opts = ContinuationOptions {
+        max_step: options.step,
+        locate_tol: options.locate_tol,
+    };
+    let mut cont = Continuation::new(solver, &mut state, cont_opts);
+    let mut samples = Vec::new();
+    let mut jumps = Vec::new();
+    let mut sample_here = |cont: &mut Continuation<'_>, state: &mut RodState, phi: Real| {
+        let obs = cont.solver.observe(state);
+        let neg = cont.solver.stability(state);
+        let s = Sample {
+            phi,
+            obs,
+            negative_eigenvalues: neg,
+            lowest_eigenvalue: cont.lowest_eigenvalue(),
+        };
+        progress(&s);
+        s
+    };
+    samples.push(sample_here(&mut cont, &mut state, 0.0));
+    let n_steps = (options.to / options.step - 1e-9).ceil().max(0.0) as usize;
+    // Keep the state before each sample, to refine a torque zero from it.
+    let mut states = vec![state.clone()];
+    for k in 1..=n_steps {
+        let target = (k as Real * options.step).min(options.to);
+        let from = state.stage[0];
+        jumps.extend(cont.advance(&mut state, [1.0, 1.0], target - from)?);
+        samples.push(sample_here(&mut cont, &mut state, target));
+        states.push(state.clone());
+    }
+
+    let flip = jumps.iter().find(|j| is_flip(j));
+    let inside_out =
+        (1..samples.len()).find(|&k| samples[k - 1].obs.flip_indicator > 0.0 && samples[k].obs.flip_indicator <= 0.0);
+    let continuous = if flip.is_none() {
+        inside_out.and_then(|k| torque_zero(&mut cont, &samples, &states, k))
+    } else {
+        None
+    };
+    let (transition, phi_star) = if let Some(j) = flip {
+        (Transition::Flip, Some(j.stage_at_fold[0]))
+    } else if let Some(phi) = continuous {
+        (Transition::Continuous, Some(phi))
+    } else {
+        let last = samples.last().expect("at least the base sample");
+        if last.obs.y0 < 0.0 && last.obs.end_twist_fraction > FOLD_END_TWIST_FRACTION {
+            (Transition::Fold, None)
+        } else {
+            (Transition::None, None)
+        }
+    };
+    let c = model.c;
+    Ok(SweepResult {
+        samples,
+        jumps,
+        transition,
+        phi_star,
+        y0_slope: dy0 / r,
+        torque_slope: dtau * r / c,
+        final_state: state,
+    })
+}
+
+/// The angle where the left stage torque returns to zero, searched from the sample before
+/// the one where the ribbon was first found inside out, by regula falsi on the branch.
+fn torque_zero(cont: &mut Continuation<'_>, samples: &[Sample], states: &[RodState], k: usize) -> Option<Real> {
+    // Find the bracket: the last sample with tau > 0 at or before k, the first after with tau <= 0.
+    let tau = |s: &Sample| s.obs.stage_torque[0];
+    let a = (0..=k).rev().find(|&i| tau(&samples[i]) > 0.0)?;
+    let b = (a + 1..samples.len()).find(|&i| tau(&samples[i]) <= 0.0)?;
+    let (mut pa, mut ta) = (samples[a].phi, tau(&samples[a]));
+    let (mut pb, mut tb) = (samples[b].phi, tau(&samples[b]));
+    let start = states[a].clone();
+    let mut best = pa - ta * (pb - pa) / (tb - ta);
+    for _ in 0..40 {
+        if (pb - pa).abs() < 1e-7 {
+            break;
+        }
+        let p = pa - ta * (pb - pa) / (tb - ta);
+        let mut s = start.clone();
+        let dt = p - s.stage[0];
+        cont.advance(&mut s, [1.0, 1.0], dt).ok()?;
+        let t = cont.solver.observe(&mut s).stage_torque[0];
+        best = p;
+        if t > 0.0 {
+            (pa, ta) = (p, t);
+        } else {
+            (pb, tb) = (p, t);
+        }
+    }
+    Some(best)
+}
