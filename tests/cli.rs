@@ -1,0 +1,144 @@
+//! The `ribbon-sim sweep` command-line contract.
+
+use std::process::Command;
+
+fn sim(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_ribbon-sim"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .expect("ribbon-sim runs")
+}
+
+#[test]
+fn invalid_input_exits_2_naming_key_and_range() {
+    for (args, words) in [
+        (vec!["--set", "ribbon.widht=0.01"], vec!["ribbon.widht", "unknown"]),
+        (vec!["--set", "ribbon.thickness=0"], vec!["ribbon.thickness", "> 0"]),
+        (vec!["--set", "ribbon.thickness=-1e-3"], vec!["ribbon.thickness", "> 0"]),
+        (
+            vec!["--set", "ribbon.poisson_ratio=0.7"],
+            vec!["ribbon.poisson_ratio", "(-1, 0.5]"],
+        ),
+        (
+            vec!["--set", "ribbon.poisson_ratio=-1"],
+            vec!["ribbon.poisson_ratio", "(-1, 0.5]"],
+        ),
+        (vec!["--set", "ribbon.width=.nan"], vec!["ribbon.width", "finite"]),
+        (vec!["--set", "ribbon.density=.inf"], vec!["ribbon.density", "finite"]),
+        (vec!["--set", "model.segments=3"], vec!["model.segments", "[4,"]),
+        (
+            vec!["--set", "model.gravity=[0, .nan, 0]"],
+            vec!["model.gravity", "finite"],
+        ),
+        (
+            vec!["--set", "model.ribbon_stretch=cubic"],
+            vec!["model.ribbon_stretch", "saturating"],
+        ),
+        (vec!["--to-deg", "NaN"], vec!["--to-deg", "finite"]),
+        (vec!["--step-deg", "0"], vec!["--step-deg", "(0, 10]"]),
+        (
+            vec!["--config", "no/such/file.yaml"],
+            vec!["no/such/file.yaml", "cannot read"],
+        ),
+    ] {
+        let mut full = vec!["sweep", "--json"];
+        full.extend(args.iter());
+        let out = sim(&full);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(out.stdout.is_empty(), "{args:?} printed on stdout");
+        for w in words {
+            assert!(err.contains(w), "{args:?}: '{w}' not in: {err}");
+        }
+    }
+}
+
+#[test]
+fn malformed_config_file_is_named() {
+    let dir = std::env::temp_dir().join(format!("ribbon-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.yaml");
+    std::fs::write(
+        &path,
+        "ribbon_actuator:\n  ros__parameters:\n    ribbon: {width: [1, 2}\n",
+    )
+    .unwrap();
+    let out = sim(&["sweep", "--config", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bad.yaml"));
+    std::fs::write(
+        &path,
+        "ribbon_actuator:\n  ros__parameters:\n    model: {segmnts: 40}\n",
+    )
+    .unwrap();
+    let out = sim(&["sweep", "--config", path.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(err.contains("bad.yaml") && err.contains("model.segmnts"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn json_sweep_follows_the_contract() {
+    let out = sim(&[
+        "sweep",
+        "--config",
+        "config/default.yaml",
+        "--to-deg",
+        "130",
+        "--step-deg",
+        "1",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object on stdout");
+    assert_eq!(v["transition"], "flip");
+    let phi = v["phi_star_deg"].as_f64().unwrap();
+    assert!((110.0..125.0).contains(&phi), "{phi}");
+    assert_eq!(v["segments"], 50);
+    for key in ["y0_slope", "torque_slope", "wall_ms"] {
+        assert!(v[key].as_f64().unwrap().is_finite(), "{key}");
+    }
+    // Signed slopes, against the theory within the N = 50 discretization error (0.2 %).
+    let (y, t) = (v["y0_slope"].as_f64().unwrap(), v["torque_slope"].as_f64().unwrap());
+    let (yt, tt) = (
+        v["theory"]["y0_slope"].as_f64().unwrap(),
+        v["theory"]["torque_slope"].as_f64().unwrap(),
+    );
+    assert!(y < 0.0 && t > 0.0);
+    assert!(
+        (y / yt - 1.0).abs() < 2e-3 && (t / tt - 1.0).abs() < 2e-3,
+        "{y} {yt} {t} {tt}"
+    );
+    let samples = v["samples"].as_array().unwrap();
+    assert_eq!(samples.len(), 131);
+    for s in samples {
+        for key in ["phi_deg", "y0_over_r", "tau_left", "tau_right", "energy"] {
+            assert!(s[key].as_f64().unwrap().is_finite(), "{key}");
+        }
+        assert_eq!(s["negative_eigenvalues"].as_u64(), Some(0));
+    }
+    assert_eq!(samples[130]["phi_deg"].as_f64(), Some(130.0));
+}
+
+#[test]
+fn config_files_give_the_papers_outcomes() {
+    // (0.2, 8, 108) mm flips, (0.2, 15, 108) mm folds (Fig. 2a), each with its default model.
+    for (file, transition) in [("config/default.yaml", "flip"), ("config/wide.yaml", "fold")] {
+        let out = sim(&["sweep", "--config", file, "--json"]);
+        assert!(out.status.success(), "{file}");
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["transition"], transition, "{file}");
+    }
+    let out = sim(&["sweep", "--config", "config/elastomer.yaml", "--to-deg", "10", "--json"]);
+    assert!(out.status.success());
+}
+
+#[test]
+fn table_output_is_readable() {
+    let out = sim(&["sweep", "--to-deg", "20"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("phi[deg]") && text.contains("transition: None"), "{text}");
+}

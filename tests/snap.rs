@@ -1,0 +1,193 @@
+//! The snap of the paper's protocol: phi*, its independence of R, E and N, the continuous
+//! transition of a nearly square section, the inside-out arch at 180 deg, mirror symmetry,
+//! and the clamps' global balance.
+
+mod common;
+
+use common::{kirchhoff, run_sweep, solver};
+use ribbon_actuator::observe::observe;
+use ribbon_actuator::rod::energy::Level;
+use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
+use ribbon_actuator::solver::sweep::{Transition, is_flip};
+
+/// phi* (deg) of a thin (w/h = 40) Kirchhoff ribbon, swept to 125 deg (past the snap).
+fn thin_phi_star(f: impl FnOnce(&mut ribbon_actuator::params::SimConfig)) -> f64 {
+    let cfg = kirchhoff(f);
+    let res = run_sweep(&cfg, 125.0);
+    assert_eq!(res.transition, Transition::Flip, "{cfg:?}");
+    let snap = &res.jumps[0];
+    assert!(is_flip(snap));
+    // A snap, not a continuous passage: the energy drops by a finite amount and the
+    // ribbon moves by a finite distance at one angle.
+    let released = snap.before.energy.elastic() - snap.after.energy.elastic();
+    assert!(released > 0.1 * snap.before.energy.elastic(), "released {released}");
+    assert!(snap.displacement > 0.1, "displacement {}", snap.displacement);
+    // The fold: the lowest eigenvalue has gone (nearly) to zero just before it.
+    assert!(snap.lowest_eigenvalue_before < 0.02 * res.samples[0].lowest_eigenvalue);
+    res.phi_star.unwrap().to_degrees()
+}
+
+#[test]
+fn thin_ribbon_snaps_near_115_deg_independent_of_r_e_and_n() {
+    let base = thin_phi_star(|_| {});
+    // The paper's 115 deg includes its in-plane stretching term; the Kirchhoff rod alone
+    // (measured: 119.06 deg at N = 50, 118.73 extrapolated) lies within the 5 deg.
+    assert!((base - 115.0).abs() < 5.0, "phi* = {base}");
+    // R changes only the (huge) axial stiffness relative to bending: 0.2 deg.
+    for r in [0.065, 0.178] {
+        let p = thin_phi_star(|c| c.ribbon.arch_radius = r);
+        assert!((p - base).abs() < 0.2, "R = {r}: {p} vs {base}");
+    }
+    // E scales every term alike: the same up to round-off and the 0.01 deg location.
+    let p = thin_phi_star(|c| c.ribbon.young_modulus = 70e9);
+    assert!((p - base).abs() < 0.05, "E: {p} vs {base}");
+    // Converged: N = 50 and N = 100 within 0.3 deg (measured 0.24, O(N⁻²)).
+    let p = thin_phi_star(|c| c.segments = 100);
+    assert!((p - base).abs() < 0.3, "N = 100: {p} vs {base}");
+}
+
+#[test]
+fn after_the_flip_the_arch_is_inside_out_at_180_deg() {
+    let cfg = kirchhoff(|_| {});
+    let res = run_sweep(&cfg, 180.0);
+    let r = cfg.ribbon.arch_radius;
+    let first = &res.samples[0];
+    let last = res.samples.last().unwrap();
+    assert!((last.phi.to_degrees() - 180.0).abs() < 1e-9);
+    assert!(last.obs.y0.abs() < 1e-3 * r, "y0 = {}", last.obs.y0);
+    let (e0, e1) = (first.obs.energy.elastic(), last.obs.energy.elastic());
+    assert!((e1 / e0 - 1.0).abs() < 1e-6, "energy {e1} vs {e0}");
+    // Inside out: the midpoint's width direction is reversed, the torque back to zero.
+    assert!(last.obs.flip_indicator < -0.999);
+    assert!(last.obs.stage_torque[0].abs() < 1e-9 * cfg.ribbon.twist_stiffness() / r);
+    assert_eq!(last.negative_eigenvalues, 0);
+}
+
+#[test]
+fn nearly_square_section_flips_continuously_at_90_deg() {
+    let eps = 0.05;
+    let cfg = kirchhoff(|c| c.ribbon.width = (1.0 + eps) * c.ribbon.thickness);
+    let res = run_sweep(&cfg, 180.0);
+    assert_eq!(res.transition, Transition::Continuous);
+    assert!(res.jumps.is_empty());
+    let p = res.phi_star.unwrap().to_degrees();
+    assert!((p - 90.0).abs() < 1.0, "phi* = {p}");
+    // Every sample stable: a continuous transition.
+    assert!(res.samples.iter().all(|s| s.negative_eigenvalues == 0));
+}
+
+#[test]
+fn nearly_square_section_has_the_small_eps_curvatures() {
+    // Eq. 3: Omega1 = sin(phi)/R, Omega2 = cos(phi)/R + O(eps),
+    // Omega3 = eps (1 + nu) sin(2 phi) s / (2 R²) + O(eps²). In PHYSICS.md's frames
+    // (d1 = d2 × d3, s from the left clamp) Omega1 and Omega3 carry the opposite sign of
+    // the paper's; the magnitudes agree. Measured remainders: 0.73 eps / R for Omega1,2
+    // (bound 2 eps / R) and 1.1 eps² / R for Omega3 (bound 3 eps² / R, i.e. 15 % of Omega3,
+    // where the wrong sign would miss by 200 %); both scale as stated from eps = 0.05 to 0.2.
+    let eps = 0.05;
+    let cfg = kirchhoff(|c| c.ribbon.width = (1.0 + eps) * c.ribbon.thickness);
+    let r = cfg.ribbon.arch_radius;
+    let mut s = solver(&cfg);
+    let mut state = s.model.base_state();
+    s.newton(&mut state).unwrap();
+    let mut cont = Continuation::new(&mut s, &mut state, ContinuationOptions::default());
+    let mut phi = 0.0;
+    for target in [30.0f64, 60.0, 120.0, 150.0] {
+        let t = target.to_radians();
+        cont.advance(&mut state, [1.0, 1.0], t - phi).unwrap();
+        phi = t;
+        let s = &mut *cont.solver;
+        s.evaluate(&mut state, Level::Gradient);
+        let kin = &s.eval.kin;
+        let l = s.model.rest_length;
+        for v in 0..s.model.segments {
+            let o1 = kin.kb[v].dot(&(0.5 * (kin.d1[v] + kin.d1[v + 1]))) / l;
+            let o2 = kin.kb[v].dot(&(0.5 * (kin.d2[v] + kin.d2[v + 1]))) / l;
+            assert!(
+                (o1 + phi.sin() / r).abs() < 2.0 * eps / r,
+                "phi {target} vertex {v}: Omega1 = {o1}"
+            );
+            assert!(
+                (o2 - phi.cos() / r).abs() < 2.0 * eps / r,
+                "phi {target} vertex {v}: Omega2 = {o2}"
+            );
+            let o3 = (kin.ref_twist[v] + state.q[4 * (v + 1) + 3] - state.q[4 * v + 3]) / l;
+            let sv = ((v as f64 + 0.5) / s.model.segments as f64 - 0.5) * std::f64::consts::PI * r;
+            let paper = eps * (1.0 + cfg.ribbon.poisson_ratio) * (2.0 * phi).sin() * sv / (2.0 * r * r);
+            assert!(
+                (o3 + paper).abs() < 3.0 * eps * eps / r,
+                "phi {target} vertex {v}: Omega3 = {o3} vs {paper}"
+            );
+        }
+    }
+}
+
+#[test]
+fn mirror_symmetry_holds_along_the_stable_branch() {
+    // phi_left = phi_right is symmetric under x -> -x with s -> -s: node k mirrors node
+    // N + 1 - k. Newton from the symmetric base state breaks it only by round-off
+    // (1e-12 R allows for the 1e-9 convergence tolerance's last, symmetric, step).
+    let cfg = kirchhoff(|_| {});
+    let mut s = solver(&cfg);
+    let n = s.model.segments;
+    let r = cfg.ribbon.arch_radius;
+    let mut state = s.model.base_state();
+    s.newton(&mut state).unwrap();
+    let mut cont = Continuation::new(&mut s, &mut state, ContinuationOptions::default());
+    let mut phi = 0.0;
+    for target in (1..=23).map(|k| 5.0 * k as f64) {
+        let t = f64::to_radians(target);
+        assert!(cont.advance(&mut state, [1.0, 1.0], t - phi).unwrap().is_empty());
+        phi = t;
+        let mut worst = 0.0f64;
+        for k in 0..=n + 1 {
+            let (a, b) = (state.node(k), state.node(n + 1 - k));
+            worst = worst
+                .max((a.x + b.x).abs())
+                .max((a.y - b.y).abs())
+                .max((a.z - b.z).abs());
+        }
+        assert!(worst < 1e-12 * r, "phi = {target}: asymmetry {worst:e}");
+        let obs = cont.solver.observe(&mut state);
+        let scale = obs.stage_torque[0].abs();
+        assert!((obs.stage_torque[0] - obs.stage_torque[1]).abs() < 1e-9 * scale);
+    }
+}
+
+#[test]
+fn clamp_wrenches_balance_and_stage_torque_is_the_axial_moment() {
+    // Global equilibrium: the two stage wrenches and the weight sum to zero (about any
+    // point); the stage torque tau_i = dE/dphi_i is the wrench moment about the stage's
+    // own positive axis (-z left, +z right). Bounds: 1e-8 of the force and moment scales,
+    // far above the equilibrium residual and far below any missing term.
+    let cfg = kirchhoff(|c| c.gravity = nalgebra::Vector3::new(0.3, -1.0, -9.81));
+    let mut s = solver(&cfg);
+    let mut state = s.model.base_state();
+    s.newton(&mut state).unwrap();
+    let mut cont = Continuation::new(&mut s, &mut state, ContinuationOptions::default());
+    // An unequal command pair, as a user may send.
+    cont.advance(&mut state, [0.7, 0.4], 1.0).unwrap();
+    let s = &mut *cont.solver;
+    s.evaluate(&mut state, Level::Gradient);
+    let obs = observe(&s.model, &state, &s.eval);
+    let r = cfg.ribbon.arch_radius;
+    let weight: f64 = s.model.node_mass.iter().sum::<f64>();
+    let g = cfg.gravity;
+    let [wl, wr] = obs.wrench;
+    let fl = nalgebra::Vector3::from(wl.force);
+    let fr = nalgebra::Vector3::from(wr.force);
+    let f_scale = s.model.c / (r * r);
+    let total_force = fl + fr + g * weight;
+    assert!(total_force.norm() < 1e-8 * f_scale, "force balance {total_force:?}");
+    // Moments about the left clamp: M_l + M_r + (c_r - c_l) × F_r + moment of the weight.
+    let cl = nalgebra::Vector3::new(-r, 0.0, 0.0);
+    let cr = nalgebra::Vector3::new(r, 0.0, 0.0);
+    let mut m = nalgebra::Vector3::from(wl.torque) + nalgebra::Vector3::from(wr.torque) + (cr - cl).cross(&fr);
+    for (k, &mk) in s.model.node_mass.iter().enumerate() {
+        m += (state.node(k) - cl).cross(&(g * mk));
+    }
+    assert!(m.norm() < 1e-8 * f_scale * r, "moment balance {m:?}");
+    assert!((-wl.torque[2] - obs.stage_torque[0]).abs() < 1e-10 * f_scale * r);
+    assert!((wr.torque[2] - obs.stage_torque[1]).abs() < 1e-10 * f_scale * r);
+    assert!(obs.stage_torque[0] > 0.0 && obs.stage_torque[1] > 0.0);
+}
