@@ -133,31 +133,17 @@ impl BandLdlt {
         let (n, bw) = (a.n, a.bw);
         let w = bw + 1;
         self.work.resize(w, 0.0);
-        let data = &mut self.f.data;
         self.negative = 0;
         self.zero = 0;
-        // Scale for the zero-pivot test.
         let scale = (0..n).map(|i| a.data[i * w].abs()).fold(0.0, Real::max);
+        let tiny = 1e-300_f64.max(Real::EPSILON * 1e-4 * scale);
+        let data = &mut self.f.data[..];
+        let col = &mut self.work[..];
+        // Right-looking: pivot j, then the rank-one update of the trailing band triangle.
+        // (Exclusive ranges throughout: inclusive ones compile to slow loops here.)
         for j in 0..n {
-            let k0 = j.saturating_sub(bw);
-            // Row j: A[j][i] for i in k0..j becomes L[j][i].
-            for i in k0..j {
-                let mut v = data[j * w + (j - i)];
-                let ki = i.saturating_sub(bw).max(k0);
-                for k in ki..i {
-                    // L[j][k] * D[k] * L[i][k]
-                    v -= self.work[k - k0] * data[i * w + (i - k)];
-                }
-                // work[i - k0] = L[j][i] * D[i]; store L[j][i].
-                self.work[i - k0] = v;
-                let d_i = data[i * w];
-                data[j * w + (j - i)] = v / d_i;
-            }
             let mut d = data[j * w];
-            for i in k0..j {
-                d -= self.work[i - k0] * data[j * w + (j - i)];
-            }
-            if d.abs() <= 1e-300_f64.max(Real::EPSILON * 1e-4 * scale) || !d.is_finite() {
+            if d.abs() <= tiny || !d.is_finite() {
                 self.zero += 1;
                 // Keep the factorization usable: a tiny pivot of the right sign.
                 d = if d < 0.0 { -1e-300 } else { 1e-300 };
@@ -166,6 +152,24 @@ impl BandLdlt {
                 self.negative += 1;
             }
             data[j * w] = d;
+            let m = bw.min(n - 1 - j);
+            let inv = 1.0 / d;
+            // col[t] = A[j + t][j]; L[j + t][j] = col[t] / d.
+            for t in 1..m + 1 {
+                let idx = (j + t) * w + t;
+                col[t] = data[idx];
+                data[idx] *= inv;
+            }
+            // A[j + t][j + u] -= col[t] col[u] / d for 1 <= u <= t <= m, stored at
+            // data[(j + t) w + (t - u)]: row[k] pairs with col[t - k], k = 0..t.
+            for t in 1..m + 1 {
+                let f = col[t] * inv;
+                let row = &mut data[(j + t) * w..(j + t) * w + t];
+                let c = &col[1..t + 1];
+                for (k, a) in row.iter_mut().enumerate() {
+                    *a -= f * c[t - 1 - k];
+                }
+            }
         }
     }
 

@@ -23,7 +23,7 @@
 //! are exactly those of that energy function.
 
 use super::frames::Kinematics;
-use super::stencil::{Mat8, Vec8, VertexFrames, vertex_strains};
+use super::stencil::{Mat8, Vec8, VertexFrames, vertex_strains, vertex_values};
 use super::{RodModel, RodState};
 use crate::Real;
 use crate::linalg::BandMatrix;
@@ -288,23 +288,13 @@ pub fn evaluate_terms(
             kb: &kin.kb[v],
             twist,
         };
-        let strains = if want_grad {
-            vertex_strains(&frames, want_hess)
-        } else {
-            let k1 = 0.5 * frames.kb.dot(&(frames.d2[0] + frames.d2[1]));
-            let k2 = -0.5 * frames.kb.dot(&(frames.d1[0] + frames.d1[1]));
-            super::stencil::VertexStrains {
-                value: [-k2, k1, twist],
-                grad: [Vec8::zeros(); 3],
-                hess: [Mat8::zeros(); 3],
-            }
-        };
+        let values = vertex_values(&frames);
         let mut total = LawEval::default();
         for term in &laws {
             let e = match term {
-                VertexTerm::Bend => bend_law(model, &strains.value, l),
-                VertexTerm::Twist => twist_law(model, &strains.value, l),
-                VertexTerm::RibbonStretch => ribbon_stretch_law(model, &strains.value, l),
+                VertexTerm::Bend => bend_law(model, &values, l),
+                VertexTerm::Twist => twist_law(model, &values, l),
+                VertexTerm::RibbonStretch => ribbon_stretch_law(model, &values, l),
             };
             match term {
                 VertexTerm::Bend => en.bend += e.f,
@@ -321,6 +311,7 @@ pub fn evaluate_terms(
         if !want_grad {
             continue;
         }
+        let strains = vertex_strains(&frames, want_hess.then_some(total.df));
         let mut g8 = Vec8::zeros();
         for a in 0..3 {
             if total.df[a] != 0.0 {
@@ -332,11 +323,8 @@ pub fn evaluate_terms(
             out.grad[base + p] += map[0].1 * g8[map[0].0] + map[1].1 * g8[map[1].0];
         }
         if want_hess {
-            let mut h8 = Mat8::zeros();
+            let mut h8 = strains.hess;
             for a in 0..3 {
-                if total.df[a] != 0.0 {
-                    h8 += strains.hess[a] * total.df[a];
-                }
                 for b in 0..3 {
                     let c = total.d2f[a][b];
                     if c != 0.0 {
@@ -344,19 +332,7 @@ pub fn evaluate_terms(
                     }
                 }
             }
-            for (p, mp) in STENCIL_MAP.iter().enumerate() {
-                for (qq, mq) in STENCIL_MAP.iter().enumerate().take(p + 1) {
-                    let mut s = 0.0;
-                    for &(ip, sp) in mp {
-                        for &(iq, sq) in mq {
-                            s += sp * sq * h8[(ip, iq)];
-                        }
-                    }
-                    if s != 0.0 {
-                        out.hess.add_lower(base + p, base + qq, s);
-                    }
-                }
-            }
+            add_vertex_block(&mut out.hess, base, &h8);
         }
     }
 
@@ -373,6 +349,55 @@ pub fn evaluate_terms(
         }
     }
     out.energy = en;
+}
+
+/// Adds the Hessian `Bᵀ h8 B` of a vertex whose first local DOF is `base`, where `B` maps
+/// the 11 node DOFs `(x_{i-1}, theta_{i-1}, x_i, theta_i, x_{i+1})` to the edge variables
+/// `(e, f, theta_e, theta_f)` with `e = x_i - x_{i-1}`, `f = x_{i+1} - x_i`.
+fn add_vertex_block(hess: &mut BandMatrix, base: usize, h8: &Mat8) {
+    // Node position blocks of the local Hessian (lower part, by node pairs):
+    // (0,0) = Hee, (1,0) = Hfe - Hee, (1,1) = Hee - Hef - Hfe + Hff, (2,0) = -Hfe,
+    // (2,1) = Hfe - Hff, (2,2) = Hff, with Hee = h8[e,e], Hfe = h8[f,e], ...
+    let blk = |r: usize, c: usize| h8.fixed_view::<3, 3>(r, c).into_owned();
+    let (hee, hff, hfe) = (blk(0, 0), blk(3, 3), blk(3, 0));
+    let hef = hfe.transpose();
+    let nodes: [(usize, usize, Matrix3<Real>); 6] = [
+        (0, 0, hee),
+        (1, 0, hfe - hee),
+        (1, 1, hee - hef - hfe + hff),
+        (2, 0, -hfe),
+        (2, 1, hfe - hff),
+        (2, 2, hff),
+    ];
+    let off = [base, base + 4, base + 8];
+    for (a, b, m) in &nodes {
+        for r in 0..3 {
+            let cols = if a == b { r + 1 } else { 3 };
+            for c in 0..cols {
+                hess.add_lower(off[*a] + r, off[*b] + c, m[(r, c)]);
+            }
+        }
+    }
+    // Twist rows: theta_e at base + 3, theta_f at base + 7; their coupling to the nodes is
+    // (x_{i-1}: -h_e, x_i: h_e - h_f, x_{i+1}: h_f) with h_e = h8[e, theta], h_f = h8[f, theta].
+    for (t, local) in [(6usize, base + 3), (7, base + 7)] {
+        let he = Vector3::new(h8[(0, t)], h8[(1, t)], h8[(2, t)]);
+        let hf = Vector3::new(h8[(3, t)], h8[(4, t)], h8[(5, t)]);
+        let node_coupling = [-he, he - hf, hf];
+        for (k, v) in node_coupling.iter().enumerate() {
+            for r in 0..3 {
+                let dof = off[k] + r;
+                if dof > local {
+                    hess.add_lower(dof, local, v[r]);
+                } else {
+                    hess.add_lower(local, dof, v[r]);
+                }
+            }
+        }
+    }
+    hess.add_lower(base + 3, base + 3, h8[(6, 6)]);
+    hess.add_lower(base + 7, base + 7, h8[(7, 7)]);
+    hess.add_lower(base + 7, base + 3, h8[(7, 6)]);
 }
 
 /// Adds the stretching Hessian `[[h, -h], [-h, h]]` of the edge whose first node's

@@ -26,16 +26,23 @@ pub type Vec8 = SVector<Real, 8>;
 /// See [`Vec8`].
 pub type Mat8 = SMatrix<Real, 8, 8>;
 
-/// The three strains of a vertex, each with its gradient and Hessian in edge variables.
+/// The three strains of a vertex with their gradients in edge variables, and a weighted
+/// sum of their Hessians.
 #[derive(Debug, Clone)]
 pub struct VertexStrains {
-    /// `(Omega1, Omega2, m_kinematic)`, where the twist slot holds only the part that
-    /// depends on positions and angles (`theta_f - theta_e + m_ref`).
+    /// `(Omega1, Omega2, m)`.
     pub value: [Real; 3],
     /// Gradients.
     pub grad: [Vec8; 3],
-    /// Hessians (symmetric).
-    pub hess: [Mat8; 3],
+    /// `sum_a w_a d²(strain_a)` for the weights given to [`vertex_strains`] (symmetric).
+    pub hess: Mat8,
+}
+
+/// The strains `(Omega1, Omega2, m)` of a vertex, without derivatives.
+pub fn vertex_values(v: &VertexFrames<'_>) -> [Real; 3] {
+    let k1 = 0.5 * v.kb.dot(&(v.d2[0] + v.d2[1]));
+    let k2 = -0.5 * v.kb.dot(&(v.d1[0] + v.d1[1]));
+    [-k2, k1, v.twist]
 }
 
 #[inline]
@@ -49,9 +56,11 @@ fn put3(m: &mut Mat8, r: usize, c: usize, b: &Matrix3<Real>) {
 }
 
 #[inline]
-fn put_col(m: &mut Mat8, r: usize, c: usize, v: &Vector3<Real>) {
-    m.fixed_view_mut::<3, 1>(r, c).copy_from(v);
-    m.fixed_view_mut::<1, 3>(c, r).copy_from(&v.transpose());
+fn add_col(m: &mut Mat8, r: usize, c: usize, v: &Vector3<Real>) {
+    for k in 0..3 {
+        m[(r + k, c)] += v[k];
+        m[(c, r + k)] += v[k];
+    }
 }
 
 /// Input of [`vertex_strains`]: the two edges of a vertex and their material frames.
@@ -71,8 +80,9 @@ pub struct VertexFrames<'a> {
     pub twist: Real,
 }
 
-/// Strains of a vertex with gradients, and Hessians when `hessian` is set.
-pub fn vertex_strains(v: &VertexFrames<'_>, hessian: bool) -> VertexStrains {
+/// Strains of a vertex with gradients, and, for `weights = Some(w)`, the weighted sum of
+/// their Hessians `sum_a w_a d²(strain_a)` (a vertex energy's `df/dstrain`).
+pub fn vertex_strains(v: &VertexFrames<'_>, weights: Option<[Real; 3]>) -> VertexStrains {
     let [te, tf] = v.t;
     let [ne, nf] = v.len;
     let [m1e, m1f] = v.d1;
@@ -102,77 +112,123 @@ pub fn vertex_strains(v: &VertexFrames<'_>, hessian: bool) -> VertexStrains {
     gm[6] = -1.0;
     gm[7] = 1.0;
 
-    let mut h1 = Mat8::zeros();
-    let mut h2 = Mat8::zeros();
-    let mut hm = Mat8::zeros();
-    if hessian {
+    let mut h = Mat8::zeros();
+    if let Some([w_o1, w_o2, w_m]) = weights {
+        // Omega1 = -kappa2, Omega2 = kappa1.
+        let (w1, w2) = (w_o2, -w_o1);
         let id = Matrix3::identity();
         let tt_o_tt = tt * tt.transpose();
         let (ne2, nf2, nef) = (ne * ne, nf * nf, ne * nf);
+        let mut ee = Matrix3::zeros();
+        let mut ff = Matrix3::zeros();
+        let mut ef = Matrix3::zeros();
+        let p_e = id - te * te.transpose();
+        let p_f = id - tf * tf.transpose();
+        let q_ef = id + te * tf.transpose();
 
-        // kappa1
-        let tf_c_d2t = tf.cross(&td2) * tt.transpose();
-        let te_c_d2t = te.cross(&td2) * tt.transpose();
-        let kb_o_d2e = kb * m2e.transpose();
-        let kb_o_d2f = kb * m2f.transpose();
-        let d2k1_de2 = (2.0 * k1 * tt_o_tt - tf_c_d2t - tf_c_d2t.transpose()) / ne2
-            - k1 / (chi * ne2) * (id - te * te.transpose())
-            + (kb_o_d2e + kb_o_d2e.transpose()) / (4.0 * ne2);
-        let d2k1_df2 = (2.0 * k1 * tt_o_tt + te_c_d2t + te_c_d2t.transpose()) / nf2
-            - k1 / (chi * nf2) * (id - tf * tf.transpose())
-            + (kb_o_d2f + kb_o_d2f.transpose()) / (4.0 * nf2);
-        let d2k1_dedf = -k1 / (chi * nef) * (id + te * tf.transpose())
-            + (2.0 * k1 * tt_o_tt - tf_c_d2t + te_c_d2t.transpose() - cross_mat(&td2)) / nef;
-        put3(&mut h1, 0, 0, &d2k1_de2);
-        put3(&mut h1, 3, 3, &d2k1_df2);
-        put3(&mut h1, 0, 3, &d2k1_dedf);
-        put3(&mut h1, 3, 0, &d2k1_dedf.transpose());
-        h1[(6, 6)] = -0.5 * kb.dot(m2e);
-        h1[(7, 7)] = -0.5 * kb.dot(m2f);
-        put_col(&mut h1, 0, 6, &((0.5 * kb.dot(m1e) * tt - tf.cross(m1e) / chi) / ne));
-        put_col(&mut h1, 0, 7, &((0.5 * kb.dot(m1f) * tt - tf.cross(m1f) / chi) / ne));
-        put_col(&mut h1, 3, 6, &((0.5 * kb.dot(m1e) * tt + te.cross(m1e) / chi) / nf));
-        put_col(&mut h1, 3, 7, &((0.5 * kb.dot(m1f) * tt + te.cross(m1f) / chi) / nf));
-
-        // kappa2
-        let tf_c_d1t = tf.cross(&td1) * tt.transpose();
-        let te_c_d1t = te.cross(&td1) * tt.transpose();
-        let kb_o_d1e = kb * m1e.transpose();
-        let kb_o_d1f = kb * m1f.transpose();
-        let d2k2_de2 = (2.0 * k2 * tt_o_tt + tf_c_d1t + tf_c_d1t.transpose()) / ne2
-            - k2 / (chi * ne2) * (id - te * te.transpose())
-            - (kb_o_d1e + kb_o_d1e.transpose()) / (4.0 * ne2);
-        let d2k2_df2 = (2.0 * k2 * tt_o_tt - te_c_d1t - te_c_d1t.transpose()) / nf2
-            - k2 / (chi * nf2) * (id - tf * tf.transpose())
-            - (kb_o_d1f + kb_o_d1f.transpose()) / (4.0 * nf2);
-        let d2k2_dedf = -k2 / (chi * nef) * (id + te * tf.transpose())
-            + (2.0 * k2 * tt_o_tt + tf_c_d1t - te_c_d1t.transpose() + cross_mat(&td1)) / nef;
-        put3(&mut h2, 0, 0, &d2k2_de2);
-        put3(&mut h2, 3, 3, &d2k2_df2);
-        put3(&mut h2, 0, 3, &d2k2_dedf);
-        put3(&mut h2, 3, 0, &d2k2_dedf.transpose());
-        h2[(6, 6)] = 0.5 * kb.dot(m1e);
-        h2[(7, 7)] = 0.5 * kb.dot(m1f);
-        put_col(&mut h2, 0, 6, &((0.5 * kb.dot(m2e) * tt - tf.cross(m2e) / chi) / ne));
-        put_col(&mut h2, 0, 7, &((0.5 * kb.dot(m2f) * tt - tf.cross(m2f) / chi) / ne));
-        put_col(&mut h2, 3, 6, &((0.5 * kb.dot(m2e) * tt + te.cross(m2e) / chi) / nf));
-        put_col(&mut h2, 3, 7, &((0.5 * kb.dot(m2f) * tt + te.cross(m2f) / chi) / nf));
-
-        // twist
-        let a = te + tt;
-        let b = tf + tt;
-        let d2m_de2 = -(kb * a.transpose() + a * kb.transpose()) / (4.0 * ne2);
-        let d2m_df2 = -(kb * b.transpose() + b * kb.transpose()) / (4.0 * nf2);
-        let d2m_dedf = (2.0 / chi * cross_mat(te) - kb * tt.transpose()) / (2.0 * nef);
-        put3(&mut hm, 0, 0, &d2m_de2);
-        put3(&mut hm, 3, 3, &d2m_df2);
-        put3(&mut hm, 0, 3, &d2m_dedf);
-        put3(&mut hm, 3, 0, &d2m_dedf.transpose());
+        if w1 != 0.0 {
+            // kappa1
+            let tf_c_d2t = tf.cross(&td2) * tt.transpose();
+            let te_c_d2t = te.cross(&td2) * tt.transpose();
+            let kb_o_d2e = kb * m2e.transpose();
+            let kb_o_d2f = kb * m2f.transpose();
+            ee += w1
+                * ((2.0 * k1 * tt_o_tt - tf_c_d2t - tf_c_d2t.transpose()) / ne2 - k1 / (chi * ne2) * p_e
+                    + (kb_o_d2e + kb_o_d2e.transpose()) / (4.0 * ne2));
+            ff += w1
+                * ((2.0 * k1 * tt_o_tt + te_c_d2t + te_c_d2t.transpose()) / nf2 - k1 / (chi * nf2) * p_f
+                    + (kb_o_d2f + kb_o_d2f.transpose()) / (4.0 * nf2));
+            ef += w1
+                * (-k1 / (chi * nef) * q_ef
+                    + (2.0 * k1 * tt_o_tt - tf_c_d2t + te_c_d2t.transpose() - cross_mat(&td2)) / nef);
+            h[(6, 6)] += w1 * -0.5 * kb.dot(m2e);
+            h[(7, 7)] += w1 * -0.5 * kb.dot(m2f);
+            add_col(
+                &mut h,
+                0,
+                6,
+                &(w1 * (0.5 * kb.dot(m1e) * tt - tf.cross(m1e) / chi) / ne),
+            );
+            add_col(
+                &mut h,
+                0,
+                7,
+                &(w1 * (0.5 * kb.dot(m1f) * tt - tf.cross(m1f) / chi) / ne),
+            );
+            add_col(
+                &mut h,
+                3,
+                6,
+                &(w1 * (0.5 * kb.dot(m1e) * tt + te.cross(m1e) / chi) / nf),
+            );
+            add_col(
+                &mut h,
+                3,
+                7,
+                &(w1 * (0.5 * kb.dot(m1f) * tt + te.cross(m1f) / chi) / nf),
+            );
+        }
+        if w2 != 0.0 {
+            // kappa2
+            let tf_c_d1t = tf.cross(&td1) * tt.transpose();
+            let te_c_d1t = te.cross(&td1) * tt.transpose();
+            let kb_o_d1e = kb * m1e.transpose();
+            let kb_o_d1f = kb * m1f.transpose();
+            ee += w2
+                * ((2.0 * k2 * tt_o_tt + tf_c_d1t + tf_c_d1t.transpose()) / ne2
+                    - k2 / (chi * ne2) * p_e
+                    - (kb_o_d1e + kb_o_d1e.transpose()) / (4.0 * ne2));
+            ff += w2
+                * ((2.0 * k2 * tt_o_tt - te_c_d1t - te_c_d1t.transpose()) / nf2
+                    - k2 / (chi * nf2) * p_f
+                    - (kb_o_d1f + kb_o_d1f.transpose()) / (4.0 * nf2));
+            ef += w2
+                * (-k2 / (chi * nef) * q_ef
+                    + (2.0 * k2 * tt_o_tt + tf_c_d1t - te_c_d1t.transpose() + cross_mat(&td1)) / nef);
+            h[(6, 6)] += w2 * 0.5 * kb.dot(m1e);
+            h[(7, 7)] += w2 * 0.5 * kb.dot(m1f);
+            add_col(
+                &mut h,
+                0,
+                6,
+                &(w2 * (0.5 * kb.dot(m2e) * tt - tf.cross(m2e) / chi) / ne),
+            );
+            add_col(
+                &mut h,
+                0,
+                7,
+                &(w2 * (0.5 * kb.dot(m2f) * tt - tf.cross(m2f) / chi) / ne),
+            );
+            add_col(
+                &mut h,
+                3,
+                6,
+                &(w2 * (0.5 * kb.dot(m2e) * tt + te.cross(m2e) / chi) / nf),
+            );
+            add_col(
+                &mut h,
+                3,
+                7,
+                &(w2 * (0.5 * kb.dot(m2f) * tt + te.cross(m2f) / chi) / nf),
+            );
+        }
+        if w_m != 0.0 {
+            // twist
+            let a = te + tt;
+            let b = tf + tt;
+            ee -= w_m * (kb * a.transpose() + a * kb.transpose()) / (4.0 * ne2);
+            ff -= w_m * (kb * b.transpose() + b * kb.transpose()) / (4.0 * nf2);
+            ef += w_m * (2.0 / chi * cross_mat(te) - kb * tt.transpose()) / (2.0 * nef);
+        }
+        put3(&mut h, 0, 0, &ee);
+        put3(&mut h, 3, 3, &ff);
+        put3(&mut h, 0, 3, &ef);
+        put3(&mut h, 3, 0, &ef.transpose());
     }
     // Omega1 = -kappa2, Omega2 = kappa1.
     VertexStrains {
         value: [-k2, k1, v.twist],
         grad: [-g2, g1, gm],
-        hess: [-h2, h1, hm],
+        hess: h,
     }
 }

@@ -262,8 +262,34 @@ impl Solver {
         })
     }
 
+    /// Chord steps from `state` with the current factorization, while each is below a
+    /// quarter of the previous one (`last` the Newton step just taken); true when one fell
+    /// below the tolerance. `state` keeps the steps taken either way, each of which
+    /// lowered the gradient's norm in the metric of the factorized matrix.
+    fn finish_with_chords(&mut self, state: &mut RodState, mut last: Real) -> bool {
+        let free = self.model.free_range();
+        for _ in 0..6 {
+            self.evaluate(state, Level::Gradient);
+            self.newton_step();
+            let size = self.step_size(&self.step);
+            // (NaN fails this test too.)
+            if size.is_nan() || size >= 0.25 * last {
+                return false;
+            }
+            for (q, s) in state.q[free.clone()].iter_mut().zip(&self.step) {
+                *q += s;
+            }
+            if size < self.params.tolerance {
+                self.evaluate(state, Level::Gradient);
+                return true;
+            }
+            last = size;
+        }
+        false
+    }
+
     /// Backtracking (Armijo) along `self.step` from `state`; returns the accepted fraction.
-    fn line_search(&mut self, state: &RodState) -> Result<Real, SolveError> {
+    fn line_search(&mut self, state: &RodState, max_alpha: Real) -> Result<Real, SolveError> {
         let free = self.model.free_range();
         let e0 = self.eval.energy.total();
         let slope: Real = self
@@ -284,11 +310,36 @@ impl Solver {
             evaluate(&self.model, state, &self.trial_q, Level::Energy, &mut self.trial);
             let e1 = self.trial.energy.total();
             if e1.is_finite() && e1 <= e0 + 1e-4 * alpha * slope + slack {
+                if alpha == 1.0 && max_alpha > 1.0 {
+                    return Ok(self.extrapolate(state, e1, max_alpha));
+                }
                 return Ok(alpha);
             }
             alpha *= 0.5;
         }
         Err(SolveError::LineSearch)
+    }
+
+    /// After a full step was accepted, doubles it while the energy keeps decreasing, up
+    /// to `max_alpha`: on a long descent (a snap) the quadratic model's reach is short.
+    fn extrapolate(&mut self, state: &RodState, mut e_best: Real, max_alpha: Real) -> Real {
+        let free = self.model.free_range();
+        let mut alpha = 1.0;
+        while 2.0 * alpha <= max_alpha {
+            self.trial_q.clone_from(&state.q);
+            for (q, s) in self.trial_q[free.clone()].iter_mut().zip(&self.step) {
+                *q += 2.0 * alpha * s;
+            }
+            self.stats.energies += 1;
+            evaluate(&self.model, state, &self.trial_q, Level::Energy, &mut self.trial);
+            let e = self.trial.energy.total();
+            if !(e.is_finite() && e < e_best) {
+                break;
+            }
+            e_best = e;
+            alpha *= 2.0;
+        }
+        alpha
     }
 
     /// Shifted Newton descent to a stable minimum from `state`, with no bound on the
@@ -353,29 +404,23 @@ impl Solver {
                         negative_eigenvalues: 0,
                     });
                 }
-                match self.line_search(state) {
+                // Extrapolate only on unbounded descents, and within the trust region.
+                let max_alpha = if max_travel.is_finite() { 1.0 } else { max_step / size };
+                match self.line_search(state, max_alpha) {
                     Ok(alpha) => {
                         for (q, s) in state.q[free.clone()].iter_mut().zip(&self.step) {
                             *q += alpha * s;
                         }
                         last = size * alpha;
-                        // After a full, unshifted Newton step, check convergence with the
-                        // factorization at hand: a gradient costs far less than a Hessian.
-                        if mu == 0.0 && alpha == 1.0 && size < 1e-3 {
-                            self.evaluate(state, Level::Gradient);
-                            self.newton_step();
-                            let next = self.step_size(&self.step);
-                            if next < self.params.tolerance {
-                                for (q, s) in state.q[free.clone()].iter_mut().zip(&self.step) {
-                                    *q += s;
-                                }
-                                self.evaluate(state, Level::Gradient);
-                                self.mark_factored(state);
-                                return Ok(SolveReport {
-                                    iterations: it + 1,
-                                    negative_eigenvalues: 0,
-                                });
-                            }
+                        // After a full, unshifted Newton step, finish with chord steps (the
+                        // factorization at hand, gradients only) while they contract fast:
+                        // a gradient costs a fraction of a Hessian and its factorization.
+                        if mu == 0.0 && alpha == 1.0 && size < 1e-3 && self.finish_with_chords(state, size) {
+                            self.mark_factored(state);
+                            return Ok(SolveReport {
+                                iterations: it + 1,
+                                negative_eigenvalues: 0,
+                            });
                         }
                         mu = if alpha < 1.0 || mu >= 2.0 * mu0 { mu / 4.0 } else { 0.0 };
                         if mu < mu0 && alpha == 1.0 {
@@ -432,7 +477,9 @@ impl Solver {
         }
         let mut v = std::mem::take(&mut self.eigvec);
         let mut lambda = 0.0;
-        for it in 0..40 {
+        // The Rayleigh quotient's error is the square of the vector's: 1e-6 is ample for
+        // an estimate, and the warm start from the last call makes it a few solves.
+        for it in 0..30 {
             // y = (H - sigma M)⁻¹ M v
             for k in 0..nf {
                 self.work[k] = self.mass_free[k] * v[k];
@@ -456,7 +503,7 @@ impl Solver {
             for k in 0..nf {
                 v[k] = self.work[k] / norm;
             }
-            let done = it > 2 && (new - lambda).abs() <= 1e-9 * new.abs().max(1e-6 * scale);
+            let done = it > 1 && (new - lambda).abs() <= 1e-6 * new.abs().max(1e-6 * scale);
             lambda = new;
             if done {
                 break;
