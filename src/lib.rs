@@ -22,6 +22,7 @@
 // Numerical kernels index several arrays with one loop variable; iterators would obscure them.
 #![allow(clippy::needless_range_loop)]
 
+pub mod dynamics;
 pub mod linalg;
 pub mod observe;
 pub mod params;

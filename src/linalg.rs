@@ -70,6 +70,11 @@ impl BandMatrix {
         }
     }
 
+    /// Multiplies every entry by `s`.
+    pub fn scale(&mut self, s: Real) {
+        self.data.iter_mut().for_each(|x| *x *= s);
+    }
+
     /// `y = A x`.
     pub fn mul_vec(&self, x: &[Real], y: &mut [Real]) {
         y.fill(0.0);

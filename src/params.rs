@@ -93,9 +93,16 @@ fn positive(x: f64) -> bool {
     x.is_finite() && x > 0.0
 }
 
+fn non_negative(x: f64) -> bool {
+    x.is_finite() && x >= 0.0
+}
+
 fn poisson(x: f64) -> bool {
     x.is_finite() && x > -1.0 && x <= 0.5
 }
+
+/// The names of the time integrators (see [`crate::dynamics`]).
+pub const INTEGRATORS: &[&str] = &["implicit-euler", "bdf2", "newmark", "symplectic", "hybrid"];
 
 /// The names of the ribbon in-plane stretching forms (see [`crate::rod::energy`]).
 pub const RIBBON_STRETCH_FORMS: &[&str] = &["off", "quartic", "quartic-1mnu", "saturating", "auto"];
@@ -173,6 +180,57 @@ pub const PARAMETERS: &[ParamSpec] = &[
         kind: ParamKind::Choice(RIBBON_STRETCH_FORMS),
         default: "auto",
         doc: "ribbon in-plane stretching term: off | quartic | quartic-1mnu | saturating | auto",
+    },
+    ParamSpec {
+        name: "damping.drag",
+        kind: ParamKind::Double {
+            range: "finite and >= 0",
+            check: non_negative,
+        },
+        default: "0.1",
+        doc: "isotropic drag: force per unit length per velocity (N s/m^2)",
+    },
+    ParamSpec {
+        name: "damping.kelvin_voigt",
+        kind: ParamKind::Double {
+            range: "finite and >= 0",
+            check: non_negative,
+        },
+        default: "0.0",
+        doc: "Kelvin-Voigt internal viscosity: relaxation time of the strains (s)",
+    },
+    ParamSpec {
+        name: "stage.max_speed",
+        kind: ParamKind::Double {
+            range: "finite and > 0",
+            check: positive,
+        },
+        default: "3.141592653589793",
+        doc: "largest angular speed of a stage (rad/s)",
+    },
+    ParamSpec {
+        name: "stage.max_acceleration",
+        kind: ParamKind::Double {
+            range: "finite and > 0",
+            check: positive,
+        },
+        default: "62.83185307179586",
+        doc: "largest angular acceleration of a stage (rad/s^2)",
+    },
+    ParamSpec {
+        name: "dynamics.integrator",
+        kind: ParamKind::Choice(INTEGRATORS),
+        default: "hybrid",
+        doc: "time integration: implicit-euler | bdf2 | newmark | symplectic | hybrid",
+    },
+    ParamSpec {
+        name: "dynamics.dt",
+        kind: ParamKind::Double {
+            range: "finite and > 0",
+            check: positive,
+        },
+        default: "1.0e-4",
+        doc: "time step of the implicit integrators (s)",
     },
     ParamSpec {
         name: "solver.tolerance",
@@ -530,6 +588,24 @@ pub struct SolverParams {
     pub max_iterations: usize,
 }
 
+/// Damping of the dynamics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DampingParams {
+    /// Isotropic drag, force per unit length per unit velocity (N s/m², default 0.1).
+    pub drag: Real,
+    /// Kelvin–Voigt relaxation time of the strains (s, default 0).
+    pub kelvin_voigt: Real,
+}
+
+/// Limits of the motorized stages.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StageParams {
+    /// Largest angular speed (rad/s, default pi).
+    pub max_speed: Real,
+    /// Largest angular acceleration (rad/s², default 20 pi).
+    pub max_acceleration: Real,
+}
+
 /// Everything the simulation core needs, validated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimConfig {
@@ -545,6 +621,14 @@ pub struct SimConfig {
     pub ribbon_stretch: RibbonStretchForm,
     /// Solver settings.
     pub solver: SolverParams,
+    /// Damping.
+    pub damping: DampingParams,
+    /// Stage limits.
+    pub stage: StageParams,
+    /// Time integrator name (one of [`INTEGRATORS`]).
+    pub integrator: String,
+    /// Time step of the implicit integrators (s).
+    pub dt: Real,
 }
 
 impl SimConfig {
@@ -569,6 +653,16 @@ impl SimConfig {
                 tolerance: p.double("solver.tolerance")?,
                 max_iterations: p.integer("solver.max_iterations")? as usize,
             },
+            damping: DampingParams {
+                drag: p.double("damping.drag")?,
+                kelvin_voigt: p.double("damping.kelvin_voigt")?,
+            },
+            stage: StageParams {
+                max_speed: p.double("stage.max_speed")?,
+                max_acceleration: p.double("stage.max_acceleration")?,
+            },
+            integrator: p.choice("dynamics.integrator")?.to_string(),
+            dt: p.double("dynamics.dt")?,
         })
     }
 

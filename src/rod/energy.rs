@@ -351,6 +351,47 @@ pub fn evaluate_terms(
     out.energy = en;
 }
 
+/// The Kelvin–Voigt viscosity matrix `eta * G` over all DOFs into `out`, where `G` is the
+/// Gauss–Newton part of the stretch, bend and twist Hessians at `q`:
+/// `sum_edges (E w h / l) t tᵀ` and `sum_vertices sum_a (K_a / l) grad(s_a) grad(s_a)ᵀ` with
+/// `K = (A1, A2, C)` and `s = (Omega1, Omega2, m)`. The viscous force `-eta G qdot` is then the
+/// stress `eta K d(strain)/dt` of each term, as in a Kelvin–Voigt material whose relaxation
+/// time is `eta` (s).
+pub fn viscous_matrix(
+    model: &RodModel,
+    state: &RodState,
+    q: &[Real],
+    eta: Real,
+    kin: &mut Kinematics,
+    out: &mut BandMatrix,
+) {
+    kin.compute(model, state, q);
+    out.clear();
+    let l = model.rest_length;
+    for j in 0..model.edges() {
+        let t = &kin.tangent[j];
+        add_edge_block(out, 4 * j, &(t * t.transpose() * (eta * model.ea / l)));
+    }
+    let k = [model.a1 / l, model.a2 / l, model.c / l];
+    for v in 0..model.segments {
+        let twist = q[4 * (v + 1) + 3] - q[4 * v + 3] + kin.ref_twist[v];
+        let frames = VertexFrames {
+            t: [&kin.tangent[v], &kin.tangent[v + 1]],
+            len: [kin.len[v], kin.len[v + 1]],
+            d1: [&kin.d1[v], &kin.d1[v + 1]],
+            d2: [&kin.d2[v], &kin.d2[v + 1]],
+            kb: &kin.kb[v],
+            twist,
+        };
+        let strains = vertex_strains(&frames, None);
+        let mut h8 = Mat8::zeros();
+        for a in 0..3 {
+            h8 += (strains.grad[a] * strains.grad[a].transpose()) * (eta * k[a]);
+        }
+        add_vertex_block(out, 4 * v, &h8);
+    }
+}
+
 /// Adds the Hessian `Bᵀ h8 B` of a vertex whose first local DOF is `base`, where `B` maps
 /// the 11 node DOFs `(x_{i-1}, theta_{i-1}, x_i, theta_i, x_{i+1})` to the edge variables
 /// `(e, f, theta_e, theta_f)` with `e = x_i - x_{i-1}`, `f = x_{i+1} - x_i`.

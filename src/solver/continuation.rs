@@ -132,37 +132,9 @@ impl<'a> Continuation<'a> {
         self.lambda
     }
 
-    /// One predictor–corrector step from `state` to stage angles `state.stage + t dir`.
-    /// The predictor is the tangent, with a quadratic term fitted to the previous
-    /// equilibrium of the branch when there is one; the corrector a shifted Newton descent
-    /// bounded in distance, so it stays on the branch.
     fn try_step(&mut self, state: &mut RodState, dir: [Real; 2], t: Real) -> Result<RodState, SolveError> {
-        let tangent = self.solver.tangent(state, dir);
-        let mut trial = state.clone();
-        self.solver.advance(&mut trial, &tangent, t);
-        let free = self.solver.model.free_range();
-        // Extrapolating far beyond the previous step would amplify its error.
-        if let Some((q_prev, t_prev)) = self.previous.as_ref().filter(|(_, tp)| t <= 4.0 * tp) {
-            // q(s) = q + s q' + c s², with q(-t_prev) = q_prev.
-            let scale = (t / t_prev).powi(2);
-            for ((q, qp), (q0, d)) in trial.q[free.clone()]
-                .iter_mut()
-                .zip(q_prev)
-                .zip(state.q[free.clone()].iter().zip(&tangent))
-            {
-                *q += scale * (qp - q0 + t_prev * d);
-            }
-        }
-        let stage = [state.stage[0] + t * dir[0], state.stage[1] + t * dir[1]];
-        trial.set_stage(&self.solver.model, stage);
-        // The corrector fixes an O(t³) error of the predictor; a jump to another branch
-        // moves O(1). Allow a few predictor steps, and at least 1e-2.
-        let max_travel = (4.0 * self.solver.size_of(&tangent) * t).max(1e-2);
-        // A correction converges in a few Newton steps; sliding along a valley for more
-        // means the followed equilibrium is gone.
-        self.solver
-            .descend_within(&mut trial, max_travel, CORRECTOR_ITERATIONS)?;
-        Ok(trial)
+        let previous = self.previous.as_ref().map(|(q, tp)| (q.as_slice(), *tp));
+        self.solver.track(state, dir, t, previous)
     }
 
     /// Moves `state` along `dir` (rad per unit of `t`) by `t_total`, following the stable

@@ -80,6 +80,53 @@ pub struct SolveReport {
     pub negative_eigenvalues: usize,
 }
 
+/// A quadratic added to the energy for implicit time steps (the incremental potential):
+/// `Q(q) = ½ (q - a)ᵀ W (q - a) + ½ (q - c)ᵀ D (q - c) - bᵀ q` over the free DOFs, with `W`
+/// diagonal (the inertia) and `D` banded (the damping).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Quadratic {
+    /// Diagonal weights `W` of the free DOFs.
+    pub weight: Vec<Real>,
+    /// Target `a` of the free DOFs.
+    pub target: Vec<Real>,
+    /// Banded `D` over the free DOFs, if any.
+    pub damping: Option<BandMatrix>,
+    /// Centre `c` of the damping term (free DOFs).
+    pub centre: Vec<Real>,
+    /// Linear term `b` (free DOFs).
+    pub linear: Vec<Real>,
+}
+
+impl Quadratic {
+    /// `Q(q_free)`, and its gradient added to `grad` when given.
+    pub fn value(&self, q: &[Real], grad: Option<&mut [Real]>, work: &mut Vec<Real>) -> Real {
+        let mut v = 0.0;
+        for k in 0..q.len() {
+            let d = q[k] - self.target[k];
+            v += 0.5 * self.weight[k] * d * d - self.linear[k] * q[k];
+        }
+        work.clear();
+        work.extend(q.iter().zip(&self.centre).map(|(a, c)| a - c));
+        let mut dq = vec![0.0; q.len()];
+        if let Some(d) = &self.damping {
+            d.mul_vec(work, &mut dq);
+            v += 0.5 * work.iter().zip(&dq).map(|(a, b)| a * b).sum::<Real>();
+        }
+        if let Some(g) = grad {
+            for k in 0..q.len() {
+                g[k] += self.weight[k] * (q[k] - self.target[k]) - self.linear[k] + dq[k];
+            }
+        }
+        v
+    }
+}
+
+/// Largest distance (relative to R, rad) between the factorized Hessian's point and a
+/// converged state for the factorization to stand for the state's own (tangent, inertia,
+/// lowest mode): the soft modes' stiffness changes by about 1e4 times the distance, so this
+/// keeps the lowest eigenvalue within 0.1 %.
+pub const FACTOR_REUSE_DISTANCE: Real = 1e-7;
+
 /// Work counters of a [`Solver`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct SolverStats {
@@ -106,6 +153,12 @@ pub struct Solver {
     pub eval: Evaluation,
     /// Work done so far.
     pub stats: SolverStats,
+    /// A quadratic added to the energy (implicit time steps); `None` for statics. Set it
+    /// with [`Solver::set_quadratic`].
+    quadratic: Option<Quadratic>,
+    /// Value of [`Solver::quadratic`] at the last evaluation.
+    quadratic_value: Real,
+    qwork: Vec<Real>,
     trial: Evaluation,
     block: BandMatrix,
     ldlt: BandLdlt,
@@ -133,6 +186,9 @@ impl Solver {
         Self {
             eval: Evaluation::new(&model),
             stats: SolverStats::default(),
+            quadratic: None,
+            quadratic_value: 0.0,
+            qwork: Vec::new(),
             trial: Evaluation::new(&model),
             block: BandMatrix::zeros(nf, crate::rod::BANDWIDTH),
             ldlt: BandLdlt::new(),
@@ -160,6 +216,49 @@ impl Solver {
         }
         evaluate(&self.model, state, &state.q, level, &mut self.eval);
         state.update_reference(&self.eval.kin);
+        self.quadratic_value = 0.0;
+        if let Some(quad) = &self.quadratic {
+            let free = self.model.free_range();
+            let grad = (level >= Level::Gradient).then(|| &mut self.eval.grad[free.clone()]);
+            self.quadratic_value = quad.value(&state.q[free.clone()], grad, &mut self.qwork);
+            if level >= Level::Hessian {
+                let lo = free.start;
+                for (k, w) in quad.weight.iter().enumerate() {
+                    self.eval.hess.add_lower(lo + k, lo + k, *w);
+                }
+                if let Some(d) = &quad.damping {
+                    let bw = d.bandwidth();
+                    for i in 0..d.dim() {
+                        for j in i.saturating_sub(bw)..=i {
+                            self.eval.hess.add_lower(lo + i, lo + j, d.get(i, j));
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Sets (or clears) the quadratic added to the energy; the factorization at hand no
+    /// longer belongs to any state.
+    pub fn set_quadratic(&mut self, quadratic: Option<Quadratic>) {
+        self.quadratic = quadratic;
+        self.factor_current = false;
+    }
+
+    /// The objective at the last evaluation: the energy plus the quadratic, if any (J).
+    pub fn objective(&self) -> Real {
+        self.eval.energy.total() + self.quadratic_value
+    }
+
+    /// The objective at `q` with the reference frames of `state`, into the trial buffers.
+    fn trial_objective(&mut self, state: &RodState) -> Real {
+        self.stats.energies += 1;
+        evaluate(&self.model, state, &self.trial_q, Level::Energy, &mut self.trial);
+        let mut e = self.trial.energy.total();
+        if let Some(quad) = &self.quadratic {
+            e += quad.value(&self.trial_q[self.model.free_range()], None, &mut self.qwork);
+        }
+        e
     }
 
     /// Observables of `state` (evaluates its gradient).
@@ -291,7 +390,7 @@ impl Solver {
     /// Backtracking (Armijo) along `self.step` from `state`; returns the accepted fraction.
     fn line_search(&mut self, state: &RodState, max_alpha: Real) -> Result<Real, SolveError> {
         let free = self.model.free_range();
-        let e0 = self.eval.energy.total();
+        let e0 = self.objective();
         let slope: Real = self
             .step
             .iter()
@@ -306,9 +405,7 @@ impl Solver {
             for (q, s) in self.trial_q[free.clone()].iter_mut().zip(&self.step) {
                 *q += alpha * s;
             }
-            self.stats.energies += 1;
-            evaluate(&self.model, state, &self.trial_q, Level::Energy, &mut self.trial);
-            let e1 = self.trial.energy.total();
+            let e1 = self.trial_objective(state);
             if e1.is_finite() && e1 <= e0 + 1e-4 * alpha * slope + slack {
                 if alpha == 1.0 && max_alpha > 1.0 {
                     return Ok(self.extrapolate(state, e1, max_alpha));
@@ -330,9 +427,7 @@ impl Solver {
             for (q, s) in self.trial_q[free.clone()].iter_mut().zip(&self.step) {
                 *q += 2.0 * alpha * s;
             }
-            self.stats.energies += 1;
-            evaluate(&self.model, state, &self.trial_q, Level::Energy, &mut self.trial);
-            let e = self.trial.energy.total();
+            let e = self.trial_objective(state);
             if !(e.is_finite() && e < e_best) {
                 break;
             }
@@ -371,7 +466,7 @@ impl Solver {
         let mut last = Real::INFINITY;
         for it in 0..max_iterations {
             self.evaluate(state, Level::Hessian);
-            if !self.eval.energy.total().is_finite() {
+            if !self.objective().is_finite() {
                 return Err(SolveError::NonFinite { what: "energy" });
             }
             loop {
@@ -416,7 +511,13 @@ impl Solver {
                         // factorization at hand, gradients only) while they contract fast:
                         // a gradient costs a fraction of a Hessian and its factorization.
                         if mu == 0.0 && alpha == 1.0 && size < 1e-3 && self.finish_with_chords(state, size) {
-                            self.mark_factored(state);
+                            // The factorization is of a point one Newton step away. Keep it
+                            // for the tangent and the inertia only when that step was tiny:
+                            // the soft modes' stiffness changes by O(C d) over a distance d,
+                            // with C ~ E w h l² / A2 ~ 1e4 here.
+                            if size < FACTOR_REUSE_DISTANCE {
+                                self.mark_factored(state);
+                            }
                             return Ok(SolveReport {
                                 iterations: it + 1,
                                 negative_eigenvalues: 0,
@@ -550,6 +651,45 @@ impl Solver {
             dg += c[0] * d;
         }
         (dy0, -dg)
+    }
+
+    /// One continuation step from the equilibrium `state` to stage angles
+    /// `state.stage + t dir`: a tangent predictor, with a quadratic term fitted to
+    /// `previous` (the free DOFs of the equilibrium a path distance before, if known), and a
+    /// shifted Newton corrector bounded in distance and iterations, so that it stays on the
+    /// followed branch. The result is a stable equilibrium.
+    pub fn track(
+        &mut self,
+        state: &mut RodState,
+        dir: [Real; 2],
+        t: Real,
+        previous: Option<(&[Real], Real)>,
+    ) -> Result<RodState, SolveError> {
+        let tangent = self.tangent(state, dir);
+        let mut trial = state.clone();
+        self.advance(&mut trial, &tangent, t);
+        let free = self.model.free_range();
+        // Extrapolating far beyond the previous step would amplify its error.
+        if let Some((q_prev, t_prev)) = previous.filter(|(_, tp)| t <= 4.0 * tp) {
+            // q(s) = q + s q' + c s², with q(-t_prev) = q_prev.
+            let scale = (t / t_prev).powi(2);
+            for ((q, qp), (q0, d)) in trial.q[free.clone()]
+                .iter_mut()
+                .zip(q_prev)
+                .zip(state.q[free.clone()].iter().zip(&tangent))
+            {
+                *q += scale * (qp - q0 + t_prev * d);
+            }
+        }
+        let stage = [state.stage[0] + t * dir[0], state.stage[1] + t * dir[1]];
+        trial.set_stage(&self.model, stage);
+        // The corrector fixes an O(t³) error of the predictor; a jump to another branch
+        // moves O(1). Allow a few predictor steps, and at least 1e-2. A correction converges
+        // in a few Newton steps; sliding along a valley for more means the followed
+        // equilibrium is gone.
+        let max_travel = (4.0 * self.size_of(&tangent) * t).max(1e-2);
+        self.descend_within(&mut trial, max_travel, continuation::CORRECTOR_ITERATIONS)?;
+        Ok(trial)
     }
 
     /// Moves the free DOFs of `state` by `t * dq`.
