@@ -54,6 +54,9 @@ use crate::rod::{RodModel, RodState};
 use crate::solver::{Quadratic, SolveError, Solver};
 use thiserror::Error;
 
+/// Newton tolerance of an implicit step (relative to R, rad).
+pub const IMPLICIT_TOLERANCE: Real = 1e-13;
+
 /// Most Newton iterations of one implicit step.
 pub const IMPLICIT_ITERATIONS: usize = 60;
 
@@ -370,7 +373,12 @@ impl Dynamics {
         let mut trial = state.rod.clone();
         trial.set_stage(&solver.model, stage_end);
         trial.q[free.clone()].copy_from_slice(&target);
+        // Solve each step far below its own motion: an error of the solve acts like a
+        // spurious force, and over 1e4 steps a loose tolerance shows as energy drift.
+        let tolerance = solver.params.tolerance;
+        solver.params.tolerance = tolerance.min(IMPLICIT_TOLERANCE);
         let result = solver.descend_within(&mut trial, Real::INFINITY, IMPLICIT_ITERATIONS);
+        solver.params.tolerance = tolerance;
         solver.set_quadratic(None);
         let report = result?;
         let [il, ir] = solver.model.clamp_theta_indices();

@@ -57,6 +57,9 @@ pub struct Jump {
     pub lowest_eigenvalue_before: Real,
     /// Largest node displacement of the jump, relative to R.
     pub displacement: Real,
+    /// The last stable state before the fold.
+    #[serde(skip)]
+    pub state_before: RodState,
 }
 
 /// Why a continuation stopped.
@@ -207,6 +210,7 @@ impl<'a> Continuation<'a> {
     fn jump(&mut self, state: &mut RodState, dir: [Real; 2], h: Real) -> Result<Jump, ContinuationError> {
         let model = self.solver.model.clone();
         let before = self.solver.observe(state);
+        let before_state = state.clone();
         let stage_before = state.stage;
         let (_, mode) = self.solver.lowest_mode(state);
         let lambda_before = self.lambda;
@@ -251,6 +255,7 @@ impl<'a> Continuation<'a> {
             after,
             lowest_eigenvalue_before: lambda_before,
             displacement,
+            state_before: before_state,
         })
     }
 }

@@ -1,0 +1,303 @@
+//! Dynamics: natural frequencies against the generalized eigenproblem, energy behaviour of
+//! each integrator, the explicit integrator's stability limit, implicit steps at t_b/5
+//! through a snap, and the bending-time scaling of the snap.
+
+mod common;
+
+use common::{kirchhoff, run_sweep, solver};
+use nalgebra::DMatrix;
+use ribbon_actuator::dynamics::{DynState, Dynamics, DynamicsError, Integrator};
+use ribbon_actuator::params::SimConfig;
+use ribbon_actuator::rod::RodState;
+use ribbon_actuator::rod::energy::Level;
+use ribbon_actuator::solver::Solver;
+
+/// An undamped ribbon at equilibrium at phi = 0.3 rad, with its solver.
+fn twisted(n: usize) -> (SimConfig, Solver, RodState) {
+    let cfg = kirchhoff(|c| {
+        c.segments = n;
+        c.damping.drag = 0.0;
+    });
+    let mut s = solver(&cfg);
+    let mut st = s.model.base_state();
+    st.set_stage(&s.model, [0.3, 0.3]);
+    s.newton(&mut st).unwrap();
+    (cfg, s, st)
+}
+
+/// The two lowest generalized eigenpairs `H v = lambda M v` of the free DOFs (dense).
+fn dense_modes(s: &mut Solver, st: &mut RodState) -> Vec<(f64, Vec<f64>)> {
+    s.evaluate(st, Level::Hessian);
+    let free = s.model.free_range();
+    let m = s.mass_free().to_vec();
+    let nf = free.len();
+    let h = DMatrix::from_fn(nf, nf, |i, j| {
+        s.eval.hess.get(free.start + i, free.start + j) / (m[i] * m[j]).sqrt()
+    });
+    let eig = h.symmetric_eigen();
+    let mut idx: Vec<usize> = (0..nf).collect();
+    idx.sort_by(|&a, &b| eig.eigenvalues[a].partial_cmp(&eig.eigenvalues[b]).unwrap());
+    idx.iter()
+        .take(2)
+        .map(|&k| {
+            let v: Vec<f64> = (0..nf).map(|i| eig.eigenvectors[(i, k)] / m[i].sqrt()).collect();
+            (eig.eigenvalues[k], v)
+        })
+        .collect()
+}
+
+/// Total energy (elastic + kinetic) of a dynamic state (J).
+fn total_energy(s: &mut Solver, d: &mut DynState) -> f64 {
+    s.evaluate(&mut d.rod, Level::Energy);
+    s.eval.energy.total() + d.kinetic_energy(&s.model)
+}
+
+/// Starts at `st` displaced along `mode` by `amp` (relative size).
+fn displaced(s: &Solver, st: &RodState, mode: &[f64], amp: f64) -> DynState {
+    let mut d = DynState::at_rest(st.clone(), 0.0);
+    s.advance(&mut d.rod, mode, amp / s.size_of(mode));
+    d
+}
+
+#[test]
+fn small_oscillations_match_the_generalized_eigenproblem() {
+    // Lowest two modes at N = 20: the period from upward zero crossings of the modal
+    // coordinate over five periods, at dt = T/200. Newmark's period error is
+    // (omega dt)²/12 = 8e-5 and BDF2's is of the same order; the 1 % bound leaves room for
+    // the 1e-5 amplitude's nonlinearity and fails for a wrong mass or stiffness.
+    let (_, mut s, mut st) = twisted(20);
+    let modes = dense_modes(&mut s, &mut st);
+    // The solver's own estimate of the lowest eigenvalue agrees with the dense one.
+    let (lambda, _) = s.lowest_mode(&mut st);
+    assert!((lambda / modes[0].0 - 1.0).abs() < 1e-4, "{lambda} vs {}", modes[0].0);
+    let free = s.model.free_range();
+    for integrator in [Integrator::Bdf2, Integrator::Newmark] {
+        for (lambda, mode) in &modes {
+            let period = 2.0 * std::f64::consts::PI / lambda.sqrt();
+            let dt = period / 200.0;
+            let mut d = displaced(&s, &st, mode, 1e-5);
+            let mass = s.mass_free().to_vec();
+            let proj = |q: &[f64]| -> f64 {
+                (0..mode.len())
+                    .map(|k| (q[free.start + k] - st.q[free.start + k]) * mass[k] * mode[k])
+                    .sum()
+            };
+            let mut dy = Dynamics::new(integrator, SimConfig::default_config().damping);
+            dy.damping.drag = 0.0;
+            let mut last = proj(&d.rod.q);
+            let mut crossings = Vec::new();
+            for _ in 0..1100 {
+                dy.step(&mut s, &mut d, st.stage, dt).unwrap();
+                let p = proj(&d.rod.q);
+                if last < 0.0 && p >= 0.0 {
+                    crossings.push(d.time - dt * p / (p - last));
+                }
+                last = p;
+            }
+            let n = crossings.len();
+            assert!(n >= 5, "{integrator:?}: {n} crossings");
+            let measured = (crossings[n - 1] - crossings[0]) / (n - 1) as f64;
+            assert!(
+                (measured / period - 1.0).abs() < 0.01,
+                "{integrator:?}: period {measured} vs {period}"
+            );
+        }
+    }
+}
+
+#[test]
+fn energy_over_ten_thousand_steps() {
+    // Lowest mode, amplitude 1e-4, dt = T/100 (omega dt = 0.063), 1e4 steps (100 periods),
+    // no damping.
+    let (_, mut s, mut st) = twisted(50);
+    let (lambda, mode) = s.lowest_mode(&mut st);
+    let h = 2.0 * std::f64::consts::PI / 100.0;
+    let dt = h / lambda.sqrt();
+    let e_eq = {
+        s.evaluate(&mut st, Level::Energy);
+        s.eval.energy.total()
+    };
+    let run = |s: &mut Solver, integrator: Integrator, dt: f64, steps: usize| -> (f64, f64) {
+        let mut d = displaced(s, &st, &mode, 1e-4);
+        let e0 = total_energy(s, &mut d) - e_eq;
+        let mut dy = Dynamics::new(integrator, SimConfig::default_config().damping);
+        dy.damping.drag = 0.0;
+        let mut worst = 0.0f64;
+        for _ in 0..steps {
+            dy.step(s, &mut d, st.stage, dt).unwrap();
+            worst = worst.max(((total_energy(s, &mut d) - e_eq) / e0 - 1.0).abs());
+        }
+        (worst, (total_energy(s, &mut d) - e_eq) / e0)
+    };
+    // Symplectic Euler below its limit (dt = 0.9 l/v_s, 1e4 steps): a bounded oscillation
+    // of the energy, O(omega_max dt) on the stiff modes' share; measured 2e-4.
+    let l_over_vs = s.model.rest_length / s.model.ribbon.sound_speed();
+    let (worst, _) = run(&mut s, Integrator::Symplectic, 0.9 * l_over_vs, 10_000);
+    assert!(worst < 2e-3, "symplectic energy error {worst}");
+    // BDF2: each step multiplies the mode's energy by 1 - (omega dt)⁴/2, so after n steps
+    // it is exp(-n (omega dt)⁴ / 2) = 0.925 here (measured 0.919); within a tenth of the
+    // loss. That is its only drift: the energy never grows.
+    let (_, ratio) = run(&mut s, Integrator::Bdf2, dt, 10_000);
+    let predicted = (-1e4 * h.powi(4) / 2.0).exp();
+    assert!(
+        ((1.0 - ratio) / (1.0 - predicted) - 1.0).abs() < 0.15,
+        "BDF2 {ratio} vs {predicted}"
+    );
+    // Newmark: no numerical damping; the drift left is the nonlinearity (measured 0.3 %).
+    let (worst, _) = run(&mut s, Integrator::Newmark, dt, 10_000);
+    assert!(worst < 1e-2, "Newmark energy error {worst}");
+    // Implicit Euler dissipates: per step the energy falls by 1/(1 + (omega dt)²), so after
+    // one period (100 steps) to 0.675; the 1e4 steps leave nothing.
+    let (_, ratio) = run(&mut s, Integrator::ImplicitEuler, dt, 100);
+    let predicted = (1.0 + h * h).powi(-100);
+    assert!(
+        (ratio / predicted - 1.0).abs() < 0.05,
+        "implicit Euler {ratio} vs {predicted}"
+    );
+}
+
+#[test]
+fn explicit_integrator_is_stable_below_its_limit_and_detected_above() {
+    // The axial wave sets the limit: dt_c = l / v_s (the lumped chain's 2/omega_max);
+    // the bending estimate l² sqrt(rho h w / A2) is 100 times larger. Measured: stable at
+    // 1.0 l/v_s, unstable and detected at 1.1 l/v_s.
+    let (cfg, mut s, mut st) = twisted(50);
+    let (_, mode) = s.lowest_mode(&mut st);
+    let l = s.model.rest_length;
+    let axial = l / cfg.ribbon.sound_speed();
+    let bending = l * l * (cfg.ribbon.density * cfg.ribbon.area() / s.model.a2).sqrt();
+    assert!(bending > 50.0 * axial);
+    for (factor, stable) in [(0.9, true), (1.2, false), (3.0, false)] {
+        let mut d = displaced(&s, &st, &mode, 1e-3);
+        let mut dy = Dynamics::new(Integrator::Symplectic, cfg.damping);
+        let mut outcome = Ok(());
+        for _ in 0..20_000 {
+            match dy.step(&mut s, &mut d, st.stage, factor * axial) {
+                Ok(_) => {}
+                Err(e) => {
+                    outcome = Err(e);
+                    break;
+                }
+            }
+            assert!(d.rod.q.iter().chain(&d.v).all(|x| x.is_finite()));
+        }
+        match (stable, outcome) {
+            (true, Ok(())) => {}
+            (false, Err(DynamicsError::Unstable { .. })) => {}
+            (s, o) => panic!("dt = {factor} l/v_s: expected stable = {s}, got {o:?}"),
+        }
+    }
+}
+
+/// A stage motion: from `from` to `to` (deg) over `ramp` seconds, then held for `hold`.
+#[derive(Clone, Copy)]
+struct Ramp {
+    from: f64,
+    to: f64,
+    ramp: f64,
+    hold: f64,
+}
+
+/// Runs `integrator` at `dt` from `start` along `ramp`; checks every step is finite and the
+/// total energy stays below the initial energy plus the stages' work (with a 1 %
+/// allowance for the energy the work estimate misses).
+fn bounded_run(s: &mut Solver, start: &RodState, integrator: Integrator, dt: f64, ramp: &Ramp) -> DynState {
+    let Ramp { from, to, ramp, hold } = *ramp;
+    let mut d = DynState::at_rest(start.clone(), 0.0);
+    let mut dy = Dynamics::new(integrator, SimConfig::default_config().damping);
+    let e0 = total_energy(s, &mut d);
+    let mut work = 0.0;
+    let steps = ((ramp + hold) / dt).ceil() as usize;
+    for k in 1..=steps {
+        let t = k as f64 * dt;
+        let phi = (from + (to - from) * (t / ramp).min(1.0)).to_radians();
+        s.evaluate(&mut d.rod, Level::Gradient);
+        let [il, ir] = s.model.clamp_theta_indices();
+        work += -s.eval.grad[il] * (phi - d.rod.stage[0]) - s.eval.grad[ir] * (phi - d.rod.stage[1]);
+        dy.step(s, &mut d, [phi, phi], dt)
+            .unwrap_or_else(|e| panic!("{integrator:?} at t = {t}: {e}"));
+        assert!(d.rod.q.iter().chain(&d.v).all(|x| x.is_finite()));
+        let e = total_energy(s, &mut d);
+        assert!(
+            e <= e0 + work + 0.01 * e0.abs(),
+            "{integrator:?} t = {t}: energy {e} > {e0} + {work}"
+        );
+    }
+    d
+}
+
+#[test]
+fn implicit_integrators_stay_bounded_at_a_fifth_of_t_b_through_a_snap() {
+    // Thin ribbon (w/h = 40, A1/A2 = 1600): from just before the fold, the stages go 2 deg
+    // past it in one t_b and hold for 30 t_b, at dt = t_b/5. Nearly square (w/h = 1.05):
+    // the same through its continuous flip at 90 deg.
+    for (w_over_h, phi0) in [(40.0f64, 118.5f64), (1.05, 80.0)] {
+        let cfg = kirchhoff(|c| c.ribbon.width = w_over_h * c.ribbon.thickness);
+        let t_b = cfg.ribbon.bending_time();
+        let mut s = solver(&cfg);
+        let mut st = s.model.base_state();
+        s.newton(&mut st).unwrap();
+        let mut cont = ribbon_actuator::solver::continuation::Continuation::new(&mut s, &mut st, Default::default());
+        cont.advance(&mut st, [1.0, 1.0], phi0.to_radians()).unwrap();
+        let to = if w_over_h > 10.0 { 121.0 } else { 100.0 };
+        for integrator in [Integrator::ImplicitEuler, Integrator::Bdf2] {
+            let ramp = Ramp {
+                from: phi0,
+                to,
+                ramp: t_b,
+                hold: 30.0 * t_b,
+            };
+            let d = bounded_run(&mut s, &st, integrator, t_b / 5.0, &ramp);
+            if w_over_h > 10.0 {
+                // It snapped: the midpoint's width direction is reversed.
+                let obs = s.observe(&mut d.rod.clone());
+                assert!(
+                    obs.flip_indicator < 0.0,
+                    "{integrator:?}: not flipped ({})",
+                    obs.flip_indicator
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn snap_time_scales_with_the_bending_time() {
+    // Steel, w = 8 mm, R in {65, 108, 178} mm, h in {0.2, 0.4} mm: t_b = R²/(h v_s) spans
+    // 11x. Each starts at rest at its own last stable state before the fold, with the
+    // stages moved 0.2 deg past the fold, undamped, BDF2 at dt = t_b/50; the snap time is
+    // the time until the midpoint's width direction passes through the plane. Its ratio
+    // to t_b must agree within 20 % across the six.
+    let mut ratios = Vec::new();
+    for r in [0.065, 0.108, 0.178] {
+        for h in [0.2e-3, 0.4e-3] {
+            let cfg = kirchhoff(|c| {
+                c.ribbon.arch_radius = r;
+                c.ribbon.thickness = h;
+                c.damping.drag = 0.0;
+            });
+            let res = run_sweep(&cfg, 125.0);
+            let jump = &res.jumps[0];
+            let t_b = cfg.ribbon.bending_time();
+            let mut s = solver(&cfg);
+            let mut d = DynState::at_rest(jump.state_before.clone(), 0.0);
+            let phi = jump.stage_at_fold[0] + 0.2f64.to_radians();
+            let mut dy = Dynamics::new(Integrator::Bdf2, cfg.damping);
+            let dt = t_b / 50.0;
+            let mut passed = None;
+            for _ in 0..5000 {
+                dy.step(&mut s, &mut d, [phi, phi], dt).unwrap();
+                if s.observe(&mut d.rod.clone()).flip_indicator < 0.0 {
+                    passed = Some(d.time);
+                    break;
+                }
+            }
+            let t = passed.unwrap_or_else(|| panic!("R {r} h {h}: no flip in 100 t_b"));
+            ratios.push(t / t_b);
+        }
+    }
+    let lo = ratios.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = ratios.iter().cloned().fold(0.0, f64::max);
+    eprintln!("snap time / t_b: {ratios:?}");
+    assert!(hi / lo < 1.2, "snap time / t_b: {ratios:?}");
+}
