@@ -46,6 +46,31 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// A dynamic run: both stages ramp together at --rate to --to-deg, then hold until the
+    /// motion settles (at most 100 t_b more).
+    Run {
+        /// ROS 2 parameter file.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Override a parameter (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Final stage angle (deg).
+        #[arg(long)]
+        to_deg: f64,
+        /// Ramp rate of the stage setpoints (deg/s); the stages' own limits apply.
+        #[arg(long)]
+        rate: f64,
+        /// implicit-euler | bdf2 | newmark | symplectic | hybrid (default: dynamics.integrator).
+        #[arg(long)]
+        integrator: Option<String>,
+        /// Time step (s); default dynamics.dt, or 0.9 l/v_s for symplectic.
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Print one JSON object on stdout instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 /// An input error: printed, exit status 2.
@@ -104,7 +129,167 @@ fn run(cli: Cli) -> Result<ExitCode> {
             };
             run_sweep(&cfg, to_deg, step_deg, json)
         }
+        Command::Run {
+            config,
+            set,
+            to_deg,
+            rate,
+            integrator,
+            dt,
+            json,
+        } => {
+            let checked = config_of(&config, &set).and_then(|mut cfg| {
+                if !(to_deg.is_finite() && to_deg.abs() <= 3600.0) {
+                    return Err(InputError(format!(
+                        "--to-deg = {to_deg}: must be finite and in [-3600, 3600]"
+                    )));
+                }
+                if !(rate.is_finite() && rate > 0.0) {
+                    return Err(InputError(format!("--rate = {rate}: must be finite and > 0 (deg/s)")));
+                }
+                if let Some(name) = integrator {
+                    if !ribbon_actuator::params::INTEGRATORS.contains(&name.as_str()) {
+                        return Err(InputError(format!(
+                            "--integrator = {name}: must be one of {}",
+                            ribbon_actuator::params::INTEGRATORS.join(" | ")
+                        )));
+                    }
+                    cfg.integrator = name;
+                }
+                match dt {
+                    Some(dt) if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) => {
+                        return Err(InputError(format!("--dt = {dt}: must be finite and in (0, 1] (s)")));
+                    }
+                    Some(dt) => cfg.dt = dt,
+                    None if cfg.integrator == "symplectic" => {
+                        let model = RodModel::new(&cfg).map_err(|e| InputError(e.to_string()))?;
+                        cfg.dt = 0.9 * model.rest_length / cfg.ribbon.sound_speed();
+                    }
+                    None => {}
+                }
+                Ok(cfg)
+            });
+            let cfg = match checked {
+                Ok(cfg) => cfg,
+                Err(InputError(msg)) => {
+                    eprintln!("ribbon-sim: invalid input: {msg}");
+                    return Ok(ExitCode::from(2));
+                }
+            };
+            run_dynamic(&cfg, to_deg, rate, json)
+        }
     }
+}
+
+fn run_dynamic(cfg: &SimConfig, to_deg: f64, rate_deg: f64, json: bool) -> Result<ExitCode> {
+    use ribbon_actuator::dynamics::hybrid::{SETTLED_KINETIC, Simulation};
+    let mut sim = Simulation::new(cfg)?;
+    let r = cfg.ribbon.arch_radius;
+    let t_b = sim.t_b;
+    let to = to_deg.to_radians();
+    let rate = rate_deg.to_radians();
+    let t_ramp = to.abs() / rate;
+    let t_max = t_ramp + 100.0 * t_b;
+    // The control period: commands and samples; the simulation steps within it.
+    let period = (t_max / 2000.0).max(cfg.dt);
+    let start = std::time::Instant::now();
+    let mut samples = Vec::new();
+    let progress = !json && std::io::stderr().is_terminal();
+    loop {
+        let t = sim.time() + period;
+        let phi = to.signum() * (rate * t).min(to.abs());
+        sim.command([phi, phi])?;
+        sim.advance(period)?;
+        let o = sim.observe();
+        samples.push(json!({
+            "time": sim.time(),
+            "phi_deg": o.stage[0].to_degrees(),
+            "y0_over_r": o.y0 / r,
+            "kinetic_energy": sim.kinetic_energy(),
+            "elastic_energy": o.energy.elastic(),
+            "mode": sim.mode,
+        }));
+        if progress && samples.len() % 100 == 0 {
+            eprint!("\r  t = {:.4} s of at most {t_max:.4}", sim.time());
+        }
+        let at_end = sim.time() >= t_ramp && sim.drive.settled();
+        let calm = sim.kinetic_energy() <= SETTLED_KINETIC * o.energy.elastic().abs();
+        if (at_end && calm && sim.time() > t_ramp + t_b) || sim.time() >= t_max {
+            break;
+        }
+    }
+    if progress {
+        eprint!("\r{:50}\r", "");
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let c = sim.counters;
+    let snaps: Vec<_> = sim
+        .events
+        .iter()
+        .map(|e| {
+            json!({
+                "time": e.time,
+                "phi_deg": e.stage_at_onset[0].to_degrees(),
+                "y0_before_over_r": e.y0_before / r,
+                "y0_after_over_r": e.y0_after / r,
+                "energy_released": e.energy_released,
+                "peak_kinetic_energy": e.peak_kinetic_energy,
+                "duration": e.duration,
+                "duration_over_tb": e.duration_over_tb,
+                "transit_time": e.transit_time,
+                "kind": e.kind,
+            })
+        })
+        .collect();
+    if json {
+        println!(
+            "{}",
+            json!({
+                "integrator": cfg.integrator,
+                "dt": cfg.dt,
+                "t_b": t_b,
+                "snaps": snaps,
+                "steps": c.steps,
+                "quasi_static_updates": c.quasi_static_updates,
+                "newton_iterations": c.newton_iterations,
+                "retries": c.retries,
+                "mode_switches": c.mode_switches,
+                "wall_ms": wall * 1e3,
+                "sim_time": sim.time(),
+                "real_time_factor": sim.time() / wall,
+                "samples": samples,
+            })
+        );
+    } else {
+        println!(
+            "{} run to {to_deg} deg at {rate_deg} deg/s, dt = {:.3e} s, t_b = {t_b:.4e} s",
+            cfg.integrator, cfg.dt
+        );
+        for e in &sim.events {
+            println!(
+                "snap at t = {:.4} s, phi = {:.3} deg ({:?}): y0/R {:+.4} -> {:+.4}, released {:.4e} J, peak KE {:.4e} J, duration {:.1} t_b",
+                e.time,
+                e.stage_at_onset[0].to_degrees(),
+                e.kind,
+                e.y0_before / r,
+                e.y0_after / r,
+                e.energy_released,
+                e.peak_kinetic_energy,
+                e.duration_over_tb
+            );
+        }
+        println!(
+            "sim time {:.4} s, wall {:.1} ms, real-time factor {:.2}, {} steps ({} quasi-static), {} Newton iterations, {} retries",
+            sim.time(),
+            wall * 1e3,
+            sim.time() / wall,
+            c.steps,
+            c.quasi_static_updates,
+            c.newton_iterations,
+            c.retries
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn run_sweep(cfg: &SimConfig, to_deg: f64, step_deg: f64, json: bool) -> Result<ExitCode> {

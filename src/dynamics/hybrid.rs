@@ -33,10 +33,17 @@ use thiserror::Error;
 
 /// Stage speed times `t_b` (rad) above which the stages count as fast.
 pub const FAST_STAGE: Real = 0.02;
-/// Kinetic over elastic energy below which the motion counts as settled.
+/// Kinetic over elastic energy below which the motion counts as settled (for the return
+/// to quasi-static tracking).
 pub const SETTLED_KINETIC: Real = 1e-6;
+/// Kinetic over elastic energy below which a snap counts as over (past its peak): the
+/// ribbon then rings about its new equilibrium with amplitudes of about 1 % of its
+/// deformation.
+pub const SNAP_END_KINETIC: Real = 1e-4;
 /// Kinetic over elastic energy above which a dynamic run counts a snap as started.
-pub const ONSET_KINETIC: Real = 1e-3;
+pub const ONSET_KINETIC: Real = 1e-5;
+/// Memory of the kinetic-energy envelope, in bending times.
+pub const KINETIC_MEMORY: Real = 10.0;
 /// Largest distance (relative to R, rad) from the dynamic state to the equilibrium for the
 /// switch back to quasi-static tracking.
 pub const SETTLE_DISTANCE: Real = 1e-3;
@@ -160,6 +167,8 @@ pub struct Simulation {
     pub counters: SimCounters,
     pending: Option<Pending>,
     kinetic: Real,
+    kinetic_envelope: Real,
+    ringing: bool,
     elastic: Real,
     observed: Option<Observables>,
 }
@@ -169,10 +178,18 @@ impl Simulation {
     /// uses BDF2 for its dynamic phases.
     pub fn new(cfg: &SimConfig) -> Result<Self, SimError> {
         let model = RodModel::new(cfg)?;
+        let rod = model.base_state();
+        Self::from_equilibrium(cfg, rod)
+    }
+
+    /// A simulation of `cfg` starting at rest from the equilibrium reached from `rod`
+    /// (solved again here), with the stages at rest at `rod.stage`.
+    pub fn from_equilibrium(cfg: &SimConfig, mut rod: crate::rod::RodState) -> Result<Self, SimError> {
+        let model = RodModel::new(cfg)?;
         let t_b = model.ribbon.bending_time();
         let mut solver = Solver::new(model, cfg.solver);
-        let mut rod = solver.model.base_state();
         solver.newton(&mut rod).map_err(SimError::Base)?;
+        let stage = rod.stage;
         let (integrator, hybrid) = match Integrator::from_name(&cfg.integrator) {
             Some(i) => (i, false),
             None => (Integrator::Bdf2, true),
@@ -180,8 +197,8 @@ impl Simulation {
         let elastic = solver.eval.energy.elastic();
         Ok(Self {
             dynamics: Dynamics::new(integrator, cfg.damping),
-            state: DynState::at_rest(rod, 0.0),
-            drive: StageDrive::at_rest([0.0; 2], cfg.stage),
+            state: DynState::at_rest(rod.clone(), 0.0),
+            drive: StageDrive::at_rest(stage, cfg.stage),
             mode: if hybrid { Mode::QuasiStatic } else { Mode::Dynamic },
             hybrid,
             dt: cfg.dt,
@@ -190,6 +207,8 @@ impl Simulation {
             counters: SimCounters::default(),
             pending: None,
             kinetic: 0.0,
+            kinetic_envelope: 0.0,
+            ringing: false,
             elastic,
             observed: None,
             solver,
@@ -369,9 +388,17 @@ impl Simulation {
     fn after_dynamic_step(&mut self) -> Result<(), SimError> {
         let model = &self.solver.model;
         self.kinetic = self.state.kinetic_energy(model);
+        // The kinetic energy swings between zero and its peak twice a period: decide on its
+        // envelope, a running maximum that decays over KINETIC_MEMORY bending times
+        // (longer than the lowest mode's period, about 4.5 t_b for the arch).
+        let h = self.state.previous.as_ref().map_or(self.dt, |p| p.dt);
+        self.kinetic_envelope = self
+            .kinetic
+            .max(self.kinetic_envelope * (-h / (KINETIC_MEMORY * self.t_b)).exp());
+        let envelope = self.kinetic_envelope;
         self.elastic = self.solver.eval.energy.elastic();
         let elastic = self.elastic.abs().max(1e-12 * model.energy_scale());
-        if !self.hybrid && self.pending.is_none() && self.kinetic > ONSET_KINETIC * elastic {
+        if !self.hybrid && self.pending.is_none() && !self.ringing && self.kinetic > ONSET_KINETIC * elastic {
             let obs = self.solver.observe(&mut self.state.rod);
             self.pending = Some(Pending {
                 time: self.state.time,
@@ -392,51 +419,60 @@ impl Simulation {
                 }
             }
         }
-        // Settled: little kinetic energy, slow stages, and a snap in progress well past its
-        // peak (at its onset the kinetic energy is small too).
-        let past_peak = self
+        // A snap is over once well past its peak (at its onset the kinetic energy is small
+        // too) and the ringing is small.
+        let snap_over = self
             .pending
             .as_ref()
-            .is_none_or(|p| self.kinetic < 1e-3 * p.peak_kinetic);
-        let settled = self.kinetic < SETTLED_KINETIC * elastic && !self.stages_fast() && past_peak;
-        if !settled {
-            return Ok(());
+            .is_some_and(|p| envelope < 1e-3 * p.peak_kinetic && envelope < SNAP_END_KINETIC * elastic);
+        if snap_over {
+            self.finish_snap();
         }
-        if self.hybrid {
+        // After a snap the ringing must die down before a new onset can count.
+        if self.ringing && envelope < 0.1 * ONSET_KINETIC * elastic {
+            self.ringing = false;
+        }
+        let settled = self.pending.is_none() && envelope < SETTLED_KINETIC * elastic && !self.stages_fast();
+        if settled && self.hybrid {
             let mut eq = self.state.rod.clone();
             let ok =
                 self.solver.descend_within(&mut eq, SETTLE_DISTANCE, 50).is_ok() && self.solver.stability(&mut eq) == 0;
-            if !ok {
-                return Ok(());
+            if ok {
+                self.state.rod = eq;
+                self.state.v.iter_mut().for_each(|v| *v = 0.0);
+                self.state.a.iter_mut().for_each(|a| *a = 0.0);
+                self.state.previous = None;
+                self.mode = Mode::QuasiStatic;
+                self.counters.mode_switches += 1;
+                self.kinetic = 0.0;
+                self.kinetic_envelope = 0.0;
+                self.ringing = false;
             }
-            self.state.rod = eq;
-            self.state.v.iter_mut().for_each(|v| *v = 0.0);
-            self.state.a.iter_mut().for_each(|a| *a = 0.0);
-            self.mode = Mode::QuasiStatic;
-            self.counters.mode_switches += 1;
-            self.kinetic = 0.0;
-        }
-        if let Some(p) = self.pending.take() {
-            let obs = self.solver.observe(&mut self.state.rod);
-            let duration = self.state.time - p.time;
-            self.events.push(SnapEvent {
-                time: p.time,
-                stage_at_onset: p.stage,
-                y0_before: p.y0,
-                y0_after: obs.y0,
-                energy_released: p.elastic - obs.energy.elastic(),
-                peak_kinetic_energy: p.peak_kinetic,
-                duration,
-                duration_over_tb: duration / self.t_b,
-                transit_time: p.transit,
-                kind: if p.flip_indicator * obs.flip_indicator < 0.0 {
-                    SnapKind::Flip
-                } else {
-                    SnapKind::Fold
-                },
-            });
         }
         Ok(())
+    }
+
+    fn finish_snap(&mut self) {
+        let Some(p) = self.pending.take() else { return };
+        self.ringing = true;
+        let obs = self.solver.observe(&mut self.state.rod);
+        let duration = self.state.time - p.time;
+        self.events.push(SnapEvent {
+            time: p.time,
+            stage_at_onset: p.stage,
+            y0_before: p.y0,
+            y0_after: obs.y0,
+            energy_released: p.elastic - obs.energy.elastic(),
+            peak_kinetic_energy: p.peak_kinetic,
+            duration,
+            duration_over_tb: duration / self.t_b,
+            transit_time: p.transit,
+            kind: if p.flip_indicator * obs.flip_indicator < 0.0 {
+                SnapKind::Flip
+            } else {
+                SnapKind::Fold
+            },
+        });
     }
 }
 

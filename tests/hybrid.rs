@@ -1,0 +1,125 @@
+//! The hybrid simulation against a fully dynamic one and the statics: the same snap angle
+//! and the same post-snap state; snap events; bad commands.
+
+mod common;
+
+use common::{kirchhoff, run_sweep, solver};
+use ribbon_actuator::dynamics::hybrid::{Mode, SimError, Simulation, SnapKind};
+use ribbon_actuator::params::SimConfig;
+use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
+
+/// Runs `cfg` from its equilibrium at `from` deg with the setpoints ramping at `rate` deg/s
+/// to `to` deg, until the stages are there, a snap is over and the motion has settled
+/// (back to quasi-static tracking for the hybrid), or `t_max` s.
+fn ramp(cfg: &SimConfig, from: f64, to: f64, rate: f64, t_max: f64) -> Simulation {
+    let mut s = solver(cfg);
+    let mut st = s.model.base_state();
+    s.newton(&mut st).unwrap();
+    Continuation::new(&mut s, &mut st, ContinuationOptions::default())
+        .advance(&mut st, [1.0, 1.0], from.to_radians())
+        .unwrap();
+    let mut sim = Simulation::from_equilibrium(cfg, st).unwrap();
+    let period = 1e-3;
+    while sim.time() < t_max {
+        let phi = (from + rate * (sim.time() + period)).min(to).to_radians();
+        sim.command([phi, phi]).unwrap();
+        sim.advance(period).unwrap();
+        let calm = if sim.hybrid {
+            sim.mode == Mode::QuasiStatic
+        } else {
+            sim.kinetic_energy() < 1e-6 * sim.observe().energy.elastic()
+        };
+        if !sim.events.is_empty() && sim.drive.settled() && calm {
+            break;
+        }
+    }
+    sim
+}
+
+#[test]
+fn hybrid_and_dynamic_ramps_agree_with_the_statics() {
+    // Kirchhoff rod, N = 50; drag 1 N s/m² so the ringing settles in ~0.1 s. A ramp of
+    // 1 deg/s through the fold: the dynamic run notices the snap when its kinetic energy
+    // reaches 1e-3 of the elastic energy, some 10 t_b (0.1 s, 0.1 deg) after the fold.
+    let static_phi = run_sweep(&kirchhoff(|_| {}), 125.0).phi_star.unwrap().to_degrees();
+    let mut results = Vec::new();
+    for integrator in ["hybrid", "bdf2"] {
+        let cfg = kirchhoff(|c| {
+            c.integrator = integrator.into();
+            c.damping.drag = 1.0;
+        });
+        let mut sim = ramp(&cfg, 118.5, 120.0, 1.0, 3.0);
+        assert_eq!(sim.events.len(), 1, "{integrator}: {:?}", sim.events);
+        let e = sim.events[0].clone();
+        assert_eq!(e.kind, SnapKind::Flip);
+        assert!(e.energy_released > 0.0 && e.peak_kinetic_energy > 0.0 && e.duration > 0.0);
+        let obs = sim.observe();
+        results.push((
+            integrator,
+            e.stage_at_onset[0].to_degrees(),
+            obs.y0,
+            obs.flip_indicator,
+            sim.mode,
+        ));
+    }
+    let (_, phi_h, y_h, f_h, mode_h) = results[0];
+    let (_, phi_d, y_d, f_d, _) = results[1];
+    eprintln!("phi*: static {static_phi}, hybrid {phi_h}, dynamic {phi_d}; y0 {y_h} vs {y_d}");
+    // The hybrid's onset is the fold itself: within the static location's 0.01 deg.
+    assert!(
+        (phi_h - static_phi).abs() < 0.02,
+        "hybrid {phi_h} vs static {static_phi}"
+    );
+    assert!(
+        (phi_d - static_phi).abs() < 0.3,
+        "dynamic {phi_d} vs static {static_phi}"
+    );
+    assert!((phi_h - phi_d).abs() < 0.2, "hybrid {phi_h} vs dynamic {phi_d}");
+    // The same post-snap equilibrium (the dynamic one still rings by ~1e-4 R).
+    let r = kirchhoff(|_| {}).ribbon.arch_radius;
+    assert!((y_h - y_d).abs() < 1e-3 * r, "y0 {y_h} vs {y_d}");
+    assert!(f_h < 0.0 && f_d < 0.0);
+    assert_eq!(mode_h, Mode::QuasiStatic);
+}
+
+#[test]
+fn non_finite_commands_are_refused_and_change_nothing() {
+    let cfg = kirchhoff(|c| c.segments = 20);
+    let mut sim = Simulation::new(&cfg).unwrap();
+    sim.command([0.1, 0.1]).unwrap();
+    for bad in [[f64::NAN, 0.0], [0.0, f64::INFINITY], [f64::NEG_INFINITY, f64::NAN]] {
+        assert!(matches!(sim.command(bad), Err(SimError::NonFiniteCommand(_))));
+        assert_eq!(sim.drive.target, [0.1, 0.1]);
+    }
+    sim.advance(0.05).unwrap();
+    let o = sim.observe();
+    assert!(o.stage[0] > 0.0 && o.y0.is_finite());
+}
+
+#[test]
+fn fast_stages_switch_to_dynamics_and_back() {
+    // A 30 deg step command: the stages move at their 180 deg/s limit, i.e. 2 deg per t_b
+    // (fast), so the hybrid integrates in time, then settles back to tracking.
+    let cfg = kirchhoff(|c| {
+        c.segments = 30;
+        c.damping.drag = 2.0;
+    });
+    let mut sim = Simulation::new(&cfg).unwrap();
+    sim.command([30f64.to_radians(); 2]).unwrap();
+    sim.advance(0.05).unwrap();
+    assert_eq!(sim.mode, Mode::Dynamic);
+    assert!(sim.kinetic_energy() > 0.0);
+    sim.advance(1.0).unwrap();
+    assert_eq!(sim.mode, Mode::QuasiStatic, "{:?}", sim.counters);
+    assert!(sim.counters.mode_switches >= 2);
+    assert!(sim.events.is_empty(), "no snap below the fold: {:?}", sim.events);
+    // The settled state is the static equilibrium at 30 deg.
+    let mut s = solver(&cfg);
+    let mut st = s.model.base_state();
+    s.newton(&mut st).unwrap();
+    Continuation::new(&mut s, &mut st, ContinuationOptions::default())
+        .advance(&mut st, [1.0, 1.0], 30f64.to_radians())
+        .unwrap();
+    let y_static = s.observe(&mut st).y0;
+    assert!((sim.observe().y0 - y_static).abs() < 1e-3 * cfg.ribbon.arch_radius);
+}
