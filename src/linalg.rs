@@ -80,12 +80,14 @@ impl BandMatrix {
         y.fill(0.0);
         for i in 0..self.n {
             let row = &self.data[i * (self.bw + 1)..(i + 1) * (self.bw + 1)];
-            y[i] += row[0] * x[i];
-            for k in 1..=self.bw.min(i) {
+            let xi = x[i];
+            let mut acc = row[0] * xi;
+            for k in 1..self.bw.min(i) + 1 {
                 let j = i - k;
-                y[i] += row[k] * x[j];
-                y[j] += row[k] * x[i];
+                acc += row[k] * x[j];
+                y[j] += row[k] * xi;
             }
+            y[i] += acc;
         }
     }
 

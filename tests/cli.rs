@@ -142,3 +142,61 @@ fn table_output_is_readable() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("phi[deg]") && text.contains("transition: None"), "{text}");
 }
+
+#[test]
+fn json_run_follows_the_contract() {
+    // A hybrid run through the snap: 20 deg/s from 0 to 125 deg.
+    let out = sim(&[
+        "run",
+        "--to-deg",
+        "125",
+        "--rate",
+        "40",
+        "--set",
+        "model.ribbon_stretch=off",
+        "--set",
+        "damping.drag=2",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let snaps = v["snaps"].as_array().unwrap();
+    assert_eq!(snaps.len(), 1, "{snaps:?}");
+    let s = &snaps[0];
+    // The fold of the N = 50 Kirchhoff rod is at 119.06 deg (tests/snap.rs).
+    assert!((s["phi_deg"].as_f64().unwrap() - 119.06).abs() < 0.05, "{s}");
+    assert!(s["y0_after_over_r"].as_f64().unwrap() > 0.0);
+    for key in ["time", "y0_before_over_r", "energy_released", "duration_over_tb"] {
+        assert!(s[key].as_f64().unwrap().is_finite(), "{key}");
+    }
+    for key in ["steps", "newton_iterations"] {
+        assert!(v[key].as_u64().unwrap() > 0, "{key}");
+    }
+    for key in ["wall_ms", "sim_time", "real_time_factor"] {
+        assert!(v[key].as_f64().unwrap() > 0.0, "{key}");
+    }
+    assert!(!v["samples"].as_array().unwrap().is_empty());
+}
+
+#[test]
+fn run_rejects_bad_arguments() {
+    for (args, word) in [
+        (vec!["--to-deg", "90", "--rate", "0"], "--rate"),
+        (vec!["--to-deg", "inf", "--rate", "10"], "--to-deg"),
+        (
+            vec!["--to-deg", "90", "--rate", "10", "--integrator", "rk4"],
+            "--integrator",
+        ),
+        (vec!["--to-deg", "90", "--rate", "10", "--dt=-1"], "--dt"),
+        (
+            vec!["--to-deg", "90", "--rate", "10", "--set", "damping.drag=-1"],
+            "damping.drag",
+        ),
+    ] {
+        let mut full = vec!["run", "--json"];
+        full.extend(args.iter());
+        let out = sim(&full);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains(word), "{args:?}");
+    }
+}

@@ -301,3 +301,58 @@ fn snap_time_scales_with_the_bending_time() {
     eprintln!("snap time / t_b: {ratios:?}");
     assert!(hi / lo < 1.2, "snap time / t_b: {ratios:?}");
 }
+
+#[test]
+fn drag_and_kelvin_voigt_dissipate_at_their_modal_rates() {
+    // For a mode v oscillating at omega, the dissipation -qdot·D qdot averages to
+    // -kappa <2 KE> = -kappa E with kappa = vᵀ D v / vᵀ M v, so E(t) = E0 exp(-kappa t).
+    // Drag: D = gamma l on the positions; Kelvin–Voigt: D = eta G with G the Gauss–Newton
+    // stiffness (≈ the Hessian for this mode). BDF2 at T/100 adds its own (omega dt)⁴/2
+    // per step (0.4 % over the 5 periods run here). Bound: 5 % of the predicted loss.
+    let (cfg, mut s, mut st) = twisted(30);
+    let (lambda, mode) = s.lowest_mode(&mut st);
+    let period = 2.0 * std::f64::consts::PI / lambda.sqrt();
+    let dt = period / 100.0;
+    let free = s.model.free_range();
+    let mass = s.mass_free().to_vec();
+    let vmv: f64 = mode.iter().zip(&mass).map(|(v, m)| v * v * m).sum();
+    let e_eq = {
+        s.evaluate(&mut st, Level::Energy);
+        s.eval.energy.total()
+    };
+    // G along the mode, from the viscous matrix with eta = 1.
+    let mut g = ribbon_actuator::linalg::BandMatrix::zeros(s.model.dofs(), 10);
+    let mut kin = Default::default();
+    ribbon_actuator::rod::energy::viscous_matrix(&s.model, &st, &st.q, 1.0, &mut kin, &mut g);
+    let mut full = vec![0.0; s.model.dofs()];
+    full[free.clone()].copy_from_slice(&mode);
+    let mut gv = vec![0.0; full.len()];
+    g.mul_vec(&full, &mut gv);
+    let vgv: f64 = full.iter().zip(&gv).map(|(a, b)| a * b).sum();
+    let vdv_drag: f64 = free
+        .clone()
+        .enumerate()
+        .filter(|(_, f)| f % 4 != 3)
+        .map(|(k, _)| mode[k] * mode[k] * s.model.rest_length)
+        .sum();
+    for (drag, eta) in [(0.1, 0.0), (0.0, 1e-4)] {
+        let kappa = (drag * vdv_drag + eta * vgv) / vmv;
+        let mut damping = cfg.damping;
+        damping.drag = drag;
+        damping.kelvin_voigt = eta;
+        let mut d = displaced(&s, &st, &mode, 1e-5);
+        let e0 = total_energy(&mut s, &mut d) - e_eq;
+        let mut dy = Dynamics::new(Integrator::Bdf2, damping);
+        for _ in 0..500 {
+            dy.step(&mut s, &mut d, st.stage, dt).unwrap();
+        }
+        let ratio = (total_energy(&mut s, &mut d) - e_eq) / e0;
+        let h = 2.0 * std::f64::consts::PI / 100.0;
+        let predicted = (-kappa * 500.0 * dt - 500.0 * h.powi(4) / 2.0).exp();
+        assert!(predicted < 0.9, "the test must see real damping ({predicted})");
+        assert!(
+            ((1.0 - ratio) / (1.0 - predicted) - 1.0).abs() < 0.05,
+            "drag {drag} eta {eta}: {ratio} vs {predicted}"
+        );
+    }
+}

@@ -24,12 +24,7 @@ fn ramp(cfg: &SimConfig, from: f64, to: f64, rate: f64, t_max: f64) -> Simulatio
         let phi = (from + rate * (sim.time() + period)).min(to).to_radians();
         sim.command([phi, phi]).unwrap();
         sim.advance(period).unwrap();
-        let calm = if sim.hybrid {
-            sim.mode == Mode::QuasiStatic
-        } else {
-            sim.kinetic_energy() < 1e-6 * sim.observe().energy.elastic()
-        };
-        if !sim.events.is_empty() && sim.drive.settled() && calm {
+        if !sim.events.is_empty() && sim.drive.settled() && sim.settled() {
             break;
         }
     }

@@ -182,7 +182,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
 }
 
 fn run_dynamic(cfg: &SimConfig, to_deg: f64, rate_deg: f64, json: bool) -> Result<ExitCode> {
-    use ribbon_actuator::dynamics::hybrid::{SETTLED_KINETIC, Simulation};
+    use ribbon_actuator::dynamics::hybrid::Simulation;
     let mut sim = Simulation::new(cfg)?;
     let r = cfg.ribbon.arch_radius;
     let t_b = sim.t_b;
@@ -213,8 +213,7 @@ fn run_dynamic(cfg: &SimConfig, to_deg: f64, rate_deg: f64, json: bool) -> Resul
             eprint!("\r  t = {:.4} s of at most {t_max:.4}", sim.time());
         }
         let at_end = sim.time() >= t_ramp && sim.drive.settled();
-        let calm = sim.kinetic_energy() <= SETTLED_KINETIC * o.energy.elastic().abs();
-        if (at_end && calm && sim.time() > t_ramp + t_b) || sim.time() >= t_max {
+        if (at_end && sim.settled() && sim.time() > t_ramp + t_b) || sim.time() >= t_max {
             break;
         }
     }

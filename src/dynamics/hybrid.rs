@@ -230,6 +230,13 @@ impl Simulation {
         self.state.time
     }
 
+    /// Whether the motion has settled: no snap in progress, and quasi-static (hybrid) or
+    /// a kinetic-energy envelope below [`SETTLED_KINETIC`] of the elastic energy.
+    pub fn settled(&self) -> bool {
+        self.pending.is_none()
+            && (self.mode == Mode::QuasiStatic || self.kinetic_envelope < SETTLED_KINETIC * self.elastic.abs())
+    }
+
     /// Kinetic energy at the last step (J).
     pub fn kinetic_energy(&self) -> Real {
         self.kinetic
@@ -387,7 +394,7 @@ impl Simulation {
 
     fn after_dynamic_step(&mut self) -> Result<(), SimError> {
         let model = &self.solver.model;
-        self.kinetic = self.state.kinetic_energy(model);
+        self.kinetic = self.state.kinetic_energy_with(model, self.solver.mass());
         // The kinetic energy swings between zero and its peak twice a period: decide on its
         // envelope, a running maximum that decays over KINETIC_MEMORY bending times
         // (longer than the lowest mode's period, about 4.5 t_b for the arch).

@@ -139,10 +139,15 @@ impl DynState {
         }
     }
 
+    /// Kinetic energy of the free DOFs (J), with the mass metric `mass` of all DOFs
+    /// ([`crate::solver::Solver::mass`]).
+    pub fn kinetic_energy_with(&self, model: &RodModel, mass: &[Real]) -> Real {
+        model.free_range().map(|k| 0.5 * mass[k] * self.v[k] * self.v[k]).sum()
+    }
+
     /// Kinetic energy of the free DOFs (J).
     pub fn kinetic_energy(&self, model: &RodModel) -> Real {
-        let m = model.mass_diagonal();
-        model.free_range().map(|k| 0.5 * m[k] * self.v[k] * self.v[k]).sum()
+        self.kinetic_energy_with(model, &model.mass_diagonal())
     }
 }
 
@@ -212,6 +217,7 @@ pub struct Dynamics {
     budget: Option<EnergyBudget>,
     damping_matrix: BandMatrix,
     damping_free: BandMatrix,
+    drag_free: Vec<Real>,
 }
 
 impl Dynamics {
@@ -223,6 +229,7 @@ impl Dynamics {
             budget: None,
             damping_matrix: BandMatrix::zeros(0, 0),
             damping_free: BandMatrix::zeros(0, 0),
+            drag_free: Vec::new(),
         }
     }
 
@@ -280,37 +287,33 @@ impl Dynamics {
         }
     }
 
-    /// The damping matrix `D` at `state` over the free DOFs, into `self.damping_free`.
+    /// The damping at `state` over the free DOFs: the drag into `self.drag_free` (diagonal)
+    /// and the Kelvin–Voigt matrix into `self.damping_free`; returns whether there is the
+    /// latter.
     fn assemble_damping(&mut self, solver: &mut Solver, state: &RodState) -> bool {
         let model = &solver.model;
         let free = model.free_range();
         let nf = free.len();
         let (gamma, eta) = (self.damping.drag, self.damping.kelvin_voigt);
-        if gamma == 0.0 && eta == 0.0 {
+        self.drag_free.clear();
+        self.drag_free.extend(
+            free.clone()
+                .map(|k| if k % 4 == 3 { 0.0 } else { gamma * model.rest_length }),
+        );
+        if eta == 0.0 {
             return false;
         }
         if self.damping_free.dim() != nf {
             self.damping_free = BandMatrix::zeros(nf, crate::rod::BANDWIDTH);
         }
-        if eta > 0.0 {
-            if self.damping_matrix.dim() != model.dofs() {
-                self.damping_matrix = BandMatrix::zeros(model.dofs(), crate::rod::BANDWIDTH);
-            }
-            let mut kin = std::mem::take(&mut solver.eval.kin);
-            viscous_matrix(model, state, &state.q, eta, &mut kin, &mut self.damping_matrix);
-            solver.eval.kin = kin;
-            self.damping_matrix
-                .principal_block_into(free.start, free.end, &mut self.damping_free);
-        } else {
-            self.damping_free.clear();
+        if self.damping_matrix.dim() != model.dofs() {
+            self.damping_matrix = BandMatrix::zeros(model.dofs(), crate::rod::BANDWIDTH);
         }
-        if gamma > 0.0 {
-            let drag: Vec<Real> = free
-                .clone()
-                .map(|k| if k % 4 == 3 { 0.0 } else { gamma * model.rest_length })
-                .collect();
-            self.damping_free.add_diagonal(&drag, 1.0);
-        }
+        let mut kin = std::mem::take(&mut solver.eval.kin);
+        viscous_matrix(model, state, &state.q, eta, &mut kin, &mut self.damping_matrix);
+        solver.eval.kin = kin;
+        self.damping_matrix
+            .principal_block_into(free.start, free.end, &mut self.damping_free);
         true
     }
 
@@ -326,7 +329,7 @@ impl Dynamics {
         let qn = state.rod.q[free.clone()].to_vec();
         let vn = state.v[free.clone()].to_vec();
         let an = state.a[free.clone()].to_vec();
-        let damped = self.assemble_damping(solver, &state.rod);
+        let viscous = self.assemble_damping(solver, &state.rod);
         let n = qn.len();
         // BDF2 needs the previous step at the same dt; otherwise it takes a BDF1 step.
         let bdf2_history = state
@@ -338,8 +341,11 @@ impl Dynamics {
             match (self.integrator, bdf2_history) {
                 (Integrator::Newmark, _) => {
                     let mut lin = vec![0.0; n];
-                    if damped {
+                    if viscous {
                         self.damping_free.mul_vec(&vn, &mut lin);
+                    }
+                    for k in 0..n {
+                        lin[k] += self.drag_free[k] * vn[k];
                     }
                     let target = (0..n).map(|k| qn[k] + dt * vn[k] + 0.25 * dt * dt * an[k]).collect();
                     (4.0 / (dt * dt), 2.0 / dt, target, qn.clone(), lin)
@@ -358,7 +364,7 @@ impl Dynamics {
                     (1.0 / (dt * dt), 1.0 / dt, target, qn.clone(), vec![0.0; n])
                 }
             };
-        let damping = damped.then(|| {
+        let damping = viscous.then(|| {
             let mut d = self.damping_free.clone();
             d.scale(dscale);
             d
@@ -366,6 +372,7 @@ impl Dynamics {
         solver.set_quadratic(Some(Quadratic {
             weight: mass.iter().map(|m| m * wscale).collect(),
             target: target.clone(),
+            damping_diagonal: self.drag_free.iter().map(|g| g * dscale).collect(),
             damping,
             centre: centre.clone(),
             linear,
@@ -424,9 +431,9 @@ impl Dynamics {
         dt: Real,
     ) -> Result<(), DynamicsError> {
         let free = solver.model.free_range();
-        let damped = self.assemble_damping(solver, &state.rod);
+        let viscous = self.assemble_damping(solver, &state.rod);
         solver.evaluate(&mut state.rod, Level::Gradient);
-        let kinetic = state.kinetic_energy(&solver.model);
+        let kinetic = state.kinetic_energy_with(&solver.model, solver.mass());
         let energy = solver.eval.energy.total() + kinetic;
         let [il, ir] = solver.model.clamp_theta_indices();
         let stage_start = state.rod.stage;
@@ -456,8 +463,11 @@ impl Dynamics {
         let mass = solver.mass_free();
         let vfree = state.v[free.clone()].to_vec();
         let mut damp = vec![0.0; vfree.len()];
-        if damped {
+        if viscous {
             self.damping_free.mul_vec(&vfree, &mut damp);
+        }
+        for (d, (g, v)) in damp.iter_mut().zip(self.drag_free.iter().zip(&vfree)) {
+            *d += g * v;
         }
         for (k, f) in free.clone().enumerate() {
             let force = -solver.eval.grad[f] - damp[k];

@@ -81,15 +81,17 @@ pub struct SolveReport {
 }
 
 /// A quadratic added to the energy for implicit time steps (the incremental potential):
-/// `Q(q) = ½ (q - a)ᵀ W (q - a) + ½ (q - c)ᵀ D (q - c) - bᵀ q` over the free DOFs, with `W`
-/// diagonal (the inertia) and `D` banded (the damping).
+/// `Q(q) = ½ (q - a)ᵀ W (q - a) + ½ (q - c)ᵀ (G + B) (q - c) - bᵀ q` over the free DOFs,
+/// with `W` and `G` diagonal (inertia, drag) and `B` banded (Kelvin–Voigt viscosity).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Quadratic {
     /// Diagonal weights `W` of the free DOFs.
     pub weight: Vec<Real>,
     /// Target `a` of the free DOFs.
     pub target: Vec<Real>,
-    /// Banded `D` over the free DOFs, if any.
+    /// Diagonal damping `G` (free DOFs), possibly all zero.
+    pub damping_diagonal: Vec<Real>,
+    /// Banded damping `B` over the free DOFs, if any.
     pub damping: Option<BandMatrix>,
     /// Centre `c` of the damping term (free DOFs).
     pub centre: Vec<Real>,
@@ -100,20 +102,26 @@ pub struct Quadratic {
 impl Quadratic {
     /// `Q(q_free)`, and its gradient added to `grad` when given.
     pub fn value(&self, q: &[Real], grad: Option<&mut [Real]>, work: &mut Vec<Real>) -> Real {
-        let mut v = 0.0;
-        for k in 0..q.len() {
-            let d = q[k] - self.target[k];
-            v += 0.5 * self.weight[k] * d * d - self.linear[k] * q[k];
+        let n = q.len();
+        // work = [q - c | (G + B)(q - c)]
+        work.resize(2 * n, 0.0);
+        let (dc, dq) = work.split_at_mut(n);
+        for k in 0..n {
+            dc[k] = q[k] - self.centre[k];
         }
-        work.clear();
-        work.extend(q.iter().zip(&self.centre).map(|(a, c)| a - c));
-        let mut dq = vec![0.0; q.len()];
-        if let Some(d) = &self.damping {
-            d.mul_vec(work, &mut dq);
-            v += 0.5 * work.iter().zip(&dq).map(|(a, b)| a * b).sum::<Real>();
+        if let Some(b) = &self.damping {
+            b.mul_vec(dc, dq);
+        } else {
+            dq.fill(0.0);
+        }
+        let mut v = 0.0;
+        for k in 0..n {
+            dq[k] += self.damping_diagonal[k] * dc[k];
+            let d = q[k] - self.target[k];
+            v += 0.5 * self.weight[k] * d * d - self.linear[k] * q[k] + 0.5 * dc[k] * dq[k];
         }
         if let Some(g) = grad {
-            for k in 0..q.len() {
+            for k in 0..n {
                 g[k] += self.weight[k] * (q[k] - self.target[k]) - self.linear[k] + dq[k];
             }
         }
@@ -223,8 +231,8 @@ impl Solver {
             self.quadratic_value = quad.value(&state.q[free.clone()], grad, &mut self.qwork);
             if level >= Level::Hessian {
                 let lo = free.start;
-                for (k, w) in quad.weight.iter().enumerate() {
-                    self.eval.hess.add_lower(lo + k, lo + k, *w);
+                for (k, (w, g)) in quad.weight.iter().zip(&quad.damping_diagonal).enumerate() {
+                    self.eval.hess.add_lower(lo + k, lo + k, w + g);
                 }
                 if let Some(d) = &quad.damping {
                     let bw = d.bandwidth();
