@@ -17,6 +17,9 @@
 //! - [`linalg`]: banded symmetric matrices and their `L D Lᵀ` factorization.
 //! - [`solver`]: Newton equilibrium, stability, continuation in the stage angles, the snap.
 //! - [`observe`]: observables of a state (centerline, `y0`, torques, wrenches, ...).
+//! - [`dynamics`]: time integrators, damping, the stages, the hybrid simulation and snap
+//!   events.
+//! - [`study`]: the speed-against-accuracy study of the integrators.
 //! - [`theory`]: the linearized Kirchhoff theory of the arch and the paper's closed forms.
 
 // Numerical kernels index several arrays with one loop variable; iterators would obscure them.
@@ -29,6 +32,7 @@ pub mod params;
 pub mod ribbon;
 pub mod rod;
 pub mod solver;
+pub mod study;
 pub mod theory;
 
 /// The scalar type of the simulation.

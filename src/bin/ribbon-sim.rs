@@ -46,6 +46,13 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Speed against accuracy: every integrator over a grid of N and dt on a fixed snap
+    /// scene, errors against a converged reference, drawn against wall time.
+    Pareto {
+        /// The chart (SVG); the table is written beside it as .json and .csv.
+        #[arg(long, default_value = "docs/pareto.svg")]
+        out: PathBuf,
+    },
     /// A dynamic run: both stages ramp together at --rate to --to-deg, then hold until the
     /// motion settles (at most 100 t_b more).
     Run {
@@ -129,6 +136,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             };
             run_sweep(&cfg, to_deg, step_deg, json)
         }
+        Command::Pareto { out } => run_pareto(&out),
         Command::Run {
             config,
             set,
@@ -419,4 +427,128 @@ fn print_table(res: &SweepResult, cfg: &SimConfig, r: f64, c: f64, th: theory::L
         res.y0_slope, th.y0_slope, res.torque_slope, th.torque_slope
     );
     println!("wall time: {wall_ms:.1} ms");
+}
+
+fn run_pareto(out: &std::path::Path) -> Result<ExitCode> {
+    use ribbon_actuator::study;
+    let t_b = study::scene(50, "bdf2", 1e-4).ribbon.bending_time();
+    eprintln!("reference: bdf2, N = 100, dt = t_b/160");
+    let reference = study::run(100, "bdf2", t_b / 160.0);
+    anyhow::ensure!(reference.failure.is_none(), "reference failed: {:?}", reference.failure);
+    let grid = study::grid(&[25, 50], &[5.0, 10.0, 20.0, 40.0, 80.0]);
+    let mut runs = Vec::new();
+    for (k, (n, name, dt)) in grid.iter().enumerate() {
+        eprintln!("[{}/{}] {name}, N = {n}, dt = {:.3e} s", k + 1, grid.len(), dt);
+        runs.push(study::run(*n, name, *dt));
+    }
+    let scored = study::score(&reference, runs);
+    let table = serde_json::json!({
+        "scene": {
+            "ribbon_mm": [0.2, 8.0, 108.0],
+            "model": "Kirchhoff rod (no in-plane stretch), drag 1 N s/m^2",
+            "from_deg": study::FROM_DEG,
+            "to_deg": study::TO_DEG,
+            "rate_deg_per_s": study::RATE_DEG_PER_S,
+            "duration_s": study::DURATION,
+            "t_b": t_b,
+        },
+        "reference": {"integrator": reference.integrator, "segments": reference.segments, "dt": reference.dt,
+                      "wall": reference.wall, "phi_star_deg": reference.phi_star_deg, "y0_after": reference.y0_after},
+        "runs": scored,
+    });
+    if let Some(dir) = out.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    std::fs::write(out.with_extension("json"), serde_json::to_string_pretty(&table)?)?;
+    let mut csv = String::from(
+        "integrator,segments,dt,dt_over_tb,wall_s,phi_star_deg,phi_star_error_deg,y0_after_error,y0_trajectory_error,failure\n",
+    );
+    let opt = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:.6e}"));
+    for s in &scored {
+        csv.push_str(&format!(
+            "{},{},{:.6e},{:.5},{:.6e},{},{},{},{},{}\n",
+            s.run.integrator,
+            s.run.segments,
+            s.run.dt,
+            s.run.dt_over_tb,
+            s.run.wall,
+            opt(s.run.phi_star_deg),
+            opt(s.phi_star_error),
+            opt(s.y0_after_error),
+            opt(s.y0_trajectory_error),
+            s.run.failure.clone().unwrap_or_default().replace(',', ";")
+        ));
+    }
+    std::fs::write(out.with_extension("csv"), csv)?;
+    draw_pareto(out, &scored)?;
+    eprintln!("wrote {}, .json, .csv", out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn draw_pareto(out: &std::path::Path, scored: &[ribbon_actuator::study::Scored]) -> Result<()> {
+    use plotters::prelude::*;
+    let root = SVGBackend::new(out, (1500, 520)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let panels = root.split_evenly((1, 3));
+    type Metric = fn(&ribbon_actuator::study::Scored) -> Option<f64>;
+    let metrics: [(&str, Metric); 3] = [
+        ("phi* error (deg)", |s| s.phi_star_error),
+        ("post-snap y0 error / R", |s| s.y0_after_error),
+        ("y0(t) RMS error / R during the snap", |s| s.y0_trajectory_error),
+    ];
+    let names = ["implicit-euler", "bdf2", "newmark", "symplectic", "hybrid"];
+    let colors = [RED, BLUE, MAGENTA, BLACK, GREEN];
+    let floor = 1e-7;
+    let walls: Vec<f64> = scored.iter().map(|s| s.run.wall).filter(|w| *w > 0.0).collect();
+    let (wmin, wmax) = walls
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), w| (a.min(*w), b.max(*w)));
+    for (panel, (title, metric)) in panels.iter().zip(metrics) {
+        let emax = scored.iter().filter_map(metric).fold(floor, f64::max);
+        let mut chart = ChartBuilder::on(panel)
+            .caption(title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d((wmin * 0.7..wmax * 1.5).log_scale(), (floor..emax * 3.0).log_scale())?;
+        chart
+            .configure_mesh()
+            .x_desc("wall time (s)")
+            .y_label_formatter(&|y| format!("{y:.0e}"))
+            .x_label_formatter(&|x| format!("{x:.2}"))
+            .draw()?;
+        for (name, color) in names.iter().zip(colors) {
+            for n in [25usize, 50] {
+                let mut pts: Vec<(f64, f64)> = scored
+                    .iter()
+                    .filter(|s| s.run.integrator == *name && s.run.segments == n)
+                    .filter_map(|s| metric(s).map(|e| (s.run.wall, e.max(floor))))
+                    .collect();
+                if pts.is_empty() {
+                    continue;
+                }
+                pts.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
+                let style = if n == 50 {
+                    color.stroke_width(2)
+                } else {
+                    color.mix(0.5).stroke_width(1)
+                };
+                let series = chart.draw_series(LineSeries::new(pts.clone(), style))?;
+                if n == 50 {
+                    series
+                        .label(format!("{name} (N = 50; faint: N = 25)"))
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+                }
+                chart.draw_series(pts.iter().map(|p| Circle::new(*p, 3, color.filled())))?;
+            }
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 11))
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
 }

@@ -18,8 +18,10 @@
 //! `SETTLE_DISTANCE` of it.
 //!
 //! With a purely dynamic integrator (no hybrid), snaps are detected from the kinetic energy:
-//! onset when it exceeds `ONSET_KINETIC` of the elastic energy, end when it falls below
-//! `SETTLED_KINETIC`.
+//! a snap starts when it exceeds `ONSET_KINETIC` of the elastic energy and a hundred times
+//! the kinetic energy of the ribbon turning rigidly with the stages; it ends when the
+//! envelope of the kinetic energy falls below `SNAP_END_KINETIC`. This sees the snap some
+//! ten bending times after the fold, when the departure from it has become fast.
 
 use super::stage::StageDrive;
 use super::{DynState, Dynamics, DynamicsError, Integrator};
@@ -40,7 +42,8 @@ pub const SETTLED_KINETIC: Real = 1e-6;
 /// ribbon then rings about its new equilibrium with amplitudes of about 1 % of its
 /// deformation.
 pub const SNAP_END_KINETIC: Real = 1e-4;
-/// Kinetic over elastic energy above which a dynamic run counts a snap as started.
+/// Kinetic over elastic energy above which a dynamic run counts a snap as started (see
+/// the module doc for the second condition).
 pub const ONSET_KINETIC: Real = 1e-5;
 /// Memory of the kinetic-energy envelope, in bending times.
 pub const KINETIC_MEMORY: Real = 10.0;
@@ -166,6 +169,7 @@ pub struct Simulation {
     /// Work counters.
     pub counters: SimCounters,
     pending: Option<Pending>,
+    requested_time: Real,
     kinetic: Real,
     kinetic_envelope: Real,
     ringing: bool,
@@ -206,6 +210,7 @@ impl Simulation {
             events: Vec::new(),
             counters: SimCounters::default(),
             pending: None,
+            requested_time: 0.0,
             kinetic: 0.0,
             kinetic_envelope: 0.0,
             ringing: false,
@@ -237,6 +242,11 @@ impl Simulation {
             && (self.mode == Mode::QuasiStatic || self.kinetic_envelope < SETTLED_KINETIC * self.elastic.abs())
     }
 
+    /// The onset (stage angles, time) of a snap in progress, if any.
+    pub fn snap_in_progress(&self) -> Option<([Real; 2], Real)> {
+        self.pending.as_ref().map(|p| (p.stage, p.time))
+    }
+
     /// Kinetic energy at the last step (J).
     pub fn kinetic_energy(&self) -> Real {
         self.kinetic
@@ -252,22 +262,19 @@ impl Simulation {
         o
     }
 
-    /// Advances the simulation by `duration` (s) in steps of at most `dt`.
+    /// Advances the simulation by `duration` (s). Quasi-static updates take any length;
+    /// dynamic steps are always `dt` (a varying step costs BDF2 its order and can make the
+    /// explicit integrator unstable near its limit), so the simulation clock stays within
+    /// one `dt` behind the requested time and catches up at the next call.
     pub fn advance(&mut self, duration: Real) -> Result<(), SimError> {
-        let end = self.state.time + duration;
+        self.requested_time += duration;
         loop {
-            let remaining = end - self.state.time;
-            if remaining <= 1e-9 * self.dt {
-                break;
-            }
-            // Quasi-static updates need no time resolution of their own, only of the
-            // stage profile; never leave a sliver of time for a step of its own.
-            let h_max = if self.mode == Mode::QuasiStatic {
-                10.0 * self.dt
-            } else {
-                self.dt
+            let remaining = self.requested_time - self.state.time;
+            let h = match self.mode {
+                Mode::QuasiStatic if remaining > 1e-9 * self.dt => remaining.min(10.0 * self.dt),
+                Mode::Dynamic if remaining >= self.dt * (1.0 - 1e-9) => self.dt,
+                _ => break,
             };
-            let h = if remaining <= 1.01 * h_max { remaining } else { h_max };
             self.step(h)?;
         }
         Ok(())
@@ -291,21 +298,13 @@ impl Simulation {
                 Err(onset_stage) => self.switch_to_dynamic(Some(onset_stage)),
             }
         }
-        // Dynamic sub-steps of at most dt over the rest of h, the stages moving linearly.
-        let t_end = self.state.time + h;
+        // Dynamic sub-steps of equal length, at most dt, over h, the stages moving linearly.
+        let t_start = self.state.time;
         let start = self.state.rod.stage;
-        let span = t_end - self.state.time;
-        loop {
-            let remaining = t_end - self.state.time;
-            if remaining <= 1e-9 * self.dt {
-                break;
-            }
-            let sub = if remaining <= 1.01 * self.dt {
-                remaining
-            } else {
-                self.dt
-            };
-            let f = ((self.state.time + sub) - (t_end - span)) / span;
+        let count = (h / self.dt * (1.0 - 1e-9)).ceil().max(1.0) as usize;
+        let sub = h / count as Real;
+        for k in 1..=count {
+            let f = k as Real / count as Real;
             let stage = [start[0] + f * (end[0] - start[0]), start[1] + f * (end[1] - start[1])];
             let stats = self.dynamics.step(&mut self.solver, &mut self.state, stage, sub)?;
             self.counters.newton_iterations += stats.newton_iterations;
@@ -313,7 +312,7 @@ impl Simulation {
             self.after_dynamic_step()?;
             if self.mode == Mode::QuasiStatic {
                 // Settled within this step: track the rest quasi-statically.
-                let rest = t_end - self.state.time;
+                let rest = t_start + h - self.state.time;
                 if rest > 1e-9 * self.dt {
                     let _ = self.quasi_static(end, rest);
                 }
@@ -405,17 +404,26 @@ impl Simulation {
         let envelope = self.kinetic_envelope;
         self.elastic = self.solver.eval.energy.elastic();
         let elastic = self.elastic.abs().max(1e-12 * model.energy_scale());
-        if !self.hybrid && self.pending.is_none() && !self.ringing && self.kinetic > ONSET_KINETIC * elastic {
-            let obs = self.solver.observe(&mut self.state.rod);
-            self.pending = Some(Pending {
-                time: self.state.time,
-                stage: self.state.rod.stage,
-                y0: obs.y0,
-                elastic: obs.energy.elastic(),
-                flip_indicator: obs.flip_indicator,
-                peak_kinetic: self.kinetic,
-                transit: None,
-            });
+        // Without quasi-static tracking the fold is not seen directly: a snap starts when
+        // the kinetic energy exceeds both a small share of the elastic energy and a hundred
+        // times that of the ribbon turning rigidly at the stages' speed (so that a fast
+        // ramp's own motion does not count).
+        if !self.hybrid && self.pending.is_none() && !self.ringing {
+            let rate = self.drive.speed[0].abs().max(self.drive.speed[1].abs());
+            let mass: Real = self.solver.model.node_mass.iter().sum();
+            let rigid = 0.5 * rate * rate * mass * self.solver.model.ribbon.arch_radius.powi(2);
+            if self.kinetic > (ONSET_KINETIC * elastic).max(100.0 * rigid) {
+                let obs = self.solver.observe(&mut self.state.rod);
+                self.pending = Some(Pending {
+                    time: self.state.time,
+                    stage: self.state.rod.stage,
+                    y0: obs.y0,
+                    elastic: obs.energy.elastic(),
+                    flip_indicator: obs.flip_indicator,
+                    peak_kinetic: self.kinetic,
+                    transit: None,
+                });
+            }
         }
         if let Some(p) = &mut self.pending {
             p.peak_kinetic = p.peak_kinetic.max(self.kinetic);

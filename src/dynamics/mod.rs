@@ -203,8 +203,11 @@ pub struct StepStats {
 struct EnergyBudget {
     /// Total energy at the start (J).
     initial: Real,
-    /// Work done on the ribbon by the stages since (J).
+    /// Work done on the ribbon by the stages since (J), by the trapezoidal rule.
     work: Real,
+    /// The last step's stage increments and the stage torques at its start, whose work is
+    /// completed with the torques at its end.
+    last: Option<([Real; 2], [Real; 2])>,
 }
 
 /// Integrates the rod in time.
@@ -437,13 +440,17 @@ impl Dynamics {
         let energy = solver.eval.energy.total() + kinetic;
         let [il, ir] = solver.model.clamp_theta_indices();
         let stage_start = state.rod.stage;
-        // Work of the stages over the step: tau_i dphi_i, tau_i = -dE/dtheta_i.
-        let work = -solver.eval.grad[il] * (stage_end[0] - stage_start[0])
-            - solver.eval.grad[ir] * (stage_end[1] - stage_start[1]);
+        // Work of the stages: tau_i dphi_i with tau_i = -dE/dtheta_i averaged over each
+        // step (the torque at a step's end is the next step's start).
+        let tau = [-solver.eval.grad[il], -solver.eval.grad[ir]];
         let budget = self.budget.get_or_insert(EnergyBudget {
             initial: energy,
             work: 0.0,
+            last: None,
         });
+        if let Some((dphi, tau0)) = budget.last.take() {
+            budget.work += 0.5 * ((tau0[0] + tau[0]) * dphi[0] + (tau0[1] + tau[1]) * dphi[1]);
+        }
         // Damping and a stable integrator's O(dt²) energy error stay far inside this
         // allowance; an unstable one leaves it within a few steps of exponential growth.
         let bound = budget.initial
@@ -459,7 +466,7 @@ impl Dynamics {
                 bound,
             });
         }
-        budget.work += work;
+        budget.last = Some(([stage_end[0] - stage_start[0], stage_end[1] - stage_start[1]], tau));
         let mass = solver.mass_free();
         let vfree = state.v[free.clone()].to_vec();
         let mut damp = vec![0.0; vfree.len()];

@@ -1,0 +1,225 @@
+//! Speed against accuracy: a fixed snap scene run with every integrator over a grid of
+//! `N` and `dt`, each run's error measured against a converged reference.
+//!
+//! ## The scene
+//! The narrow steel ribbon (Kirchhoff rod, drag 1 N s/m²) at equilibrium at 118.5°, just
+//! below its fold at 119.06°. The stage setpoints ramp at 10°/s to 121° and hold; the run
+//! ends at 0.4 s, well after the snap (the ribbon flips at about 0.06 s and rings down).
+//!
+//! ## Errors, each against the reference run (BDF2, N = 100, dt = t_b/160)
+//! - `phi_star`: the stage angle at which the snap becomes visible, the kinetic energy
+//!   reaching [`VISIBLE_KINETIC`] of the elastic energy (deg): one definition for every
+//!   integrator, the hybrid included;
+//! - `y0_after`: `y0` at the end, relative to `R`;
+//! - `y0_trajectory`: the RMS over the snap window (from 10 t_b before the reference's
+//!   onset to 20 t_b after it) of the difference of `y0(t)` sampled every 0.5 ms, relative to
+//!   `R`.
+
+use crate::Real;
+use crate::dynamics::hybrid::Simulation;
+use crate::params::{RibbonStretchForm, SimConfig};
+use crate::rod::RodModel;
+use crate::solver::Solver;
+use crate::solver::continuation::{Continuation, ContinuationOptions};
+
+/// Start of the scene's ramp (deg).
+pub const FROM_DEG: Real = 118.5;
+/// End of the ramp (deg).
+pub const TO_DEG: Real = 121.0;
+/// Ramp rate (deg/s).
+pub const RATE_DEG_PER_S: Real = 10.0;
+/// Duration of a run (s).
+pub const DURATION: Real = 0.4;
+/// Sampling period of `y0(t)` (s).
+pub const SAMPLE: Real = 5e-4;
+/// Kinetic over elastic energy that makes a snap visible: defines the study's `phi*`.
+pub const VISIBLE_KINETIC: Real = 1e-3;
+
+/// One run of the scene.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Run {
+    /// `implicit-euler`, `bdf2`, `newmark`, `symplectic` or `hybrid`.
+    pub integrator: String,
+    /// Segments.
+    pub segments: usize,
+    /// Time step (s).
+    pub dt: Real,
+    /// `dt / t_b`.
+    pub dt_over_tb: Real,
+    /// Wall time (s).
+    pub wall: Real,
+    /// Onset angle (deg), if a snap was seen.
+    pub phi_star_deg: Option<Real>,
+    /// Onset time (s).
+    pub onset_time: Option<Real>,
+    /// `y0 / R` at the end.
+    pub y0_after: Real,
+    /// `y0(t) / R` every [`SAMPLE`] seconds.
+    #[serde(skip)]
+    pub trajectory: Vec<Real>,
+    /// Why the run failed, if it did.
+    pub failure: Option<String>,
+}
+
+/// A run with its errors against the reference.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Scored {
+    /// The run.
+    #[serde(flatten)]
+    pub run: Run,
+    /// `|phi* - phi*_ref|` (deg).
+    pub phi_star_error: Option<Real>,
+    /// `|y0_after - y0_after_ref| / R`.
+    pub y0_after_error: Option<Real>,
+    /// RMS of `(y0(t) - y0_ref(t)) / R` over the snap window.
+    pub y0_trajectory_error: Option<Real>,
+}
+
+/// The scene's configuration for `segments`.
+pub fn scene(segments: usize, integrator: &str, dt: Real) -> SimConfig {
+    let mut cfg = SimConfig::default_config();
+    cfg.ribbon_stretch = RibbonStretchForm::Off;
+    cfg.segments = segments;
+    cfg.damping.drag = 1.0;
+    cfg.integrator = integrator.to_string();
+    cfg.dt = dt;
+    cfg
+}
+
+/// Runs the scene once.
+pub fn run(segments: usize, integrator: &str, dt: Real) -> Run {
+    let cfg = scene(segments, integrator, dt);
+    let t_b = cfg.ribbon.bending_time();
+    let mut out = Run {
+        integrator: integrator.to_string(),
+        segments,
+        dt,
+        dt_over_tb: dt / t_b,
+        wall: 0.0,
+        phi_star_deg: None,
+        onset_time: None,
+        y0_after: Real::NAN,
+        trajectory: Vec::new(),
+        failure: None,
+    };
+    let start_state = {
+        let model = RodModel::new(&cfg).expect("valid scene");
+        let mut s = Solver::new(model, cfg.solver);
+        let mut st = s.model.base_state();
+        s.newton(&mut st).expect("base state");
+        Continuation::new(&mut s, &mut st, ContinuationOptions::default())
+            .advance(&mut st, [1.0, 1.0], FROM_DEG.to_radians())
+            .expect("below the fold");
+        st
+    };
+    let r = cfg.ribbon.arch_radius;
+    let clock = std::time::Instant::now();
+    let mut sim = match Simulation::from_equilibrium(&cfg, start_state) {
+        Ok(s) => s,
+        Err(e) => {
+            out.failure = Some(e.to_string());
+            return out;
+        }
+    };
+    // Advance by the larger of dt and the sampling period (the simulation sub-steps
+    // within), recording y0, the stage angle and the energies after each call.
+    let h = dt.max(SAMPLE);
+    let mut record: Vec<[Real; 4]> = vec![[0.0, FROM_DEG, sim.observe().y0 / r, 0.0]];
+    let mut t = 0.0;
+    while t < DURATION - 1e-12 {
+        let step = h.min(DURATION - t);
+        let phi = (FROM_DEG + RATE_DEG_PER_S * (t + step)).min(TO_DEG).to_radians();
+        if let Err(e) = sim.command([phi, phi]).and_then(|_| sim.advance(step)) {
+            out.failure = Some(e.to_string());
+            break;
+        }
+        t += step;
+        let o = sim.observe();
+        let ratio = sim.kinetic_energy() / o.energy.elastic().abs().max(Real::MIN_POSITIVE);
+        record.push([t, o.stage[0].to_degrees(), o.y0 / r, ratio]);
+    }
+    out.wall = clock.elapsed().as_secs_f64();
+    if out.failure.is_some() {
+        return out;
+    }
+    out.y0_after = record.last().map_or(Real::NAN, |x| x[2]);
+    // y0(t) on the common grid, by linear interpolation.
+    let mut j = 0;
+    for k in 0..=(DURATION / SAMPLE).round() as usize {
+        let tk = k as Real * SAMPLE;
+        while j + 2 < record.len() && record[j + 1][0] < tk {
+            j += 1;
+        }
+        let (a, b) = (record[j], record[(j + 1).min(record.len() - 1)]);
+        let f = if b[0] > a[0] {
+            ((tk - a[0]) / (b[0] - a[0])).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        out.trajectory.push(a[2] + f * (b[2] - a[2]));
+    }
+    // The visible onset, the same for every integrator: the first time the kinetic
+    // energy exceeds VISIBLE_KINETIC of the elastic energy.
+    if let Some(k) = (1..record.len()).find(|&k| record[k][3] > VISIBLE_KINETIC) {
+        let (a, b) = (record[k - 1], record[k]);
+        let f = if b[3] > a[3] {
+            ((VISIBLE_KINETIC - a[3]) / (b[3] - a[3])).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        out.onset_time = Some(a[0] + f * (b[0] - a[0]));
+        out.phi_star_deg = Some(a[1] + f * (b[1] - a[1]));
+    }
+    out
+}
+
+/// Scores `runs` against `reference`.
+pub fn score(reference: &Run, runs: Vec<Run>) -> Vec<Scored> {
+    let t_b = scene(reference.segments, "bdf2", reference.dt).ribbon.bending_time();
+    let onset = reference.onset_time.unwrap_or(0.0);
+    let k0 = ((onset - 10.0 * t_b) / SAMPLE).floor().max(0.0) as usize;
+    let k1 = (((onset + 20.0 * t_b) / SAMPLE).ceil() as usize).min(reference.trajectory.len());
+    runs.into_iter()
+        .map(|run| {
+            let ok = run.failure.is_none();
+            let phi_star_error = match (run.phi_star_deg, reference.phi_star_deg) {
+                (Some(a), Some(b)) if ok => Some((a - b).abs()),
+                _ => None,
+            };
+            let y0_after_error = ok.then(|| (run.y0_after - reference.y0_after).abs());
+            let y0_trajectory_error = (ok && run.trajectory.len() >= k1 && k1 > k0).then(|| {
+                let s: Real = (k0..k1)
+                    .map(|k| (run.trajectory[k] - reference.trajectory[k]).powi(2))
+                    .sum();
+                (s / (k1 - k0) as Real).sqrt()
+            });
+            Scored {
+                run,
+                phi_star_error,
+                y0_after_error,
+                y0_trajectory_error,
+            }
+        })
+        .collect()
+}
+
+/// The grid: every integrator at `N` in `segments` and `dt = t_b / d` for `d` in
+/// `divisions`; the explicit integrator at 0.9 and 0.45 times its stability limit.
+pub fn grid(segments: &[usize], divisions: &[Real]) -> Vec<(usize, String, Real)> {
+    let t_b = scene(50, "bdf2", 1e-4).ribbon.bending_time();
+    let mut out = Vec::new();
+    for &n in segments {
+        for name in ["implicit-euler", "bdf2", "newmark", "hybrid"] {
+            for &d in divisions {
+                out.push((n, name.to_string(), t_b / d));
+            }
+        }
+        let cfg = scene(n, "symplectic", 1e-6);
+        let model = RodModel::new(&cfg).expect("valid scene");
+        let limit = model.rest_length / cfg.ribbon.sound_speed();
+        for f in [0.9, 0.45] {
+            out.push((n, "symplectic".to_string(), f * limit));
+        }
+    }
+    out
+}
