@@ -80,5 +80,69 @@ fn full_sweep(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, newton_iteration, equilibrium_solve, full_sweep);
+/// The hybrid simulation's quasi-static update: the equilibrium re-solved after a stage
+/// move of 0.1 deg (both stages), from a tracked state at 60 deg.
+fn quasi_static_update(c: &mut Criterion) {
+    let mut g = c.benchmark_group("quasi_static_update_0.1deg");
+    for n in [50, 100] {
+        let cfg = config(n);
+        let mut solver = Solver::new(RodModel::new(&cfg).unwrap(), cfg.solver);
+        let mut state = solver.model.base_state();
+        solver.newton(&mut state).unwrap();
+        ribbon_actuator::solver::continuation::Continuation::new(&mut solver, &mut state, Default::default())
+            .advance(&mut state, [1.0, 1.0], 60f64.to_radians())
+            .unwrap();
+        let step = 0.1f64.to_radians();
+        let mut sign = 1.0;
+        g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter(|| {
+                // Back and forth, so the state stays near 60 deg.
+                state = solver.track(&mut state, [sign, sign], step, None).unwrap();
+                sign = -sign;
+                black_box(state.q[10])
+            })
+        });
+    }
+    g.finish();
+}
+
+/// One dynamic step (BDF2, dt = t_b/20) during free ringing at N = 50, and the explicit
+/// step at 0.9 of its limit.
+fn dynamic_step(c: &mut Criterion) {
+    use ribbon_actuator::dynamics::{DynState, Dynamics, Integrator};
+    let mut g = c.benchmark_group("dynamic_step_n50");
+    let cfg = config(50);
+    let mut solver = Solver::new(RodModel::new(&cfg).unwrap(), cfg.solver);
+    let mut state = solver.model.base_state();
+    state.set_stage(&solver.model, [0.5, 0.5]);
+    solver.newton(&mut state).unwrap();
+    let (_, mode) = solver.lowest_mode(&mut state);
+    let t_b = cfg.ribbon.bending_time();
+    let limit = solver.model.rest_length / cfg.ribbon.sound_speed();
+    for (name, integrator, dt) in [
+        ("bdf2_tb_over_20", Integrator::Bdf2, t_b / 20.0),
+        ("implicit_euler_tb_over_20", Integrator::ImplicitEuler, t_b / 20.0),
+        ("symplectic_0.9_limit", Integrator::Symplectic, 0.9 * limit),
+    ] {
+        let mut d = DynState::at_rest(state.clone(), 0.0);
+        solver.advance(&mut d.rod, &mode, 1e-3 / solver.size_of(&mode));
+        let mut dy = Dynamics::new(integrator, cfg.damping);
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                dy.step(&mut solver, &mut d, [0.5, 0.5], dt).unwrap();
+                black_box(d.v[10])
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    newton_iteration,
+    equilibrium_solve,
+    full_sweep,
+    quasi_static_update,
+    dynamic_step
+);
 criterion_main!(benches);

@@ -3,8 +3,9 @@
 //!
 //! ## The scene
 //! The narrow steel ribbon (Kirchhoff rod, drag 1 N s/m²) at equilibrium at 118.5°, just
-//! below its fold at 119.06°. The stage setpoints ramp at 10°/s to 121° and hold; the run
-//! ends at 0.4 s, well after the snap (the ribbon flips at about 0.06 s and rings down).
+//! below its fold (119.06° at N = 50, 120.03° at N = 25, 118.82° at N = 100). The stage
+//! setpoints ramp at 10°/s to 124° and hold; the run ends at 0.8 s, after the snap and
+//! most of its ringing.
 //!
 //! ## Errors, each against the reference run (BDF2, N = 100, dt = t_b/160)
 //! - `phi_star`: the stage angle at which the snap becomes visible, the kinetic energy
@@ -25,11 +26,11 @@ use crate::solver::continuation::{Continuation, ContinuationOptions};
 /// Start of the scene's ramp (deg).
 pub const FROM_DEG: Real = 118.5;
 /// End of the ramp (deg).
-pub const TO_DEG: Real = 121.0;
+pub const TO_DEG: Real = 124.0;
 /// Ramp rate (deg/s).
 pub const RATE_DEG_PER_S: Real = 10.0;
 /// Duration of a run (s).
-pub const DURATION: Real = 0.4;
+pub const DURATION: Real = 0.8;
 /// Sampling period of `y0(t)` (s).
 pub const SAMPLE: Real = 5e-4;
 /// Kinetic over elastic energy that makes a snap visible: defines the study's `phi*`.
@@ -203,9 +204,10 @@ pub fn score(reference: &Run, runs: Vec<Run>) -> Vec<Scored> {
         .collect()
 }
 
-/// The grid: every integrator at `N` in `segments` and `dt = t_b / d` for `d` in
-/// `divisions`; the explicit integrator at 0.9 and 0.45 times its stability limit.
-pub fn grid(segments: &[usize], divisions: &[Real]) -> Vec<(usize, String, Real)> {
+/// The grid: every implicit integrator and the hybrid at `N` in `segments` and
+/// `dt = t_b / d` for `d` in `divisions`; the explicit integrator at 0.9 and 0.45 times its
+/// stability limit for `N` in `explicit_segments`.
+pub fn grid(segments: &[usize], divisions: &[Real], explicit_segments: &[usize]) -> Vec<(usize, String, Real)> {
     let t_b = scene(50, "bdf2", 1e-4).ribbon.bending_time();
     let mut out = Vec::new();
     for &n in segments {
@@ -214,6 +216,8 @@ pub fn grid(segments: &[usize], divisions: &[Real]) -> Vec<(usize, String, Real)
                 out.push((n, name.to_string(), t_b / d));
             }
         }
+    }
+    for &n in explicit_segments {
         let cfg = scene(n, "symplectic", 1e-6);
         let model = RodModel::new(&cfg).expect("valid scene");
         let limit = model.rest_length / cfg.ribbon.sound_speed();

@@ -435,7 +435,8 @@ fn run_pareto(out: &std::path::Path) -> Result<ExitCode> {
     eprintln!("reference: bdf2, N = 100, dt = t_b/160");
     let reference = study::run(100, "bdf2", t_b / 160.0);
     anyhow::ensure!(reference.failure.is_none(), "reference failed: {:?}", reference.failure);
-    let grid = study::grid(&[25, 50], &[5.0, 10.0, 20.0, 40.0, 80.0]);
+    // The explicit integrator at N = 100 would take minutes (dt = 0.6 µs): left out.
+    let grid = study::grid(&[25, 50, 100], &[5.0, 10.0, 20.0, 40.0, 80.0], &[25, 50]);
     let mut runs = Vec::new();
     for (k, (n, name, dt)) in grid.iter().enumerate() {
         eprintln!("[{}/{}] {name}, N = {n}, dt = {:.3e} s", k + 1, grid.len(), dt);
@@ -498,15 +499,16 @@ fn draw_pareto(out: &std::path::Path, scored: &[ribbon_actuator::study::Scored])
     ];
     let names = ["implicit-euler", "bdf2", "newmark", "symplectic", "hybrid"];
     let colors = [RED, BLUE, MAGENTA, BLACK, GREEN];
-    let floor = 1e-7;
     let walls: Vec<f64> = scored.iter().map(|s| s.run.wall).filter(|w| *w > 0.0).collect();
     let (wmin, wmax) = walls
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), w| (a.min(*w), b.max(*w)));
     for (panel, (title, metric)) in panels.iter().zip(metrics) {
-        let emax = scored.iter().filter_map(metric).fold(floor, f64::max);
+        let errors: Vec<f64> = scored.iter().filter_map(metric).filter(|e| *e > 0.0).collect();
+        let emax = errors.iter().cloned().fold(f64::MIN_POSITIVE, f64::max);
+        let floor = errors.iter().cloned().fold(emax, f64::min) / 3.0;
         let mut chart = ChartBuilder::on(panel)
-            .caption(title, ("sans-serif", 18))
+            .caption(format!("{title}; N = 25 faint, 50, 100 thick"), ("sans-serif", 15))
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(60)
@@ -518,7 +520,7 @@ fn draw_pareto(out: &std::path::Path, scored: &[ribbon_actuator::study::Scored])
             .x_label_formatter(&|x| format!("{x:.2}"))
             .draw()?;
         for (name, color) in names.iter().zip(colors) {
-            for n in [25usize, 50] {
+            for n in [25usize, 50, 100] {
                 let mut pts: Vec<(f64, f64)> = scored
                     .iter()
                     .filter(|s| s.run.integrator == *name && s.run.segments == n)
@@ -528,15 +530,20 @@ fn draw_pareto(out: &std::path::Path, scored: &[ribbon_actuator::study::Scored])
                     continue;
                 }
                 pts.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
-                let style = if n == 50 {
-                    color.stroke_width(2)
-                } else {
-                    color.mix(0.5).stroke_width(1)
+                let style = match n {
+                    100 => color.stroke_width(3),
+                    50 => color.stroke_width(2),
+                    _ => color.mix(0.5).stroke_width(1),
                 };
                 let series = chart.draw_series(LineSeries::new(pts.clone(), style))?;
-                if n == 50 {
+                if n == 50
+                    || (*name == "newmark"
+                        && !scored
+                            .iter()
+                            .any(|s| s.run.integrator == "newmark" && s.run.segments == 50 && metric(s).is_some()))
+                {
                     series
-                        .label(format!("{name} (N = 50; faint: N = 25)"))
+                        .label(name.to_string())
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
                 }
                 chart.draw_series(pts.iter().map(|p| Circle::new(*p, 3, color.filled())))?;

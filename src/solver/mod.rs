@@ -183,6 +183,10 @@ pub struct Solver {
     /// the free rows `f`, and `H[theta_0][theta_0]`.
     clamp_columns: Vec<[Real; 2]>,
     clamp_diagonal: Real,
+    /// Whether `ldlt` holds the Hessian of a point within a converged Newton step of the
+    /// state `approx_q`: good enough for a predictor, not for the inertia.
+    approx_valid: bool,
+    approx_q: Vec<Real>,
 }
 
 impl Solver {
@@ -210,6 +214,8 @@ impl Solver {
             factored_q: Vec::new(),
             clamp_columns: Vec::new(),
             clamp_diagonal: 0.0,
+            approx_valid: false,
+            approx_q: Vec::new(),
             model,
             params,
         }
@@ -290,6 +296,14 @@ impl Solver {
     fn mark_factored(&mut self, state: &RodState) {
         self.factor_current = true;
         self.factored_q.clone_from(&state.q);
+        self.mark_approximate(state);
+    }
+
+    /// Records that the factorization is of a point within one converged Newton step of
+    /// `state`, for the predictor of the next continuation step.
+    fn mark_approximate(&mut self, state: &RodState) {
+        self.approx_valid = true;
+        self.approx_q.clone_from(&state.q);
         let [il, ir] = self.model.clamp_theta_indices();
         let h = &self.eval.hess;
         self.clamp_columns.clear();
@@ -310,6 +324,7 @@ impl Solver {
         self.ldlt.factor(&self.block);
         self.stats.factorizations += 1;
         self.factor_current = false;
+        self.approx_valid = false;
         self.ldlt.negative_pivots()
     }
 
@@ -371,8 +386,9 @@ impl Solver {
 
     /// Chord steps from `state` with the current factorization, while each is below a
     /// quarter of the previous one (`last` the Newton step just taken); true when one fell
-    /// below the tolerance. `state` keeps the steps taken either way, each of which
-    /// lowered the gradient's norm in the metric of the factorized matrix.
+    /// below the tolerance (`self.eval` is then of the state one such step before). `state`
+    /// keeps the steps taken either way, each of which lowered the gradient's norm in the
+    /// metric of the factorized matrix.
     fn finish_with_chords(&mut self, state: &mut RodState, mut last: Real) -> bool {
         let free = self.model.free_range();
         for _ in 0..6 {
@@ -387,7 +403,8 @@ impl Solver {
                 *q += s;
             }
             if size < self.params.tolerance {
-                self.evaluate(state, Level::Gradient);
+                // The last evaluation is one step of below the tolerance behind `state`:
+                // close enough for the energies; observers evaluate afresh.
                 return true;
             }
             last = size;
@@ -507,9 +524,17 @@ impl Solver {
                         negative_eigenvalues: 0,
                     });
                 }
-                // Extrapolate only on unbounded descents, and within the trust region.
+                // Extrapolate only on unbounded descents, and within the trust region. A
+                // tiny unshifted Newton step lies where the quadratic model is exact to
+                // 1e-2 of itself (the soft modes change by ~1e4 times the distance): take it
+                // without a line search.
                 let max_alpha = if max_travel.is_finite() { 1.0 } else { max_step / size };
-                match self.line_search(state, max_alpha) {
+                let searched = if mu == 0.0 && size < 1e-6 {
+                    Ok(1.0)
+                } else {
+                    self.line_search(state, max_alpha)
+                };
+                match searched {
                     Ok(alpha) => {
                         for (q, s) in state.q[free.clone()].iter_mut().zip(&self.step) {
                             *q += alpha * s;
@@ -525,6 +550,8 @@ impl Solver {
                             // with C ~ E w h l² / A2 ~ 1e4 here.
                             if size < FACTOR_REUSE_DISTANCE {
                                 self.mark_factored(state);
+                            } else {
+                                self.mark_approximate(state);
                             }
                             return Ok(SolveReport {
                                 iterations: it + 1,
@@ -631,6 +658,21 @@ impl Solver {
     /// `dphi` per unit of `t`, from the current factorization (`state` must be solved).
     pub fn tangent(&mut self, state: &mut RodState, dphi: [Real; 2]) -> Vec<Real> {
         self.stability(state);
+        self.tangent_from_factorization(dphi)
+    }
+
+    /// The tangent for a predictor: from the factorization at hand when it is of a point
+    /// within one converged Newton step of `state`, else as [`Solver::tangent`].
+    pub fn predictor_tangent(&mut self, state: &mut RodState, dphi: [Real; 2]) -> Vec<Real> {
+        let usable =
+            (self.factor_current && self.factored_q == state.q) || (self.approx_valid && self.approx_q == state.q);
+        if !usable {
+            self.stability(state);
+        }
+        self.tangent_from_factorization(dphi)
+    }
+
+    fn tangent_from_factorization(&mut self, dphi: [Real; 2]) -> Vec<Real> {
         // theta_i = -phi_i, so dg_free = H_fc dtheta_c = -H_fc dphi.
         let mut rhs: Vec<Real> = self
             .clamp_columns
@@ -673,7 +715,7 @@ impl Solver {
         t: Real,
         previous: Option<(&[Real], Real)>,
     ) -> Result<RodState, SolveError> {
-        let tangent = self.tangent(state, dir);
+        let tangent = self.predictor_tangent(state, dir);
         let mut trial = state.clone();
         self.advance(&mut trial, &tangent, t);
         let free = self.model.free_range();
