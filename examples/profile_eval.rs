@@ -13,5 +13,8 @@ fn main() {
     for _ in 0..2000 {
         evaluate(&model, &st, &st.q, Level::Hessian, &mut ev);
     }
-    println!("{:.2} us per Hessian evaluation", t.elapsed().as_secs_f64() * 1e6 / 2000.0);
+    println!(
+        "{:.2} us per Hessian evaluation",
+        t.elapsed().as_secs_f64() * 1e6 / 2000.0
+    );
 }

@@ -31,6 +31,7 @@ pub mod observe;
 pub mod params;
 pub mod ribbon;
 pub mod rod;
+pub mod ros;
 pub mod solver;
 pub mod study;
 pub mod theory;

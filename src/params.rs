@@ -74,6 +74,13 @@ pub enum ParamKind {
     Vector3,
     /// One of a fixed list of strings.
     Choice(&'static [&'static str]),
+    /// A free string; `range` says in words which values are allowed, `check` decides.
+    Text {
+        /// Allowed values, in words.
+        range: &'static str,
+        /// Accepts the allowed values.
+        check: fn(&str) -> bool,
+    },
 }
 
 /// One declared parameter.
@@ -100,6 +107,17 @@ fn non_negative(x: f64) -> bool {
 fn poisson(x: f64) -> bool {
     x.is_finite() && x > -1.0 && x <= 0.5
 }
+
+fn frame_name(s: &str) -> bool {
+    !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/')
+}
+
+fn rate(x: f64) -> bool {
+    x.is_finite() && x > 0.0 && x <= 1000.0
+}
+
+/// The names of the node's clock modes.
+pub const CLOCK_MODES: &[&str] = &["realtime", "fast"];
 
 /// The names of the time integrators (see [`crate::dynamics`]).
 pub const INTEGRATORS: &[&str] = &["implicit-euler", "bdf2", "newmark", "symplectic", "hybrid"];
@@ -233,6 +251,57 @@ pub const PARAMETERS: &[ParamSpec] = &[
         doc: "time step of the implicit integrators (s)",
     },
     ParamSpec {
+        name: "clock.mode",
+        kind: ParamKind::Choice(CLOCK_MODES),
+        default: "realtime",
+        doc: "node clock: realtime (paced to the wall clock) | fast (as fast as it goes, publishing /clock)",
+    },
+    ParamSpec {
+        name: "frame_id",
+        kind: ParamKind::Text {
+            range: "a non-empty frame name ([A-Za-z0-9_/])",
+            check: frame_name,
+        },
+        default: "ribbon_base",
+        doc: "frame of the centerline poses and the wrenches",
+    },
+    ParamSpec {
+        name: "rate.joint_states",
+        kind: ParamKind::Double {
+            range: "finite and in (0, 1000]",
+            check: rate,
+        },
+        default: "100.0",
+        doc: "publishing rate of joint_states (Hz)",
+    },
+    ParamSpec {
+        name: "rate.state",
+        kind: ParamKind::Double {
+            range: "finite and in (0, 1000]",
+            check: rate,
+        },
+        default: "100.0",
+        doc: "publishing rate of state and the stage wrenches (Hz)",
+    },
+    ParamSpec {
+        name: "rate.centerline",
+        kind: ParamKind::Double {
+            range: "finite and in (0, 1000]",
+            check: rate,
+        },
+        default: "30.0",
+        doc: "publishing rate of centerline (Hz)",
+    },
+    ParamSpec {
+        name: "command.max_angle",
+        kind: ParamKind::Double {
+            range: "finite and > 0",
+            check: positive,
+        },
+        default: "62.83185307179586",
+        doc: "largest accepted |stage setpoint| (rad); beyond it a command is clamped and counted",
+    },
+    ParamSpec {
         name: "solver.tolerance",
         kind: ParamKind::Double {
             range: "finite and > 0",
@@ -350,16 +419,27 @@ impl ParamMap {
 
     /// Reads a ROS 2 parameter file and sets every value in it.
     pub fn load_file(&mut self, path: &std::path::Path) -> Result<(), ConfigError> {
+        self.load_file_for(path, NODE_NAME)
+    }
+
+    /// [`ParamMap::load_file`] for a node named `node` (its own key, `ribbon_actuator` or
+    /// `/**` at the top of the file).
+    pub fn load_file_for(&mut self, path: &std::path::Path, node: &str) -> Result<(), ConfigError> {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
             file: file.clone(),
             reason: e.to_string(),
         })?;
-        self.load_str(&text, &file)
+        self.load_str_for(&text, &file, node)
     }
 
     /// Parses the text of a ROS 2 parameter file; `file` names it in errors.
     pub fn load_str(&mut self, text: &str, file: &str) -> Result<(), ConfigError> {
+        self.load_str_for(text, file, NODE_NAME)
+    }
+
+    /// [`ParamMap::load_str`] for a node named `node`.
+    pub fn load_str_for(&mut self, text: &str, file: &str, node_name: &str) -> Result<(), ConfigError> {
         let malformed = |reason: String| ConfigError::Malformed {
             file: file.to_string(),
             reason,
@@ -371,9 +451,10 @@ impl ParamMap {
             .ok_or_else(|| malformed(format!("expected a map with the node name '{NODE_NAME}' at the top")))?;
         for (node, body) in top {
             let node = node.as_str().unwrap_or("");
-            if node != NODE_NAME && node != "/**" && node.trim_start_matches('/') != NODE_NAME {
+            let bare = node.rsplit('/').next().unwrap_or(node);
+            if node != "/**" && bare != NODE_NAME && bare != node_name {
                 return Err(malformed(format!(
-                    "top-level key '{node}' is not this node ('{NODE_NAME}' or '/**')"
+                    "top-level key '{node}' is not this node ('{node_name}' or '/**')"
                 )));
             }
             let params = body
@@ -464,6 +545,21 @@ impl ParamMap {
         }
     }
 
+    /// A free-text parameter, checked.
+    pub fn text(&self, key: &str) -> Result<&str, ConfigError> {
+        let Some(ParamSpec {
+            kind: ParamKind::Text { range, check },
+            ..
+        }) = spec(key)
+        else {
+            panic!("{key} is not a declared text");
+        };
+        match self.get(key).0 {
+            ParamValue::String(s) if check(s) => Ok(s),
+            _ => Err(self.invalid(key, *range)),
+        }
+    }
+
     /// A choice parameter.
     pub fn choice(&self, key: &str) -> Result<&str, ConfigError> {
         let Some(ParamSpec {
@@ -528,6 +624,20 @@ fn yaml_scalar_value(y: &Yaml) -> Option<ParamValue> {
         ),
         _ => return None,
     })
+}
+
+impl ParamMap {
+    /// Checks one parameter's value against its declaration.
+    pub fn check(&self, key: &str) -> Result<(), ConfigError> {
+        match spec(key).map(|p| p.kind) {
+            None => Err(unknown("check", key)),
+            Some(ParamKind::Double { .. }) => self.double(key).map(|_| ()),
+            Some(ParamKind::Integer { .. }) => self.integer(key).map(|_| ()),
+            Some(ParamKind::Vector3) => self.vector3(key).map(|_| ()),
+            Some(ParamKind::Choice(_)) => self.choice(key).map(|_| ()),
+            Some(ParamKind::Text { .. }) => self.text(key).map(|_| ()),
+        }
+    }
 }
 
 /// Which ribbon in-plane stretching energy a scene uses (see [`crate::rod::energy`]).

@@ -230,6 +230,13 @@ impl Simulation {
         Ok(())
     }
 
+    /// Moves the clock to `time` (s), keeping the state: for a simulation that continues
+    /// another one's timeline.
+    pub fn shift_clock(&mut self, time: Real) {
+        self.state.time = time;
+        self.requested_time = time;
+    }
+
     /// Simulation time (s).
     pub fn time(&self) -> Real {
         self.state.time

@@ -1,0 +1,24 @@
+# A snap of the ribbon: the loss of its stable equilibrium and the motion to the next one.
+# Published on `snap_events` (reliable, transient local) when the snap is over.
+
+# Time of the onset (the node's clock: sim time in fast mode).
+builtin_interfaces/Time stamp
+# Snaps since the start or the last reset, from 1.
+uint32 sequence
+# Stage angles at the onset (rad, PHYSICS.md convention).
+float64 phi_left
+float64 phi_right
+# y(s = 0) before and after the snap (m).
+float64 y0_before
+float64 y0_after
+# Elastic energy released, before minus after (J).
+float64 energy_released
+# Peak kinetic energy during the snap (J).
+float64 peak_kinetic_energy
+# Onset to the end of the snap (s), and the same over the bending time t_b.
+float64 duration
+float64 duration_over_tb
+# Onset to the midpoint passing through the ribbon's plane (s); -1 if it did not pass.
+float64 transit_time
+# "flip" (turned inside out) or "fold".
+string kind

@@ -1,0 +1,66 @@
+//! `ribbon_actuator`: the ROS 2 node of the simulated twist actuator.
+//!
+//! `ribbon_actuator [--ros-args --params-file FILE -p name:=value -r __ns:=/ns -r __node:=name]`
+//! Reads ROS_DOMAIN_ID; with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST it talks over 127.0.0.1
+//! only. Ctrl-C stops it.
+
+use ribbon_actuator::ros::args::{RosArgs, domain_id, localhost_only};
+use ribbon_actuator::ros::node::{NodeSettings, run};
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let ros = match RosArgs::parse(&args) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("ribbon_actuator: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let params = match ros.parameters() {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("ribbon_actuator: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let domain = match domain_id() {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("ribbon_actuator: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let settings = NodeSettings {
+        name: ros.name().to_string(),
+        namespace: ros.namespace().to_string(),
+        domain,
+        localhost_only: localhost_only(),
+        params,
+    };
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+    {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("ribbon_actuator: cannot start the runtime: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let shutdown = async {
+        let _ = tokio::signal::ctrl_c().await;
+        eprintln!("ribbon_actuator: shutting down");
+    };
+    match runtime.block_on(run(settings, shutdown)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("ribbon_actuator: {e}");
+            ExitCode::from(match e {
+                ribbon_actuator::ros::node::NodeError::Config(_) => 2,
+                _ => 1,
+            })
+        }
+    }
+}

@@ -1,0 +1,767 @@
+//! The `ribbon_actuator` node: the hybrid simulation on its own thread, and a ROS 2 shell
+//! (ros2-client over RustDDS, on tokio) that only moves messages.
+//!
+//! Commands are latest-wins setpoints shared with the simulation thread; the simulation
+//! publishes snapshots that the shell's timers serialize at their own rates, so a slow or
+//! absent subscriber never stalls the simulation.
+//!
+//! Topics (relative to the node's namespace), QoS reliable, volatile, keep-last 10 unless
+//! said (the rclpy defaults):
+//! - in: `commands` (std_msgs/Float64MultiArray, [phi_left, phi_right] rad),
+//!   `left_stage/command`, `right_stage/command` (std_msgs/Float64, rad);
+//! - out: `joint_states` (sensor_msgs/JointState), `centerline` (geometry_msgs/PoseArray),
+//!   `left_stage/wrench`, `right_stage/wrench` (geometry_msgs/WrenchStamped), `state`
+//!   (ribbon_actuator/RibbonState), `snap_events` (ribbon_actuator/SnapEvent, reliable,
+//!   transient local, keep-last 100), `/clock` (rosgraph_msgs/Clock, fast mode only);
+//! - service: `reset` (std_srvs/Trigger).
+
+use super::msg::{self, Header};
+use crate::Real;
+use crate::dynamics::hybrid::{Mode, Simulation};
+use crate::params::{CLOCK_MODES, ParamMap, ParamValue, SimConfig, spec};
+use crate::rod::RodModel;
+use futures::StreamExt;
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
+use ros2_client::builtin_interfaces::Time;
+use ros2_client::qos::{Durability, History, WhenFull};
+use ros2_client::{
+    Context, MessageTypeName, Name, NodeName, NodeOptions, ParameterValue, QosProfile, ServiceMapping, ServiceTypeName,
+};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Settings of the node beyond the simulation's.
+#[derive(Debug, Clone)]
+pub struct NodeSettings {
+    /// Node name.
+    pub name: String,
+    /// Namespace.
+    pub namespace: String,
+    /// ROS domain.
+    pub domain: u16,
+    /// Restrict DDS to 127.0.0.1.
+    pub localhost_only: bool,
+    /// All parameters.
+    pub params: ParamMap,
+}
+
+/// What the simulation thread shares with the ROS shell.
+#[derive(Debug, Default)]
+struct Shared {
+    setpoint: Option<[Real; 2]>,
+    reset: Vec<std::sync::mpsc::Sender<msg::TriggerResponse>>,
+    snapshot: Option<Snapshot>,
+    events: Vec<msg::SnapEvent>,
+    rejected: u64,
+    stop: bool,
+    params: Option<ParamMap>,
+}
+
+/// One published view of the simulation.
+#[derive(Debug, Clone, PartialEq)]
+struct Snapshot {
+    time: Real,
+    stage: [Real; 2],
+    setpoint: [Real; 2],
+    speed: [Real; 2],
+    torque: [Real; 2],
+    y0: Real,
+    energy: crate::rod::energy::TermEnergies,
+    kinetic: Real,
+    wrench: [crate::observe::Wrench; 2],
+    poses: Vec<msg::Pose>,
+    negative: i32,
+    lowest: Real,
+    distance_to_snap: Real,
+    mode: Mode,
+    active_terms: Vec<String>,
+    rtf: Real,
+    retries: u64,
+}
+
+fn stamp(t: Real) -> Time {
+    let t = if t.is_finite() && t > 0.0 { t } else { 0.0 };
+    let sec = t.floor();
+    Time::new(sec as i32, (((t - sec) * 1e9) as u32).min(999_999_999))
+}
+
+/// Every number of `x` finite, or `fallback`.
+fn finite_or(x: Real, fallback: Real) -> Real {
+    if x.is_finite() { x } else { fallback }
+}
+
+/// Poses of the centerline: the clamp centres and nodes, oriented by the material frames
+/// (averaged over the two edges at a node).
+fn poses(sim: &Simulation) -> Vec<msg::Pose> {
+    let kin = &sim.solver.eval.kin;
+    let model = &sim.solver.model;
+    let pts = crate::observe::centerline(model, &sim.state.rod);
+    let n = model.segments;
+    let frame = |d1: nalgebra::Vector3<Real>, d3: nalgebra::Vector3<Real>| {
+        let d3 = d3.normalize();
+        let d1 = (d1 - d3 * d3.dot(&d1)).normalize();
+        let d2 = d3.cross(&d1);
+        let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[
+            d1, d2, d3,
+        ])));
+        msg::Quaternion {
+            x: q.i,
+            y: q.j,
+            z: q.k,
+            w: q.w,
+        }
+    };
+    (0..pts.len())
+        .map(|k| {
+            let orientation = if k == 0 || k == n + 1 || kin.d1.len() <= n {
+                let e = if k == 0 {
+                    0
+                } else {
+                    n.min(kin.d1.len().saturating_sub(1))
+                };
+                frame(
+                    kin.d1.get(e).copied().unwrap_or_default(),
+                    kin.tangent.get(e).copied().unwrap_or_else(nalgebra::Vector3::z),
+                )
+            } else {
+                frame(kin.d1[k - 1] + kin.d1[k], kin.tangent[k - 1] + kin.tangent[k])
+            };
+            let p = pts[k];
+            msg::Pose {
+                position: msg::Point { x: p.x, y: p.y, z: p.z },
+                orientation,
+            }
+        })
+        .collect()
+}
+
+fn active_terms(model: &RodModel) -> Vec<String> {
+    let mut t = vec!["stretch".to_string(), "bend".into(), "twist".into()];
+    if model.ribbon_stretch != crate::params::RibbonStretchForm::Off {
+        t.push(format!("ribbon_stretch:{}", model.ribbon_stretch.name()));
+    }
+    if model.gravity != nalgebra::Vector3::zeros() {
+        t.push("gravity".into());
+    }
+    t
+}
+
+/// The simulation thread: steps the simulation at the control period, applies the latest
+/// setpoint, resets on request, and leaves snapshots and snap events in `shared`.
+fn simulation_thread(shared: Arc<Mutex<Shared>>, mut params: ParamMap, fast: bool) {
+    let period: Real = 1e-3;
+    let build = |p: &ParamMap| -> Option<Simulation> {
+        let cfg = SimConfig::from_params(p).ok()?;
+        Simulation::new(&cfg).ok()
+    };
+    let Some(mut sim) = build(&params) else {
+        eprintln!("ribbon_actuator: the configuration cannot be simulated");
+        shared.lock().unwrap().stop = true;
+        return;
+    };
+    let mut max_angle = params.double("command.max_angle").unwrap_or(1e3);
+    let mut t_b = sim.t_b;
+    let start = Instant::now();
+    let mut wall_origin = Instant::now();
+    let mut sim_origin = 0.0;
+    let mut sequence = 0u32;
+    let mut last_stability = -1.0f64;
+    let mut stability = (-1i32, 0.0f64);
+    let mut lambda_history: Option<(Real, Real)> = None;
+    let mut distance_to_snap = -1.0;
+    loop {
+        let (setpoint, resets, stop, new_params) = {
+            let mut s = shared.lock().unwrap();
+            (s.setpoint.take(), std::mem::take(&mut s.reset), s.stop, s.params.take())
+        };
+        if stop {
+            break;
+        }
+        if let Some(p) = new_params {
+            params = p;
+        }
+        if !resets.is_empty() {
+            let reply = match build(&params) {
+                Some(mut s) => {
+                    // The clock goes on: stamps stay monotonic across a reset.
+                    s.shift_clock(sim.state.time);
+                    sim = s;
+                    t_b = sim.t_b;
+                    max_angle = params.double("command.max_angle").unwrap_or(1e3);
+                    sequence = 0;
+                    wall_origin = Instant::now();
+                    sim_origin = sim.time();
+                    lambda_history = None;
+                    msg::TriggerResponse {
+                        success: true,
+                        message: "reset to the base state; the current parameters apply".into(),
+                    }
+                }
+                None => msg::TriggerResponse {
+                    success: false,
+                    message: "the current parameters cannot be simulated; kept the old ribbon".into(),
+                },
+            };
+            for r in resets {
+                let _ = r.send(reply.clone());
+            }
+        }
+        if let Some(mut sp) = setpoint {
+            let mut clamped = false;
+            for p in &mut sp {
+                if p.abs() > max_angle {
+                    *p = p.signum() * max_angle;
+                    clamped = true;
+                }
+            }
+            if clamped {
+                shared.lock().unwrap().rejected += 1;
+            }
+            let _ = sim.command(sp);
+        }
+        if let Err(e) = sim.advance(period) {
+            // Never stop on a failed step: start again from the equilibrium at the current
+            // stage angles, and say so.
+            eprintln!("ribbon_actuator: {e}; restarting from the equilibrium at the current stage angles");
+            let stage = sim.state.rod.stage;
+            let time = sim.time();
+            if let Some(mut s) = build(&params) {
+                s.shift_clock(time);
+                let _ = s.command(stage);
+                sim = s;
+            }
+        }
+        // Stability at most every 10 ms (inverse iteration costs a few solves).
+        if sim.mode == Mode::QuasiStatic && sim.time() - last_stability >= 1e-2 {
+            let neg = sim.solver.stability(&mut sim.state.rod) as i32;
+            let (lambda, _) = sim.solver.lowest_mode(&mut sim.state.rod);
+            stability = (neg, lambda);
+            last_stability = sim.time();
+            // lambda² falls linearly to zero at a fold: extrapolate along the stage travel.
+            let travel = sim.state.rod.stage[0].abs() + sim.state.rod.stage[1].abs();
+            distance_to_snap = match lambda_history {
+                Some((l0, s0)) if (travel - s0).abs() > 1e-6 && lambda * lambda < l0 * l0 => {
+                    let slope = (lambda * lambda - l0 * l0) / (travel - s0).abs();
+                    0.5 * lambda * lambda / -slope
+                }
+                _ => -1.0,
+            };
+            lambda_history = Some((lambda, travel));
+        } else if sim.mode == Mode::Dynamic {
+            stability = (-1, 0.0);
+            distance_to_snap = -1.0;
+        }
+        let obs = sim.observe();
+        let events: Vec<msg::SnapEvent> = sim
+            .events
+            .drain(..)
+            .map(|e| {
+                sequence += 1;
+                msg::SnapEvent {
+                    stamp: stamp(e.time),
+                    sequence,
+                    phi_left: finite_or(e.stage_at_onset[0], 0.0),
+                    phi_right: finite_or(e.stage_at_onset[1], 0.0),
+                    y0_before: finite_or(e.y0_before, 0.0),
+                    y0_after: finite_or(e.y0_after, 0.0),
+                    energy_released: finite_or(e.energy_released, 0.0),
+                    peak_kinetic_energy: finite_or(e.peak_kinetic_energy, 0.0),
+                    duration: finite_or(e.duration, 0.0),
+                    duration_over_tb: finite_or(e.duration / t_b, 0.0),
+                    transit_time: e.transit_time.map_or(-1.0, |t| finite_or(t, -1.0)),
+                    kind: match e.kind {
+                        crate::dynamics::hybrid::SnapKind::Flip => "flip".into(),
+                        crate::dynamics::hybrid::SnapKind::Fold => "fold".into(),
+                    },
+                }
+            })
+            .collect();
+        let wall = start.elapsed().as_secs_f64();
+        let snapshot = Snapshot {
+            time: sim.time(),
+            stage: obs.stage,
+            setpoint: sim.drive.target,
+            speed: sim.drive.speed,
+            torque: obs.stage_torque,
+            y0: obs.y0,
+            energy: obs.energy,
+            kinetic: sim.kinetic_energy(),
+            wrench: obs.wrench,
+            poses: poses(&sim),
+            negative: stability.0,
+            lowest: stability.1,
+            distance_to_snap,
+            mode: sim.mode,
+            active_terms: active_terms(&sim.solver.model),
+            rtf: if wall > 0.0 { sim.time() / wall } else { 0.0 },
+            retries: sim.counters.retries as u64,
+        };
+        {
+            let mut s = shared.lock().unwrap();
+            s.snapshot = Some(snapshot);
+            s.events.extend(events);
+        }
+        if fast {
+            std::thread::yield_now();
+        } else {
+            // Pace to the wall clock: sleep until the wall catches up with the simulation.
+            let ahead = (sim.time() - sim_origin) - wall_origin.elapsed().as_secs_f64();
+            if ahead > 0.0 {
+                std::thread::sleep(Duration::from_secs_f64(ahead));
+            }
+        }
+    }
+}
+
+/// Converts a parameter value between ros2-client and this crate.
+fn to_ros(v: &ParamValue) -> ParameterValue {
+    match v {
+        ParamValue::Bool(b) => ParameterValue::Boolean(*b),
+        ParamValue::Integer(i) => ParameterValue::Integer(*i),
+        ParamValue::Double(x) => ParameterValue::Double(*x),
+        ParamValue::String(s) => ParameterValue::String(s.clone()),
+        ParamValue::DoubleArray(a) => ParameterValue::DoubleArray(a.clone()),
+    }
+}
+
+fn from_ros(v: &ParameterValue) -> Option<ParamValue> {
+    Some(match v {
+        ParameterValue::Boolean(b) => ParamValue::Bool(*b),
+        ParameterValue::Integer(i) => ParamValue::Integer(*i),
+        ParameterValue::Double(x) => ParamValue::Double(*x),
+        ParameterValue::String(s) => ParamValue::String(s.clone()),
+        ParameterValue::DoubleArray(a) => ParamValue::DoubleArray(a.clone()),
+        _ => return None,
+    })
+}
+
+/// A rate-limited warning: at most one line per second per kind, with a count.
+#[derive(Debug, Default)]
+struct Warner {
+    last: Option<Instant>,
+    suppressed: u64,
+}
+
+impl Warner {
+    fn warn(&mut self, what: &str) {
+        let now = Instant::now();
+        if self
+            .last
+            .is_none_or(|t| now.duration_since(t) >= Duration::from_secs(1))
+        {
+            if self.suppressed > 0 {
+                eprintln!("ribbon_actuator: {what} (and {} more like it)", self.suppressed);
+            } else {
+                eprintln!("ribbon_actuator: {what}");
+            }
+            self.last = Some(now);
+            self.suppressed = 0;
+        } else {
+            self.suppressed += 1;
+        }
+    }
+}
+
+/// Takes a setpoint update (applied to the current setpoints) if its check passed.
+type Accept = dyn Fn(&dyn Fn(&mut [Real; 2]), Result<(), String>);
+
+/// Errors that stop the node at start-up.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    /// The parameters are invalid.
+    #[error(transparent)]
+    Config(#[from] crate::params::ConfigError),
+    /// DDS or ROS entities could not be created.
+    #[error("ROS 2: {0}")]
+    Ros(String),
+}
+
+fn ros_err(e: impl std::fmt::Debug) -> NodeError {
+    NodeError::Ros(format!("{e:?}"))
+}
+
+/// Runs the node until `shutdown` completes.
+pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Output = ()>) -> Result<(), NodeError> {
+    let cfg = SimConfig::from_params(&settings.params)?;
+    RodModel::new(&cfg).map_err(|e| {
+        NodeError::Config(crate::params::ConfigError::Invalid {
+            origin: "parameters".into(),
+            key: e.name.into(),
+            value: e.value,
+            expected: e.range.into(),
+        })
+    })?;
+    let fast = settings.params.choice("clock.mode")? == CLOCK_MODES[1];
+    let frame_id = settings.params.text("frame_id")?.to_string();
+    let rate_js = settings.params.double("rate.joint_states")?;
+    let rate_state = settings.params.double("rate.state")?;
+    let rate_center = settings.params.double("rate.centerline")?;
+
+    use ros2_client::dds::rustdds::DomainParticipantBuilder;
+    let mut builder = DomainParticipantBuilder::new(settings.domain);
+    if settings.localhost_only {
+        builder = builder.with_only_networks([std::net::Ipv4Addr::LOCALHOST]);
+    }
+    let participant = builder.build().map_err(ros_err)?;
+    let context = Context::from_domain_participant(participant).map_err(ros_err)?;
+
+    let shared = Arc::new(Mutex::new(Shared::default()));
+    let params_now = Arc::new(Mutex::new(settings.params.clone()));
+    let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(true);
+    for (name, value, _) in settings.params.iter() {
+        options = options.declare_parameter(name, to_ros(value));
+    }
+    let validator_params = params_now.clone();
+    options = options.parameter_validator(Box::new(move |name, value| {
+        if spec(name).is_none() {
+            return Err(format!("unknown parameter '{name}'"));
+        }
+        let v = from_ros(value).ok_or(format!("{name}: unsupported parameter type"))?;
+        let mut trial = validator_params.lock().unwrap().clone();
+        trial.set(name, v, "set_parameters").map_err(|e| e.to_string())?;
+        trial.check(name).map_err(|e| e.to_string())?;
+        SimConfig::from_params(&trial).map_err(|e| e.to_string())?;
+        Ok(())
+    }));
+    let action_params = params_now.clone();
+    let action_shared = shared.clone();
+    // The declarations themselves go through the set action: only later sets are news.
+    let started = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let action_started = started.clone();
+    options = options.parameter_set_action(Box::new(move |name, value| {
+        let v = from_ros(value).ok_or(format!("{name}: unsupported parameter type"))?;
+        let mut p = action_params.lock().unwrap();
+        p.set(name, v, "set_parameters").map_err(|e| e.to_string())?;
+        if action_started.load(std::sync::atomic::Ordering::SeqCst) {
+            action_shared.lock().unwrap().params = Some(p.clone());
+            eprintln!("ribbon_actuator: parameter {name} set; it applies at the next reset");
+        }
+        Ok(())
+    }));
+    let node_name = NodeName::new(&settings.namespace, &settings.name).map_err(ros_err)?;
+    let mut node = context.new_node(node_name, options).map_err(ros_err)?;
+    started.store(true, std::sync::atomic::Ordering::SeqCst);
+    let spinner = node.spinner().map_err(ros_err)?;
+
+    let reliable = QosProfile::subscription_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 });
+    let latched = QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 100 });
+    // Names are resolved here against the namespace and passed as absolute ones
+    // (ros2-client turns a relative name in the root namespace into "rt//name").
+    let ns = settings.namespace.clone();
+    let resolve = move |name: &str| -> Result<Name, NodeError> {
+        let full = if name.starts_with('/') {
+            name.to_string()
+        } else if ns == "/" {
+            format!("/{name}")
+        } else {
+            format!("{}/{name}", ns.trim_end_matches('/'))
+        };
+        let (parent, base) = full.rsplit_once('/').expect("absolute");
+        Name::new(if parent.is_empty() { "/" } else { parent }, base).map_err(ros_err)
+    };
+    let topic = |name: &str, pkg: &str, ty: &str, qos: &QosProfile| {
+        node.create_topic(&resolve(name)?, MessageTypeName::new(pkg, ty), qos)
+            .map_err(ros_err)
+    };
+    let t_commands = topic("commands", "std_msgs", "Float64MultiArray", &reliable)?;
+    let t_left = topic("left_stage/command", "std_msgs", "Float64", &reliable)?;
+    let t_right = topic("right_stage/command", "std_msgs", "Float64", &reliable)?;
+    let t_js = topic("joint_states", "sensor_msgs", "JointState", &reliable)?;
+    let t_center = topic("centerline", "geometry_msgs", "PoseArray", &reliable)?;
+    let t_wl = topic("left_stage/wrench", "geometry_msgs", "WrenchStamped", &reliable)?;
+    let t_wr = topic("right_stage/wrench", "geometry_msgs", "WrenchStamped", &reliable)?;
+    let t_state = topic("state", "ribbon_actuator", "RibbonState", &reliable)?;
+    let t_snaps = topic("snap_events", "ribbon_actuator", "SnapEvent", &latched)?;
+    let t_clock = topic("/clock", "rosgraph_msgs", "Clock", &reliable)?;
+
+    let sub_commands = node
+        .create_subscription::<msg::Float64MultiArray>(&t_commands, None)
+        .map_err(ros_err)?;
+    let sub_left = node
+        .create_subscription::<msg::Float64>(&t_left, None)
+        .map_err(ros_err)?;
+    let sub_right = node
+        .create_subscription::<msg::Float64>(&t_right, None)
+        .map_err(ros_err)?;
+    let pub_js = node.create_publisher::<msg::JointState>(&t_js, None).map_err(ros_err)?;
+    let pub_center = node
+        .create_publisher::<msg::PoseArray>(&t_center, None)
+        .map_err(ros_err)?;
+    let pub_wl = node
+        .create_publisher::<msg::WrenchStamped>(&t_wl, None)
+        .map_err(ros_err)?;
+    let pub_wr = node
+        .create_publisher::<msg::WrenchStamped>(&t_wr, None)
+        .map_err(ros_err)?;
+    let pub_state = node
+        .create_publisher::<msg::RibbonState>(&t_state, None)
+        .map_err(ros_err)?;
+    let pub_snaps = node
+        .create_publisher::<msg::SnapEvent>(&t_snaps, None)
+        .map_err(ros_err)?;
+    let pub_clock = node.create_publisher::<msg::Clock>(&t_clock, None).map_err(ros_err)?;
+    let reset_name = resolve("reset")?;
+    let server = node
+        .create_server::<msg::TriggerRequest, msg::TriggerResponse>(
+            ServiceMapping::Enhanced,
+            &reset_name,
+            &ServiceTypeName::new("std_srvs", "Trigger"),
+            reliable.clone(),
+            reliable.clone(),
+        )
+        .map_err(ros_err)?;
+
+    eprintln!(
+        "ribbon_actuator: node {} on ROS domain {}{}, clock {}; publishing joint_states, centerline, left_stage/wrench, right_stage/wrench, state, snap_events{}; commands on commands, left_stage/command, right_stage/command; service reset",
+        node.fully_qualified_name(),
+        settings.domain,
+        if settings.localhost_only {
+            " (loopback only)"
+        } else {
+            ""
+        },
+        if fast { "fast" } else { "realtime" },
+        if fast { ", /clock" } else { "" }
+    );
+
+    let sim_shared = shared.clone();
+    let sim_params = settings.params.clone();
+    let sim_thread = std::thread::Builder::new()
+        .name("ribbon-sim".into())
+        .spawn(move || simulation_thread(sim_shared, sim_params, fast))
+        .map_err(|e| NodeError::Ros(e.to_string()))?;
+
+    // Commands: validated here, latest wins.
+    let warner = Arc::new(Mutex::new(Warner::default()));
+    let accept = {
+        let shared = shared.clone();
+        let warner = warner.clone();
+        move |update: &dyn Fn(&mut [Real; 2]), valid: Result<(), String>| {
+            let mut s = shared.lock().unwrap();
+            match valid {
+                Ok(()) => {
+                    let base = s
+                        .setpoint
+                        .or(s.snapshot.as_ref().map(|x| x.setpoint))
+                        .unwrap_or([0.0; 2]);
+                    let mut sp = base;
+                    update(&mut sp);
+                    s.setpoint = Some(sp);
+                }
+                Err(why) => {
+                    s.rejected += 1;
+                    drop(s);
+                    warner.lock().unwrap().warn(&why);
+                }
+            }
+        }
+    };
+    let accept_a = accept.clone();
+    let commands_task = async move {
+        let mut stream = Box::pin(sub_commands.async_stream());
+        while let Some(r) = stream.next().await {
+            let Ok((m, _)) = r else { continue };
+            let valid = if m.data.len() != 2 {
+                Err(format!(
+                    "commands: expected 2 values [phi_left, phi_right], got {}",
+                    m.data.len()
+                ))
+            } else if !m.data.iter().all(|x| x.is_finite()) {
+                Err(format!("commands: non-finite value in {:?}", m.data))
+            } else {
+                Ok(())
+            };
+            let d = m.data.clone();
+            accept_a(&move |sp: &mut [Real; 2]| *sp = [d[0], d[1]], valid);
+        }
+    };
+    let stage_task = |sub: ros2_client::Subscription<msg::Float64>, index: usize, accept: _| async move {
+        let mut stream = Box::pin(sub.async_stream());
+        while let Some(r) = stream.next().await {
+            let Ok((m, _)) = r else { continue };
+            let which = if index == 0 { "left" } else { "right" };
+            let valid = if m.data.is_finite() {
+                Ok(())
+            } else {
+                Err(format!("{which}_stage/command: non-finite value {}", m.data))
+            };
+            let accept: &Accept = &accept;
+            accept(&move |sp: &mut [Real; 2]| sp[index] = m.data, valid);
+        }
+    };
+    let left_task = stage_task(sub_left, 0, accept.clone());
+    let right_task = stage_task(sub_right, 1, accept.clone());
+
+    let reset_shared = shared.clone();
+    let reset_task = async move {
+        let mut requests = Box::pin(server.receive_request_stream());
+        while let Some(r) = requests.next().await {
+            let Ok((id, _)) = r else { continue };
+            let (tx, rx) = std::sync::mpsc::channel();
+            reset_shared.lock().unwrap().reset.push(tx);
+            let reply = tokio::task::spawn_blocking(move || rx.recv_timeout(Duration::from_secs(10)))
+                .await
+                .ok()
+                .and_then(|r| r.ok())
+                .unwrap_or(msg::TriggerResponse {
+                    success: false,
+                    message: "the simulation did not answer".into(),
+                });
+            let _ = server.async_send_response(id, reply).await;
+        }
+    };
+
+    // Realtime: stamps on the system clock (the simulation is paced to it from the start);
+    // fast: simulated time, which /clock publishes.
+    let epoch = if fast {
+        0.0
+    } else {
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0.0, |d| d.as_secs_f64())
+    };
+    let stamp = move |t: Real| stamp(epoch + t);
+    let header = |t: Real| Header {
+        stamp: stamp(t),
+        frame_id: frame_id.clone(),
+    };
+    let snapshot = |s: &Arc<Mutex<Shared>>| s.lock().unwrap().snapshot.clone();
+    let names = vec!["left_stage".to_string(), "right_stage".to_string()];
+    let js_shared = shared.clone();
+    let js_task = async {
+        let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / rate_js));
+        loop {
+            tick.tick().await;
+            if let Some(s) = snapshot(&js_shared) {
+                let m = msg::JointState {
+                    header: header(s.time),
+                    name: names.clone(),
+                    position: s.stage.iter().map(|x| finite_or(*x, 0.0)).collect(),
+                    velocity: s.speed.iter().map(|x| finite_or(*x, 0.0)).collect(),
+                    effort: s.torque.iter().map(|x| finite_or(*x, 0.0)).collect(),
+                };
+                let _ = pub_js.async_publish(m).await;
+                if fast {
+                    let _ = pub_clock.async_publish(msg::Clock { clock: stamp(s.time) }).await;
+                }
+            }
+        }
+    };
+    let state_shared = shared.clone();
+    let state_task = async {
+        let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / rate_state));
+        loop {
+            tick.tick().await;
+            let (snap, rejected, events) = {
+                let mut s = state_shared.lock().unwrap();
+                (s.snapshot.clone(), s.rejected, std::mem::take(&mut s.events))
+            };
+            for e in events {
+                let _ = pub_snaps.async_publish(e).await;
+            }
+            let Some(s) = snap else { continue };
+            let w = |k: usize| msg::WrenchStamped {
+                header: header(s.time),
+                wrench: msg::Wrench {
+                    force: v3(s.wrench[k].force),
+                    torque: v3(s.wrench[k].torque),
+                },
+            };
+            let _ = pub_wl.async_publish(w(0)).await;
+            let _ = pub_wr.async_publish(w(1)).await;
+            let e = &s.energy;
+            let m = msg::RibbonState {
+                stamp: stamp(s.time),
+                phi_left: finite_or(s.stage[0], 0.0),
+                phi_right: finite_or(s.stage[1], 0.0),
+                setpoint_left: finite_or(s.setpoint[0], 0.0),
+                setpoint_right: finite_or(s.setpoint[1], 0.0),
+                speed_left: finite_or(s.speed[0], 0.0),
+                speed_right: finite_or(s.speed[1], 0.0),
+                torque_left: finite_or(s.torque[0], 0.0),
+                torque_right: finite_or(s.torque[1], 0.0),
+                y0: finite_or(s.y0, 0.0),
+                elastic_energy: finite_or(e.elastic(), 0.0),
+                stretch_energy: finite_or(e.stretch, 0.0),
+                bend_energy: finite_or(e.bend, 0.0),
+                twist_energy: finite_or(e.twist, 0.0),
+                ribbon_stretch_energy: finite_or(e.ribbon_stretch, 0.0),
+                gravity_energy: finite_or(e.gravity, 0.0),
+                kinetic_energy: finite_or(s.kinetic, 0.0),
+                negative_eigenvalues: s.negative,
+                lowest_eigenvalue: finite_or(s.lowest, 0.0),
+                distance_to_snap: finite_or(s.distance_to_snap, -1.0),
+                mode: match s.mode {
+                    Mode::QuasiStatic => "quasi-static".into(),
+                    Mode::Dynamic => "dynamic".into(),
+                },
+                active_terms: s.active_terms.clone(),
+                sim_time: finite_or(s.time, 0.0),
+                real_time_factor: finite_or(s.rtf, 0.0),
+                rejected_commands: rejected,
+                solver_retries: s.retries,
+            };
+            let _ = pub_state.async_publish(m).await;
+        }
+    };
+    let center_shared = shared.clone();
+    let center_task = async {
+        let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / rate_center));
+        loop {
+            tick.tick().await;
+            if let Some(s) = snapshot(&center_shared) {
+                let poses = s
+                    .poses
+                    .iter()
+                    .filter(|p| {
+                        [
+                            p.position.x,
+                            p.position.y,
+                            p.position.z,
+                            p.orientation.x,
+                            p.orientation.w,
+                        ]
+                        .iter()
+                        .all(|x| x.is_finite())
+                    })
+                    .copied()
+                    .collect();
+                let _ = pub_center
+                    .async_publish(msg::PoseArray {
+                        header: header(s.time),
+                        poses,
+                    })
+                    .await;
+            }
+        }
+    };
+
+    tokio::select! {
+        _ = spinner.spin() => {}
+        _ = commands_task => {}
+        _ = left_task => {}
+        _ = right_task => {}
+        _ = reset_task => {}
+        _ = js_task => {}
+        _ = state_task => {}
+        _ = center_task => {}
+        _ = shutdown => {}
+    }
+    shared.lock().unwrap().stop = true;
+    let _ = sim_thread.join();
+    Ok(())
+}
+
+fn v3(a: [Real; 3]) -> msg::Vector3 {
+    msg::Vector3 {
+        x: finite_or(a[0], 0.0),
+        y: finite_or(a[1], 0.0),
+        z: finite_or(a[2], 0.0),
+    }
+}

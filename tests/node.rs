@@ -1,0 +1,156 @@
+//! The node over DDS: each test starts it in-process on its own ROS domain, restricted to
+//! loopback, in fast mode, and drives it from a separate ros2-client participant as an
+//! external controller would. Every receive has a timeout; no wall-clock maximum is
+//! asserted.
+
+use futures::StreamExt;
+use ribbon_actuator::ros::msg;
+use ros2_client::dds::rustdds::DomainParticipantBuilder;
+use ros2_client::qos::{Durability, History, WhenFull};
+use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
+use std::time::Duration;
+
+fn qos() -> QosProfile {
+    QosProfile::subscription_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 })
+}
+
+/// The node binary on `domain`, loopback only; killed when dropped (also on a panic).
+struct NodeProcess(std::process::Child);
+
+impl NodeProcess {
+    fn start(domain: u16, params: &[&str]) -> Self {
+        let mut args = vec!["--ros-args".to_string()];
+        for p in params {
+            args.push("-p".into());
+            args.push(p.to_string());
+        }
+        let child = std::process::Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
+            .args(&args)
+            .env("ROS_DOMAIN_ID", domain.to_string())
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+            .spawn()
+            .expect("the node starts");
+        NodeProcess(child)
+    }
+}
+
+impl Drop for NodeProcess {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// A controller participant on `domain`, loopback only.
+fn controller(domain: u16) -> ros2_client::Node {
+    let dp = DomainParticipantBuilder::new(domain)
+        .with_only_networks([std::net::Ipv4Addr::LOCALHOST])
+        .build()
+        .unwrap();
+    let ctx = Context::from_domain_participant(dp).unwrap();
+    ctx.new_node(NodeName::new("/", "test_controller").unwrap(), NodeOptions::new())
+        .unwrap()
+}
+
+/// Reads joint_states until both positions are at `target` (each read within 10 s),
+/// checking every number is finite.
+async fn reached<S, E>(stream: &mut S, target: [f64; 2]) -> msg::JointState
+where
+    S: futures::Stream<Item = Result<(msg::JointState, ros2_client::MessageInfo), E>> + Unpin,
+    E: std::fmt::Debug,
+{
+    for _ in 0..2000 {
+        let Ok(Some(Ok((m, _)))) = tokio::time::timeout(Duration::from_secs(10), stream.next()).await else {
+            panic!("no joint_states");
+        };
+        assert!(
+            m.position
+                .iter()
+                .chain(&m.velocity)
+                .chain(&m.effort)
+                .all(|x| x.is_finite())
+        );
+        if (m.position[0] - target[0]).abs() < 1e-9 && (m.position[1] - target[1]).abs() < 1e-9 {
+            return m;
+        }
+    }
+    panic!("stages never reached {target:?}");
+}
+
+#[test]
+fn stage_commands_move_the_stages_seen_in_joint_states() {
+    let domain = 61;
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        let _node = NodeProcess::start(domain, &["clock.mode:=fast", "model.ribbon_stretch:=off"]);
+        let mut c = controller(domain);
+        let t_js = c
+            .create_topic(
+                &Name::new("/", "joint_states").unwrap(),
+                MessageTypeName::new("sensor_msgs", "JointState"),
+                &qos(),
+            )
+            .unwrap();
+        let t_left = c
+            .create_topic(
+                &Name::new("/left_stage", "command").unwrap(),
+                MessageTypeName::new("std_msgs", "Float64"),
+                &qos(),
+            )
+            .unwrap();
+        let t_cmd = c
+            .create_topic(
+                &Name::new("/", "commands").unwrap(),
+                MessageTypeName::new("std_msgs", "Float64MultiArray"),
+                &qos(),
+            )
+            .unwrap();
+        let js = c.create_subscription::<msg::JointState>(&t_js, None).unwrap();
+        let left = c.create_publisher::<msg::Float64>(&t_left, None).unwrap();
+        let cmd = c.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();
+        let mut stream = Box::pin(js.async_stream());
+        // Wait for the node, then command and watch until the stages get there.
+        let first = tokio::time::timeout(Duration::from_secs(20), stream.next()).await;
+        let first = first.expect("joint_states arrive");
+        let (m, _) = first.unwrap().unwrap();
+        assert_eq!(m.name, vec!["left_stage", "right_stage"]);
+        // What `ros2 topic pub /left_stage/command std_msgs/msg/Float64 "{data: 0.2}"` does.
+        for _ in 0..5 {
+            left.async_publish(msg::Float64 { data: 0.2 }).await.unwrap();
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+        let m = reached(&mut stream, [0.2, 0.0]).await;
+        // A twisted stage holds a torque of the stage's sign.
+        assert!(m.effort[0] > 0.0, "{m:?}");
+        // forward_command_controller style.
+        let both = msg::Float64MultiArray {
+            layout: Default::default(),
+            data: vec![0.3, 0.3],
+        };
+        for _ in 0..5 {
+            cmd.async_publish(both.clone()).await.unwrap();
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+        reached(&mut stream, [0.3, 0.3]).await;
+        // The quick move rings the ribbon (the hybrid integrates it); once it has settled
+        // the two torques agree (mirror symmetry; 1e-6 is far above the solver's residual).
+        let mut settled = false;
+        for _ in 0..3000 {
+            let Ok(Some(Ok((m, _)))) = tokio::time::timeout(Duration::from_secs(10), stream.next()).await else {
+                panic!("no joint_states");
+            };
+            if (m.effort[0] - m.effort[1]).abs() < 1e-6 * m.effort[0].abs() && m.velocity == [0.0, 0.0] {
+                settled = true;
+                break;
+            }
+        }
+        assert!(settled, "the torques never became symmetric");
+    });
+}
