@@ -154,3 +154,125 @@ fn stage_commands_move_the_stages_seen_in_joint_states() {
         assert!(settled, "the torques never became symmetric");
     });
 }
+
+/// Reads the next message of `stream` within 10 s.
+async fn next<S, M, E>(stream: &mut S) -> M
+where
+    S: futures::Stream<Item = Result<(M, ros2_client::MessageInfo), E>> + Unpin,
+    E: std::fmt::Debug,
+{
+    match tokio::time::timeout(Duration::from_secs(10), stream.next()).await {
+        Ok(Some(Ok((m, _)))) => m,
+        other => panic!("no message: {:?}", other.map(|o| o.map(|r| r.map(|_| ()))).is_ok()),
+    }
+}
+
+#[test]
+fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
+    // Slow stages (0.5 rad/s: 0.006 rad per t_b) so the hybrid tracks the equilibrium to
+    // the fold; the offline sweep of this model puts it at 119.06 deg (tests/snap.rs).
+    let domain = 62;
+    let _node = NodeProcess::start(
+        domain,
+        &[
+            "clock.mode:=fast",
+            "model.ribbon_stretch:=off",
+            "stage.max_speed:=0.5",
+            "damping.drag:=2.0",
+        ],
+    );
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        let mut c = controller(domain);
+        let latched = QosProfile::subscription_default()
+            .reliability_reliable(WhenFull::DEFAULT)
+            .durability(Durability::TransientLocal)
+            .history(History::KeepLast { depth: 100 });
+        let topic = |c: &mut ros2_client::Node, ns: &str, name: &str, pkg: &str, ty: &str, q: &QosProfile| {
+            c.create_topic(&Name::new(ns, name).unwrap(), MessageTypeName::new(pkg, ty), q)
+                .unwrap()
+        };
+        let t_state = topic(&mut c, "/", "state", "ribbon_actuator", "RibbonState", &qos());
+        let t_snaps = topic(&mut c, "/", "snap_events", "ribbon_actuator", "SnapEvent", &latched);
+        let t_cmd = topic(&mut c, "/", "commands", "std_msgs", "Float64MultiArray", &qos());
+        let t_right = topic(&mut c, "/right_stage", "command", "std_msgs", "Float64", &qos());
+        let state = c.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
+        let snaps = c.create_subscription::<msg::SnapEvent>(&t_snaps, None).unwrap();
+        let cmd = c.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();
+        let right = c.create_publisher::<msg::Float64>(&t_right, None).unwrap();
+        let mut states = Box::pin(state.async_stream());
+        let first: msg::RibbonState = next(&mut states).await;
+        assert_eq!(first.mode, "quasi-static");
+        // A barrage of bad commands: wrong lengths, non-finite values, beyond the limit.
+        let bad = [
+            vec![1.0],
+            vec![f64::NAN, 0.0],
+            vec![0.0, f64::INFINITY],
+            vec![1e6, 1e6],
+            vec![],
+        ];
+        for _ in 0..20 {
+            for data in &bad {
+                let m = msg::Float64MultiArray {
+                    layout: Default::default(),
+                    data: data.clone(),
+                };
+                cmd.async_publish(m).await.unwrap();
+            }
+            right.async_publish(msg::Float64 { data: f64::NAN }).await.unwrap();
+        }
+        // The clamped 1e6 one moved the setpoints to the limit: send them back to 0 and
+        // wait until the count of rejected commands shows the barrage.
+        let zero = msg::Float64MultiArray {
+            layout: Default::default(),
+            data: vec![0.0, 0.0],
+        };
+        let mut seen = 0;
+        for _ in 0..2000 {
+            cmd.async_publish(zero.clone()).await.unwrap();
+            let s: msg::RibbonState = next(&mut states).await;
+            let numbers = [
+                s.phi_left,
+                s.y0,
+                s.torque_left,
+                s.elastic_energy,
+                s.kinetic_energy,
+                s.lowest_eigenvalue,
+            ];
+            assert!(numbers.iter().all(|x| x.is_finite()), "{s:?}");
+            seen = s.rejected_commands;
+            if seen >= 100 && s.setpoint_left == 0.0 && s.phi_left.abs() < 1e-9 && s.mode == "quasi-static" {
+                break;
+            }
+        }
+        // 4 rejected or clamped kinds x 20 + the NaN right-stage commands x 20 (the empty
+        // array is a wrong length too): at least 100.
+        assert!(seen >= 100, "rejected {seen}");
+        // The ramp: one command to 125 deg; the slow stages take it there.
+        let target = 125f64.to_radians();
+        for _ in 0..5 {
+            let m = msg::Float64MultiArray {
+                layout: Default::default(),
+                data: vec![target, target],
+            };
+            cmd.async_publish(m).await.unwrap();
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        let mut events = Box::pin(snaps.async_stream());
+        let e: msg::SnapEvent = match tokio::time::timeout(Duration::from_secs(120), events.next()).await {
+            Ok(Some(Ok((m, _)))) => m,
+            _ => panic!("no snap event"),
+        };
+        assert_eq!(e.sequence, 1);
+        assert_eq!(e.kind, "flip");
+        assert!((e.phi_left.to_degrees() - 119.06).abs() < 1.0, "{e:?}");
+        assert!(e.y0_after > 0.0 && e.energy_released > 0.0);
+        // Exactly one: nothing more while the stages finish the ramp and the ribbon settles.
+        let more = tokio::time::timeout(Duration::from_secs(3), events.next()).await;
+        assert!(more.is_err(), "a second snap event: {more:?}");
+    });
+}

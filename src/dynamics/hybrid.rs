@@ -411,11 +411,13 @@ impl Simulation {
         let envelope = self.kinetic_envelope;
         self.elastic = self.solver.eval.energy.elastic();
         let elastic = self.elastic.abs().max(1e-12 * model.energy_scale());
-        // Without quasi-static tracking the fold is not seen directly: a snap starts when
+        // Without quasi-static tracking the fold is not seen: a snap starts when
         // the kinetic energy exceeds both a small share of the elastic energy and a hundred
         // times that of the ribbon turning rigidly at the stages' speed (so that a fast
         // ramp's own motion does not count).
-        if !self.hybrid && self.pending.is_none() && !self.ringing {
+        // (In the hybrid this catches a snap during a fast stage move, when the fold is not
+        // tracked either.)
+        if self.pending.is_none() && !self.ringing {
             let rate = self.drive.speed[0].abs().max(self.drive.speed[1].abs());
             let mass: Real = self.solver.model.node_mass.iter().sum();
             let rigid = 0.5 * rate * rate * mass * self.solver.model.ribbon.arch_radius.powi(2);
