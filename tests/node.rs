@@ -276,3 +276,119 @@ fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
         assert!(more.is_err(), "a second snap event: {more:?}");
     });
 }
+
+/// Calls a service with a 5 s timeout per try, up to 6 tries (a client whose service just
+/// appeared can wait seconds for its first reply).
+async fn call<Req, Resp>(client: &ros2_client::Client<Req, Resp>, request: Req) -> Resp
+where
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    for _ in 0..6 {
+        let Ok(id) = client.async_send_request(request.clone()).await else {
+            tokio::time::sleep(Duration::from_millis(200)).await;
+            continue;
+        };
+        if let Ok(Ok(r)) = tokio::time::timeout(Duration::from_secs(5), client.async_receive_response(id)).await {
+            return r;
+        }
+    }
+    panic!("no reply");
+}
+
+#[test]
+fn parameters_are_checked_and_reset_applies_them() {
+    use ros2_client::rcl_interfaces::{SetParametersRequest, SetParametersResponse};
+    use ros2_client::{Parameter, ParameterValue, ServiceMapping, ServiceTypeName};
+    let domain = 63;
+    let _node = NodeProcess::start(domain, &["clock.mode:=fast", "model.ribbon_stretch:=off"]);
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        let mut c = controller(domain);
+        let spinner = c.spinner().unwrap();
+        tokio::spawn(spinner.spin());
+        let sq = qos();
+        let set = c
+            .create_client::<SetParametersRequest, SetParametersResponse>(
+                ServiceMapping::Enhanced,
+                &Name::new("/ribbon_actuator", "set_parameters").unwrap(),
+                &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
+                sq.clone(),
+                sq.clone(),
+            )
+            .unwrap();
+        let reset = c
+            .create_client::<msg::TriggerRequest, msg::TriggerResponse>(
+                ServiceMapping::Enhanced,
+                &Name::new("/", "reset").unwrap(),
+                &ServiceTypeName::new("std_srvs", "Trigger"),
+                sq.clone(),
+                sq.clone(),
+            )
+            .unwrap();
+        let t_state = c
+            .create_topic(
+                &Name::new("/", "state").unwrap(),
+                MessageTypeName::new("ribbon_actuator", "RibbonState"),
+                &qos(),
+            )
+            .unwrap();
+        let state = c.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
+        let mut states = Box::pin(state.async_stream());
+        let before: msg::RibbonState = next(&mut states).await;
+        tokio::time::timeout(Duration::from_secs(20), set.wait_for_service(&c))
+            .await
+            .expect("parameter service");
+        let request = |name: &str, value: ParameterValue| SetParametersRequest {
+            parameter: vec![
+                Parameter {
+                    name: name.into(),
+                    value,
+                }
+                .into(),
+            ],
+        };
+        // Refused, with a reason naming the parameter and its range.
+        for (name, value, word) in [
+            ("ribbon.thickness", ParameterValue::Double(-1.0), "> 0"),
+            ("ribbon.poisson_ratio", ParameterValue::Double(0.7), "(-1, 0.5]"),
+            ("model.segments", ParameterValue::Integer(2), "[4,"),
+            (
+                "model.ribbon_stretch",
+                ParameterValue::String("cubic".into()),
+                "saturating",
+            ),
+        ] {
+            let r = call(&set, request(name, value)).await;
+            assert!(!r.results[0].successful, "{name} accepted");
+            assert!(r.results[0].reason.contains(word), "{name}: {}", r.results[0].reason);
+        }
+        // Accepted, and it applies at the reset: a wider ribbon has more elastic energy.
+        let r = call(&set, request("ribbon.width", ParameterValue::Double(0.012))).await;
+        assert!(r.results[0].successful, "{}", r.results[0].reason);
+        tokio::time::timeout(Duration::from_secs(20), reset.wait_for_service(&c))
+            .await
+            .expect("reset service");
+        let reply = call(&reset, msg::TriggerRequest::default()).await;
+        assert!(reply.success, "{}", reply.message);
+        // The base arch's bending energy scales with w: 12/8 of the default's.
+        let mut after = next(&mut states).await;
+        for _ in 0..200 {
+            if (after.elastic_energy / before.elastic_energy - 1.5).abs() < 1e-3 {
+                break;
+            }
+            after = next(&mut states).await;
+        }
+        assert!(
+            (after.elastic_energy / before.elastic_energy - 1.5).abs() < 1e-3,
+            "{} vs {}",
+            after.elastic_energy,
+            before.elastic_energy
+        );
+        assert!(after.sim_time >= before.sim_time, "the clock went back");
+    });
+}
