@@ -392,3 +392,78 @@ fn parameters_are_checked_and_reset_applies_them() {
         assert!(after.sim_time >= before.sim_time, "the clock went back");
     });
 }
+
+#[test]
+fn turning_through_three_half_turns_snaps_three_times_evenly() {
+    // Inside out at 180 deg, the arch is the base state again with its frames turned by
+    // pi: the same snap recurs every 180 deg, at 119.06, 299.06 and 479.06 deg.
+    let domain = 64;
+    let _node = NodeProcess::start(
+        domain,
+        &[
+            "clock.mode:=fast",
+            "model.ribbon_stretch:=off",
+            "stage.max_speed:=0.5",
+            "damping.drag:=2.0",
+        ],
+    );
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        let mut c = controller(domain);
+        let latched = QosProfile::subscription_default()
+            .reliability_reliable(WhenFull::DEFAULT)
+            .durability(Durability::TransientLocal)
+            .history(History::KeepLast { depth: 100 });
+        let t_snaps = c
+            .create_topic(
+                &Name::new("/", "snap_events").unwrap(),
+                MessageTypeName::new("ribbon_actuator", "SnapEvent"),
+                &latched,
+            )
+            .unwrap();
+        let t_cmd = c
+            .create_topic(
+                &Name::new("/", "commands").unwrap(),
+                MessageTypeName::new("std_msgs", "Float64MultiArray"),
+                &qos(),
+            )
+            .unwrap();
+        let snaps = c.create_subscription::<msg::SnapEvent>(&t_snaps, None).unwrap();
+        let cmd = c.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();
+        let target = 560f64.to_radians();
+        // Keep commanding (latest wins; the first ones may come before discovery).
+        let commander = tokio::spawn(async move {
+            loop {
+                let m = msg::Float64MultiArray {
+                    layout: Default::default(),
+                    data: vec![target, target],
+                };
+                let _ = cmd.async_publish(m).await;
+                tokio::time::sleep(Duration::from_millis(200)).await;
+            }
+        });
+        let mut events = Box::pin(snaps.async_stream());
+        let mut angles = Vec::new();
+        while angles.len() < 3 {
+            match tokio::time::timeout(Duration::from_secs(120), events.next()).await {
+                Ok(Some(Ok((e, _)))) => {
+                    assert_eq!(e.sequence as usize, angles.len() + 1);
+                    assert_eq!(e.kind, "flip");
+                    angles.push(e.phi_left.to_degrees());
+                }
+                _ => panic!("snaps so far at {angles:?}"),
+            }
+        }
+        commander.abort();
+        // Evenly spaced by 180 deg within the 0.01 deg fold location and the quasi-static
+        // step; the first at the static phi*.
+        assert!((angles[0] - 119.06).abs() < 1.0, "{angles:?}");
+        for k in 1..3 {
+            assert!((angles[k] - angles[k - 1] - 180.0).abs() < 0.1, "{angles:?}");
+        }
+    });
+}

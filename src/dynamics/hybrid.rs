@@ -417,22 +417,20 @@ impl Simulation {
         // ramp's own motion does not count).
         // (In the hybrid this catches a snap during a fast stage move, when the fold is not
         // tracked either.)
-        if self.pending.is_none() && !self.ringing {
-            let rate = self.drive.speed[0].abs().max(self.drive.speed[1].abs());
-            let mass: Real = self.solver.model.node_mass.iter().sum();
-            let rigid = 0.5 * rate * rate * mass * self.solver.model.ribbon.arch_radius.powi(2);
-            if self.kinetic > (ONSET_KINETIC * elastic).max(100.0 * rigid) {
-                let obs = self.solver.observe(&mut self.state.rod);
-                self.pending = Some(Pending {
-                    time: self.state.time,
-                    stage: self.state.rod.stage,
-                    y0: obs.y0,
-                    elastic: obs.energy.elastic(),
-                    flip_indicator: obs.flip_indicator,
-                    peak_kinetic: self.kinetic,
-                    transit: None,
-                });
-            }
+        let rate = self.drive.speed[0].abs().max(self.drive.speed[1].abs());
+        let mass: Real = self.solver.model.node_mass.iter().sum();
+        let rigid = 0.5 * rate * rate * mass * self.solver.model.ribbon.arch_radius.powi(2);
+        if self.pending.is_none() && !self.ringing && self.kinetic > (ONSET_KINETIC * elastic).max(100.0 * rigid) {
+            let obs = self.solver.observe(&mut self.state.rod);
+            self.pending = Some(Pending {
+                time: self.state.time,
+                stage: self.state.rod.stage,
+                y0: obs.y0,
+                elastic: obs.energy.elastic(),
+                flip_indicator: obs.flip_indicator,
+                peak_kinetic: self.kinetic,
+                transit: None,
+            });
         }
         if let Some(p) = &mut self.pending {
             p.peak_kinetic = p.peak_kinetic.max(self.kinetic);
@@ -453,10 +451,13 @@ impl Simulation {
             self.finish_snap();
         }
         // After a snap the ringing must die down before a new onset can count.
-        if self.ringing && envelope < 0.1 * ONSET_KINETIC * elastic {
+        // (With moving stages the ribbon's own quasi-static motion, a few times `rigid`,
+        // sets the floor of both tests.)
+        if self.ringing && envelope < 0.1 * (ONSET_KINETIC * elastic).max(100.0 * rigid) {
             self.ringing = false;
         }
-        let settled = self.pending.is_none() && envelope < SETTLED_KINETIC * elastic && !self.stages_fast();
+        let settled =
+            self.pending.is_none() && envelope < SETTLED_KINETIC * elastic + 4.0 * rigid && !self.stages_fast();
         if settled && self.hybrid {
             let mut eq = self.state.rod.clone();
             let ok =
