@@ -10,6 +10,26 @@ use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
 use std::time::Duration;
 
+/// snap_events' profile: reliable, transient local, keep last 100.
+fn latched() -> QosProfile {
+    qos()
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 100 })
+}
+
+/// A topic `ns`/`name` of type `pkg`/`ty`.
+fn topic(
+    c: &ros2_client::Node,
+    ns: &str,
+    name: &str,
+    pkg: &str,
+    ty: &str,
+    q: &QosProfile,
+) -> ros2_client::dds::rustdds::Topic {
+    c.create_topic(&Name::new(ns, name).unwrap(), MessageTypeName::new(pkg, ty), q)
+        .unwrap()
+}
+
 fn qos() -> QosProfile {
     QosProfile::subscription_default()
         .reliability_reliable(WhenFull::DEFAULT)
@@ -91,27 +111,9 @@ fn stage_commands_move_the_stages_seen_in_joint_states() {
     rt.block_on(async {
         let _node = NodeProcess::start(domain, &["clock.mode:=fast", "model.ribbon_stretch:=off"]);
         let mut c = controller(domain);
-        let t_js = c
-            .create_topic(
-                &Name::new("/", "joint_states").unwrap(),
-                MessageTypeName::new("sensor_msgs", "JointState"),
-                &qos(),
-            )
-            .unwrap();
-        let t_left = c
-            .create_topic(
-                &Name::new("/left_stage", "command").unwrap(),
-                MessageTypeName::new("std_msgs", "Float64"),
-                &qos(),
-            )
-            .unwrap();
-        let t_cmd = c
-            .create_topic(
-                &Name::new("/", "commands").unwrap(),
-                MessageTypeName::new("std_msgs", "Float64MultiArray"),
-                &qos(),
-            )
-            .unwrap();
+        let t_js = topic(&c, "/", "joint_states", "sensor_msgs", "JointState", &qos());
+        let t_left = topic(&c, "/left_stage", "command", "std_msgs", "Float64", &qos());
+        let t_cmd = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", &qos());
         let js = c.create_subscription::<msg::JointState>(&t_js, None).unwrap();
         let left = c.create_publisher::<msg::Float64>(&t_left, None).unwrap();
         let cmd = c.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();
@@ -188,18 +190,11 @@ fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
         .unwrap();
     rt.block_on(async {
         let mut c = controller(domain);
-        let latched = QosProfile::subscription_default()
-            .reliability_reliable(WhenFull::DEFAULT)
-            .durability(Durability::TransientLocal)
-            .history(History::KeepLast { depth: 100 });
-        let topic = |c: &mut ros2_client::Node, ns: &str, name: &str, pkg: &str, ty: &str, q: &QosProfile| {
-            c.create_topic(&Name::new(ns, name).unwrap(), MessageTypeName::new(pkg, ty), q)
-                .unwrap()
-        };
-        let t_state = topic(&mut c, "/", "state", "ribbon_actuator", "RibbonState", &qos());
-        let t_snaps = topic(&mut c, "/", "snap_events", "ribbon_actuator", "SnapEvent", &latched);
-        let t_cmd = topic(&mut c, "/", "commands", "std_msgs", "Float64MultiArray", &qos());
-        let t_right = topic(&mut c, "/right_stage", "command", "std_msgs", "Float64", &qos());
+        let latched = latched();
+        let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &qos());
+        let t_snaps = topic(&c, "/", "snap_events", "ribbon_actuator", "SnapEvent", &latched);
+        let t_cmd = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", &qos());
+        let t_right = topic(&c, "/right_stage", "command", "std_msgs", "Float64", &qos());
         let state = c.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
         let snaps = c.create_subscription::<msg::SnapEvent>(&t_snaps, None).unwrap();
         let cmd = c.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();
@@ -330,13 +325,7 @@ fn parameters_are_checked_and_reset_applies_them() {
                 sq.clone(),
             )
             .unwrap();
-        let t_state = c
-            .create_topic(
-                &Name::new("/", "state").unwrap(),
-                MessageTypeName::new("ribbon_actuator", "RibbonState"),
-                &qos(),
-            )
-            .unwrap();
+        let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &qos());
         let state = c.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
         let mut states = Box::pin(state.async_stream());
         let before: msg::RibbonState = next(&mut states).await;
@@ -414,24 +403,9 @@ fn turning_through_three_half_turns_snaps_three_times_evenly() {
         .unwrap();
     rt.block_on(async {
         let mut c = controller(domain);
-        let latched = QosProfile::subscription_default()
-            .reliability_reliable(WhenFull::DEFAULT)
-            .durability(Durability::TransientLocal)
-            .history(History::KeepLast { depth: 100 });
-        let t_snaps = c
-            .create_topic(
-                &Name::new("/", "snap_events").unwrap(),
-                MessageTypeName::new("ribbon_actuator", "SnapEvent"),
-                &latched,
-            )
-            .unwrap();
-        let t_cmd = c
-            .create_topic(
-                &Name::new("/", "commands").unwrap(),
-                MessageTypeName::new("std_msgs", "Float64MultiArray"),
-                &qos(),
-            )
-            .unwrap();
+        let latched = latched();
+        let t_snaps = topic(&c, "/", "snap_events", "ribbon_actuator", "SnapEvent", &latched);
+        let t_cmd = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", &qos());
         let snaps = c.create_subscription::<msg::SnapEvent>(&t_snaps, None).unwrap();
         let cmd = c.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();
         let target = 560f64.to_radians();

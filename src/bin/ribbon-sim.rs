@@ -94,6 +94,17 @@ fn config_of(config: &Option<PathBuf>, set: &[String]) -> Result<SimConfig, Inpu
     SimConfig::from_params(&params).map_err(|e| InputError(e.to_string()))
 }
 
+/// The configuration, or `None` after printing why the input is invalid.
+fn valid(checked: Result<SimConfig, InputError>) -> Option<SimConfig> {
+    match checked {
+        Ok(cfg) => Some(cfg),
+        Err(InputError(msg)) => {
+            eprintln!("ribbon-sim: invalid input: {msg}");
+            None
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
@@ -127,12 +138,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 }
                 Ok(cfg)
             });
-            let cfg = match checked {
-                Ok(cfg) => cfg,
-                Err(InputError(msg)) => {
-                    eprintln!("ribbon-sim: invalid input: {msg}");
-                    return Ok(ExitCode::from(2));
-                }
+            let Some(cfg) = valid(checked) else {
+                return Ok(ExitCode::from(2));
             };
             run_sweep(&cfg, to_deg, step_deg, json)
         }
@@ -177,12 +184,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 }
                 Ok(cfg)
             });
-            let cfg = match checked {
-                Ok(cfg) => cfg,
-                Err(InputError(msg)) => {
-                    eprintln!("ribbon-sim: invalid input: {msg}");
-                    return Ok(ExitCode::from(2));
-                }
+            let Some(cfg) = valid(checked) else {
+                return Ok(ExitCode::from(2));
             };
             run_dynamic(&cfg, to_deg, rate, json)
         }

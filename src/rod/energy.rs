@@ -170,6 +170,18 @@ impl Evaluation {
     }
 }
 
+/// The frames of vertex `v + 1` (edges `v` and `v + 1`) from the kinematics of `q`.
+fn vertex_frames<'a>(kin: &'a Kinematics, q: &[Real], v: usize) -> VertexFrames<'a> {
+    VertexFrames {
+        t: [&kin.tangent[v], &kin.tangent[v + 1]],
+        len: [kin.len[v], kin.len[v + 1]],
+        d1: [&kin.d1[v], &kin.d1[v + 1]],
+        d2: [&kin.d2[v], &kin.d2[v + 1]],
+        kb: &kin.kb[v],
+        twist: q[4 * (v + 1) + 3] - q[4 * v + 3] + kin.ref_twist[v],
+    }
+}
+
 /// Local degrees of freedom of a vertex stencil in terms of the edge variables
 /// `(e, f, theta_e, theta_f)`: for each of the 11 local dofs, up to two (index, sign).
 const STENCIL_MAP: [[(usize, Real); 2]; 11] = {
@@ -279,15 +291,7 @@ pub fn evaluate_terms(
         laws.push(VertexTerm::RibbonStretch);
     }
     for v in (0..model.segments).filter(|_| !laws.is_empty()) {
-        let twist = q[4 * (v + 1) + 3] - q[4 * v + 3] + kin.ref_twist[v];
-        let frames = VertexFrames {
-            t: [&kin.tangent[v], &kin.tangent[v + 1]],
-            len: [kin.len[v], kin.len[v + 1]],
-            d1: [&kin.d1[v], &kin.d1[v + 1]],
-            d2: [&kin.d2[v], &kin.d2[v + 1]],
-            kb: &kin.kb[v],
-            twist,
-        };
+        let frames = vertex_frames(kin, q, v);
         let values = vertex_values(&frames);
         let mut total = LawEval::default();
         for term in &laws {
@@ -374,15 +378,7 @@ pub fn viscous_matrix(
     }
     let k = [model.a1 / l, model.a2 / l, model.c / l];
     for v in 0..model.segments {
-        let twist = q[4 * (v + 1) + 3] - q[4 * v + 3] + kin.ref_twist[v];
-        let frames = VertexFrames {
-            t: [&kin.tangent[v], &kin.tangent[v + 1]],
-            len: [kin.len[v], kin.len[v + 1]],
-            d1: [&kin.d1[v], &kin.d1[v + 1]],
-            d2: [&kin.d2[v], &kin.d2[v + 1]],
-            kb: &kin.kb[v],
-            twist,
-        };
+        let frames = vertex_frames(kin, q, v);
         let strains = vertex_strains(&frames, None);
         let mut h8 = Mat8::zeros();
         for a in 0..3 {
