@@ -441,3 +441,42 @@ fn turning_through_three_half_turns_snaps_three_times_evenly() {
         }
     });
 }
+
+#[test]
+fn centerline_and_markers_describe_the_arch() {
+    // At rest: the clamp centres at (∓R, 0, 0), the midpoint at the apex (0, 0, ~R), and a
+    // triangle strip (6 points per segment) a ribbon's width wide.
+    let domain = 65;
+    let _node = NodeProcess::start(domain, &["clock.mode:=fast", "model.ribbon_stretch:=off"]);
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        let c = controller(domain);
+        let t_c = topic(&c, "/", "centerline", "geometry_msgs", "PoseArray", &qos());
+        let t_m = topic(&c, "/", "markers", "visualization_msgs", "Marker", &qos());
+        let mut c = c;
+        let center = c.create_subscription::<msg::PoseArray>(&t_c, None).unwrap();
+        let markers = c.create_subscription::<msg::Marker>(&t_m, None).unwrap();
+        let pa: msg::PoseArray = next(&mut Box::pin(center.async_stream())).await;
+        let r = 0.108;
+        assert_eq!(pa.header.frame_id, "ribbon_base");
+        assert_eq!(pa.poses.len(), 52);
+        let (first, last) = (pa.poses[0].position, pa.poses[51].position);
+        assert!((first.x + r).abs() < 1e-9 && (last.x - r).abs() < 1e-9 && first.z.abs() < 1e-9);
+        let top = pa.poses.iter().map(|p| p.position.z).fold(0.0, f64::max);
+        // The vertices sit on the circumscribed polygon: within (1/cos(pi/100) - 1) R.
+        assert!((top / r - 1.0).abs() < 5e-4, "{top}");
+        let m: msg::Marker = next(&mut Box::pin(markers.async_stream())).await;
+        assert_eq!((m.kind, m.action), (11, 0));
+        assert_eq!(m.points.len(), 6 * 51);
+        // The first cross-section spans the width along y at the left clamp (d2 = +y).
+        let (a, b) = (m.points[0], m.points[1]);
+        assert!(
+            ((b.y - a.y) - 0.008).abs() < 1e-9 && (a.x - b.x).abs() < 1e-12,
+            "{a:?} {b:?}"
+        );
+    });
+}

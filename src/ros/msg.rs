@@ -144,6 +144,102 @@ pub struct WrenchStamped {
 }
 impl Message for WrenchStamped {}
 
+/// builtin_interfaces/msg/Duration.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct Duration {
+    /// Seconds.
+    pub sec: i32,
+    /// Nanoseconds.
+    pub nanosec: u32,
+}
+
+/// std_msgs/msg/ColorRGBA.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct ColorRGBA {
+    /// Red.
+    pub r: f32,
+    /// Green.
+    pub g: f32,
+    /// Blue.
+    pub b: f32,
+    /// Opacity.
+    pub a: f32,
+}
+
+/// sensor_msgs/msg/CompressedImage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CompressedImage {
+    /// Header.
+    pub header: Header,
+    /// Format.
+    pub format: String,
+    /// Bytes.
+    pub data: Vec<u8>,
+}
+
+/// visualization_msgs/msg/UVCoordinate.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct UVCoordinate {
+    /// u.
+    pub u: f32,
+    /// v.
+    pub v: f32,
+}
+
+/// visualization_msgs/msg/MeshFile.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct MeshFile {
+    /// File name.
+    pub filename: String,
+    /// Bytes.
+    pub data: Vec<u8>,
+}
+
+/// visualization_msgs/msg/Marker (the ROS 2 definition, with textures and mesh files).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Marker {
+    /// Header.
+    pub header: Header,
+    /// Namespace.
+    pub ns: String,
+    /// Id.
+    pub id: i32,
+    /// Type (11: TRIANGLE_LIST).
+    #[serde(rename = "type")]
+    pub kind: i32,
+    /// Action (0: ADD).
+    pub action: i32,
+    /// Pose.
+    pub pose: Pose,
+    /// Scale.
+    pub scale: Vector3,
+    /// Color.
+    pub color: ColorRGBA,
+    /// Lifetime (zero: forever).
+    pub lifetime: Duration,
+    /// Frame locked.
+    pub frame_locked: bool,
+    /// Points.
+    pub points: Vec<Point>,
+    /// Per-point colors.
+    pub colors: Vec<ColorRGBA>,
+    /// Texture resource.
+    pub texture_resource: String,
+    /// Texture.
+    pub texture: CompressedImage,
+    /// Texture coordinates.
+    pub uv_coordinates: Vec<UVCoordinate>,
+    /// Text.
+    pub text: String,
+    /// Mesh resource.
+    pub mesh_resource: String,
+    /// Mesh file.
+    pub mesh_file: MeshFile,
+    /// Mesh materials.
+    pub mesh_use_embedded_materials: bool,
+}
+impl Message for Marker {}
+
 /// rosgraph_msgs/msg/Clock.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Clock {

@@ -10,6 +10,7 @@
 //! - in: `commands` (std_msgs/Float64MultiArray, [phi_left, phi_right] rad),
 //!   `left_stage/command`, `right_stage/command` (std_msgs/Float64, rad);
 //! - out: `joint_states` (sensor_msgs/JointState), `centerline` (geometry_msgs/PoseArray),
+//!   `markers` (visualization_msgs/Marker, the ribbon as a triangle strip),
 //!   `left_stage/wrench`, `right_stage/wrench` (geometry_msgs/WrenchStamped), `state`
 //!   (ribbon_actuator/RibbonState), `snap_events` (ribbon_actuator/SnapEvent, reliable,
 //!   transient local, keep-last 100), `/clock` (rosgraph_msgs/Clock, fast mode only);
@@ -479,6 +480,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
     let t_state = topic("state", "ribbon_actuator", "RibbonState", &reliable)?;
     let t_snaps = topic("snap_events", "ribbon_actuator", "SnapEvent", &latched)?;
     let t_clock = topic("/clock", "rosgraph_msgs", "Clock", &reliable)?;
+    let t_markers = topic("markers", "visualization_msgs", "Marker", &reliable)?;
 
     let sub_commands = node
         .create_subscription::<msg::Float64MultiArray>(&t_commands, None)
@@ -506,6 +508,10 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         .create_publisher::<msg::SnapEvent>(&t_snaps, None)
         .map_err(ros_err)?;
     let pub_clock = node.create_publisher::<msg::Clock>(&t_clock, None).map_err(ros_err)?;
+    let pub_markers = node
+        .create_publisher::<msg::Marker>(&t_markers, None)
+        .map_err(ros_err)?;
+    let half_width = cfg.ribbon.width / 2.0;
     let reset_name = resolve("reset")?;
     let server = node
         .create_server::<msg::TriggerRequest, msg::TriggerResponse>(
@@ -716,7 +722,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         loop {
             tick.tick().await;
             if let Some(s) = snapshot(&center_shared) {
-                let poses = s
+                let poses: Vec<msg::Pose> = s
                     .poses
                     .iter()
                     .filter(|p| {
@@ -732,6 +738,8 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
                     })
                     .copied()
                     .collect();
+                let marker = ribbon_marker(header(s.time), &poses, half_width);
+                let _ = pub_markers.async_publish(marker).await;
                 let _ = pub_center
                     .async_publish(msg::PoseArray {
                         header: header(s.time),
@@ -756,6 +764,65 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
     shared.lock().unwrap().stop = true;
     let _ = sim_thread.join();
     Ok(())
+}
+
+/// The ribbon as a strip of triangles: at each centerline pose the two edges at `±w/2`
+/// along the width direction `d2` (the pose's second axis).
+fn ribbon_marker(header: Header, poses: &[msg::Pose], half_width: Real) -> msg::Marker {
+    let edges: Vec<[msg::Point; 2]> = poses
+        .iter()
+        .map(|p| {
+            let o = p.orientation;
+            let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(o.w, o.x, o.y, o.z));
+            let d2 = q * nalgebra::Vector3::y() * half_width;
+            let c = nalgebra::Vector3::new(p.position.x, p.position.y, p.position.z);
+            let pt = |v: nalgebra::Vector3<Real>| msg::Point { x: v.x, y: v.y, z: v.z };
+            [pt(c - d2), pt(c + d2)]
+        })
+        .collect();
+    let mut points = Vec::with_capacity(6 * edges.len());
+    for w in edges.windows(2) {
+        let ([a0, a1], [b0, b1]) = (w[0], w[1]);
+        points.extend([a0, a1, b0, a1, b1, b0]);
+    }
+    msg::Marker {
+        header: header.clone(),
+        ns: "ribbon".into(),
+        id: 0,
+        kind: 11,
+        action: 0,
+        pose: msg::Pose {
+            position: msg::Point::default(),
+            orientation: msg::Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+                w: 1.0,
+            },
+        },
+        scale: msg::Vector3 { x: 1.0, y: 1.0, z: 1.0 },
+        color: msg::ColorRGBA {
+            r: 0.85,
+            g: 0.55,
+            b: 0.2,
+            a: 1.0,
+        },
+        lifetime: msg::Duration::default(),
+        frame_locked: false,
+        points,
+        colors: Vec::new(),
+        texture_resource: String::new(),
+        texture: msg::CompressedImage {
+            header,
+            format: String::new(),
+            data: Vec::new(),
+        },
+        uv_coordinates: Vec::new(),
+        text: String::new(),
+        mesh_resource: String::new(),
+        mesh_file: msg::MeshFile::default(),
+        mesh_use_embedded_materials: false,
+    }
 }
 
 fn v3(a: [Real; 3]) -> msg::Vector3 {
