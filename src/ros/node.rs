@@ -170,6 +170,7 @@ fn simulation_thread(shared: Arc<Mutex<Shared>>, mut params: ParamMap, fast: boo
     let mut stability = (-1i32, 0.0f64);
     let mut lambda_history: Option<(Real, Real)> = None;
     let mut distance_to_snap = -1.0;
+    let mut has_snapshot = false;
     loop {
         let (setpoint, resets, stop, new_params) = {
             let mut s = shared.lock().unwrap();
@@ -181,7 +182,8 @@ fn simulation_thread(shared: Arc<Mutex<Shared>>, mut params: ParamMap, fast: boo
         if let Some(p) = new_params {
             params = p;
         }
-        if !resets.is_empty() {
+        let reset_done = !resets.is_empty();
+        if reset_done {
             let reply = match build(&params) {
                 Some(mut s) => {
                     // The clock goes on: stamps stay monotonic across a reset.
@@ -207,6 +209,10 @@ fn simulation_thread(shared: Arc<Mutex<Shared>>, mut params: ParamMap, fast: boo
                 let _ = r.send(reply.clone());
             }
         }
+        // At rest (tracking, stages settled, no new command or reset) nothing changes but
+        // the clock: keep the last snapshot and skip the observables.
+        let idle =
+            sim.mode == Mode::QuasiStatic && sim.drive.settled() && setpoint.is_none() && !reset_done && has_snapshot;
         if let Some(mut sp) = setpoint {
             let mut clamped = false;
             for p in &mut sp {
@@ -231,6 +237,19 @@ fn simulation_thread(shared: Arc<Mutex<Shared>>, mut params: ParamMap, fast: boo
                 let _ = s.command(stage);
                 sim = s;
             }
+        }
+        if idle && sim.events.is_empty() {
+            let wall = start.elapsed().as_secs_f64();
+            if let Some(snap) = shared.lock().unwrap().snapshot.as_mut() {
+                snap.time = sim.time();
+                snap.rtf = if wall > 0.0 { sim.time() / wall } else { 0.0 };
+            }
+            // At rest, wake less often: the simulation catches up (cheaply) afterwards.
+            if !fast && sim.time() - sim_origin >= wall_origin.elapsed().as_secs_f64() {
+                std::thread::sleep(Duration::from_millis(IDLE_SLEEP_MS));
+            }
+            pace(&sim, sim_origin, wall_origin, fast);
+            continue;
         }
         // Stability at most every 10 ms (inverse iteration costs a few solves).
         if sim.mode == Mode::QuasiStatic && sim.time() - last_stability >= 1e-2 {
@@ -302,14 +321,22 @@ fn simulation_thread(shared: Arc<Mutex<Shared>>, mut params: ParamMap, fast: boo
             s.snapshot = Some(snapshot);
             s.events.extend(events);
         }
-        if fast {
-            std::thread::yield_now();
-        } else {
-            // Pace to the wall clock: sleep until the wall catches up with the simulation.
-            let ahead = (sim.time() - sim_origin) - wall_origin.elapsed().as_secs_f64();
-            if ahead > 0.0 {
-                std::thread::sleep(Duration::from_secs_f64(ahead));
-            }
+        has_snapshot = true;
+        pace(&sim, sim_origin, wall_origin, fast);
+    }
+}
+
+/// Extra sleep of an idle realtime loop (ms): commands then wait at most this long.
+const IDLE_SLEEP_MS: u64 = 5;
+
+/// Realtime: sleeps until the wall clock catches up with the simulation; fast: yields.
+fn pace(sim: &Simulation, sim_origin: Real, wall_origin: Instant, fast: bool) {
+    if fast {
+        std::thread::yield_now();
+    } else {
+        let ahead = (sim.time() - sim_origin) - wall_origin.elapsed().as_secs_f64();
+        if ahead > 0.0 {
+            std::thread::sleep(Duration::from_secs_f64(ahead));
         }
     }
 }
