@@ -26,9 +26,21 @@ fn cpu_seconds(pid: u32) -> f64 {
 
 fn main() {
     let domain = 71u16;
-    let exe = std::env::current_exe().unwrap().parent().unwrap().parent().unwrap().join("ribbon_actuator");
+    let exe = std::env::current_exe()
+        .unwrap()
+        .parent()
+        .unwrap()
+        .parent()
+        .unwrap()
+        .join("ribbon_actuator");
     let mut node = std::process::Command::new(&exe)
-        .args(["--ros-args", "-p", "rate.state:=1000.0", "-p", "rate.joint_states:=1000.0"])
+        .args([
+            "--ros-args",
+            "-p",
+            "rate.state:=1000.0",
+            "-p",
+            "rate.joint_states:=1000.0",
+        ])
         .env("ROS_DOMAIN_ID", domain.to_string())
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         .stderr(std::process::Stdio::null())
@@ -40,23 +52,39 @@ fn main() {
         .build()
         .unwrap();
     let ctx = Context::from_domain_participant(dp).unwrap();
-    let mut n = ctx.new_node(NodeName::new("/", "latency_probe").unwrap(), NodeOptions::new()).unwrap();
+    let mut n = ctx
+        .new_node(NodeName::new("/", "latency_probe").unwrap(), NodeOptions::new())
+        .unwrap();
     let qos = QosProfile::subscription_default()
         .reliability_reliable(WhenFull::DEFAULT)
         .durability(Durability::Volatile)
         .history(History::KeepLast { depth: 10 });
     let t_state = n
-        .create_topic(&Name::new("/", "state").unwrap(), MessageTypeName::new("ribbon_actuator", "RibbonState"), &qos)
+        .create_topic(
+            &Name::new("/", "state").unwrap(),
+            MessageTypeName::new("ribbon_actuator", "RibbonState"),
+            &qos,
+        )
         .unwrap();
     let t_left = n
-        .create_topic(&Name::new("/left_stage", "command").unwrap(), MessageTypeName::new("std_msgs", "Float64"), &qos)
+        .create_topic(
+            &Name::new("/left_stage", "command").unwrap(),
+            MessageTypeName::new("std_msgs", "Float64"),
+            &qos,
+        )
         .unwrap();
     let state = n.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
     let left = n.create_publisher::<msg::Float64>(&t_left, None).unwrap();
-    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
     rt.block_on(async {
         let mut states = Box::pin(state.async_stream());
-        tokio::time::timeout(Duration::from_secs(20), states.next()).await.expect("the node answers");
+        tokio::time::timeout(Duration::from_secs(20), states.next())
+            .await
+            .expect("the node answers");
         // Idle CPU over 5 s.
         let c0 = cpu_seconds(pid);
         tokio::time::sleep(Duration::from_secs(5)).await;
@@ -98,8 +126,18 @@ fn main() {
         let busy = (cpu_seconds(pid) - c1) / 5.0;
         latencies.sort_by(|a, b| a.partial_cmp(b).unwrap());
         let q = |p: f64| latencies[((latencies.len() as f64 - 1.0) * p).round() as usize] * 1e3;
-        println!("command -> state latency over {} setpoints at 1 kHz: median {:.3} ms, p99 {:.3} ms, max {:.3} ms", latencies.len(), q(0.5), q(0.99), q(1.0));
-        println!("node CPU: idle {:.1} % of one core, while commanded at 1 kHz {:.1} %", 100.0 * idle, 100.0 * busy);
+        println!(
+            "command -> state latency over {} setpoints at 1 kHz: median {:.3} ms, p99 {:.3} ms, max {:.3} ms",
+            latencies.len(),
+            q(0.5),
+            q(0.99),
+            q(1.0)
+        );
+        println!(
+            "node CPU: idle {:.1} % of one core, while commanded at 1 kHz {:.1} %",
+            100.0 * idle,
+            100.0 * busy
+        );
     });
     let _ = node.kill();
     let _ = node.wait();

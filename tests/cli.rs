@@ -200,3 +200,49 @@ fn run_rejects_bad_arguments() {
         assert!(String::from_utf8_lossy(&out.stderr).contains(word), "{args:?}");
     }
 }
+
+#[test]
+fn node_refuses_bad_start_up_input() {
+    // Exit 2 at once, before any DDS traffic, naming the file, the key and what is wrong.
+    let dir = std::env::temp_dir().join(format!("ribbon-node-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("node.yaml");
+    std::fs::write(
+        &bad,
+        "ribbon_actuator:\n  ros__parameters:\n    ribbon: {widht: 0.01}\n",
+    )
+    .unwrap();
+    let bad = bad.to_str().unwrap().to_string();
+    for (args, words) in [
+        (
+            vec!["--ros-args", "--params-file", bad.as_str()],
+            vec![bad.as_str(), "ribbon.widht"],
+        ),
+        (
+            vec!["--ros-args", "-p", "ribbon.thickness:=-1"],
+            vec!["ribbon.thickness", "> 0"],
+        ),
+        (vec!["--ros-args", "-p", "clock.mode:=slow"], vec!["clock.mode", "fast"]),
+        (vec!["--ros-args", "-r", "chatter:=talk"], vec!["__ns", "__node"]),
+        (vec!["stray"], vec!["stray", "--ros-args"]),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
+            .args(&args)
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+            .env("ROS_DOMAIN_ID", "90")
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        for w in words {
+            assert!(err.contains(w), "{args:?}: '{w}' not in {err}");
+        }
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
+        .env("ROS_DOMAIN_ID", "999")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("ROS_DOMAIN_ID"));
+    std::fs::remove_dir_all(&dir).ok();
+}

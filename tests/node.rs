@@ -171,17 +171,21 @@ where
 
 #[test]
 fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
-    // Slow stages (0.5 rad/s: 0.006 rad per t_b) so the hybrid tracks the equilibrium to
-    // the fold; the offline sweep of this model puts it at 119.06 deg (tests/snap.rs).
+    // The default config (in-plane stretching included), slow stages (0.5 rad/s: 0.006 rad
+    // per t_b) so the hybrid tracks the equilibrium to the fold, ramped to 180 deg: one snap,
+    // within 1 deg of the offline sweep's phi*, and the arch inside out at the end.
+    let expected = {
+        let cfg = ribbon_actuator::params::SimConfig::default_config();
+        let model = ribbon_actuator::rod::RodModel::new(&cfg).unwrap();
+        let mut s = ribbon_actuator::solver::Solver::new(model, cfg.solver);
+        let opts = ribbon_actuator::solver::sweep::SweepOptions::default();
+        let res = ribbon_actuator::solver::sweep::sweep(&mut s, opts, |_| {}).unwrap();
+        res.phi_star.unwrap().to_degrees()
+    };
     let domain = 62;
     let _node = NodeProcess::start(
         domain,
-        &[
-            "clock.mode:=fast",
-            "model.ribbon_stretch:=off",
-            "stage.max_speed:=0.5",
-            "damping.drag:=2.0",
-        ],
+        &["clock.mode:=fast", "stage.max_speed:=0.5", "damping.drag:=2.0"],
     );
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
@@ -247,8 +251,8 @@ fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
         // 4 rejected or clamped kinds x 20 + the NaN right-stage commands x 20 (the empty
         // array is a wrong length too): at least 100.
         assert!(seen >= 100, "rejected {seen}");
-        // The ramp: one command to 125 deg; the slow stages take it there.
-        let target = 125f64.to_radians();
+        // The ramp: a command to 180 deg; the slow stages take it there.
+        let target = 180f64.to_radians();
         for _ in 0..5 {
             let m = msg::Float64MultiArray {
                 layout: Default::default(),
@@ -264,11 +268,25 @@ fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
         };
         assert_eq!(e.sequence, 1);
         assert_eq!(e.kind, "flip");
-        assert!((e.phi_left.to_degrees() - 119.06).abs() < 1.0, "{e:?}");
+        assert!((e.phi_left.to_degrees() - expected).abs() < 1.0, "{e:?} vs {expected}");
         assert!(e.y0_after > 0.0 && e.energy_released > 0.0);
-        // Exactly one: nothing more while the stages finish the ramp and the ribbon settles.
+        // Exactly one: nothing more while the stages finish the ramp and the ribbon settles;
+        // then at 180 deg the arch is inside out: y0 and the torques back to zero.
         let more = tokio::time::timeout(Duration::from_secs(3), events.next()).await;
         assert!(more.is_err(), "a second snap event: {more:?}");
+        let mut done = false;
+        for _ in 0..20_000 {
+            let s: msg::RibbonState = next(&mut states).await;
+            if (s.phi_left - target).abs() < 1e-9 && s.mode == "quasi-static" {
+                // |y0| < 1e-3 R and |tau| < 1e-3 of the torque scale C/R (tests/snap.rs
+                // finds both at round-off level offline).
+                assert!(s.y0.abs() < 1e-3 * 0.108, "{s:?}");
+                assert!(s.torque_left.abs() < 1e-3 * 1.64e-3 / 0.108, "{s:?}");
+                done = true;
+                break;
+            }
+        }
+        assert!(done, "never settled at 180 deg");
     });
 }
 
@@ -477,6 +495,82 @@ fn centerline_and_markers_describe_the_arch() {
         assert!(
             ((b.y - a.y) - 0.008).abs() < 1e-9 && (a.x - b.x).abs() < 1e-12,
             "{a:?} {b:?}"
+        );
+    });
+}
+
+#[test]
+fn a_small_slow_ramp_follows_the_linear_theory() {
+    // 2 deg at 0.05 rad/s: y0 from state and from the centerline's midpoint, and the stage
+    // torque from joint_states, against the theory's slopes. The N = 50 discretization is
+    // 0.1 % off (tests/linear_response.rs) and the cubic term at 2 deg about 0.2 %: 2 %.
+    let domain = 66;
+    let _node = NodeProcess::start(domain, &["clock.mode:=fast", "stage.max_speed:=0.05"]);
+    let cfg = ribbon_actuator::params::SimConfig::default_config();
+    let (r, c) = (cfg.ribbon.arch_radius, cfg.ribbon.twist_stiffness());
+    let theory = ribbon_actuator::theory::ribbon_response(&cfg.ribbon);
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        let mut c_node = controller(domain);
+        let t_state = topic(&c_node, "/", "state", "ribbon_actuator", "RibbonState", &qos());
+        let t_js = topic(&c_node, "/", "joint_states", "sensor_msgs", "JointState", &qos());
+        let t_c = topic(&c_node, "/", "centerline", "geometry_msgs", "PoseArray", &qos());
+        let t_cmd = topic(&c_node, "/", "commands", "std_msgs", "Float64MultiArray", &qos());
+        let state = c_node.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
+        let js = c_node.create_subscription::<msg::JointState>(&t_js, None).unwrap();
+        let center = c_node.create_subscription::<msg::PoseArray>(&t_c, None).unwrap();
+        let cmd = c_node.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();
+        let mut states = Box::pin(state.async_stream());
+        let _: msg::RibbonState = next(&mut states).await;
+        let phi = 2f64.to_radians();
+        let m = msg::Float64MultiArray {
+            layout: Default::default(),
+            data: vec![phi, phi],
+        };
+        let mut s: msg::RibbonState = next(&mut states).await;
+        for _ in 0..20_000 {
+            cmd.async_publish(m.clone()).await.unwrap();
+            s = next(&mut states).await;
+            if (s.phi_left - phi).abs() < 1e-12 && s.mode == "quasi-static" && s.speed_left == 0.0 {
+                break;
+            }
+        }
+        assert!((s.phi_left - phi).abs() < 1e-12, "never got there: {s:?}");
+        let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+        assert!(
+            rel(s.y0 / (phi * r), theory.y0_slope) < 0.02,
+            "y0 {} vs {}",
+            s.y0 / (phi * r),
+            theory.y0_slope
+        );
+        let mut jss = Box::pin(js.async_stream());
+        let mut j: msg::JointState = next(&mut jss).await;
+        while (j.position[0] - phi).abs() > 1e-12 {
+            j = next(&mut jss).await;
+        }
+        assert!(
+            rel(j.effort[0] * r / (c * phi), theory.torque_slope) < 0.02,
+            "torque {}",
+            j.effort[0] * r / (c * phi)
+        );
+        // The first centerlines in the reader's history may predate the ramp: read on to
+        // one stamped at or after the settled state.
+        let mut cs = Box::pin(center.async_stream());
+        let mut p: msg::PoseArray = next(&mut cs).await;
+        while p.header.stamp < s.stamp {
+            p = next(&mut cs).await;
+        }
+        // N = 50: s = 0 is the midpoint of the middle edge, between nodes 25 and 26
+        // (poses 25 and 26: pose 0 is the left clamp centre).
+        let y_mid = 0.5 * (p.poses[25].position.y + p.poses[26].position.y);
+        assert!(
+            rel(y_mid / (phi * r), theory.y0_slope) < 0.02,
+            "centerline y0 {}",
+            y_mid / (phi * r)
         );
     });
 }
