@@ -311,7 +311,9 @@ where
 
 #[test]
 fn parameters_are_checked_and_reset_applies_them() {
-    use ros2_client::rcl_interfaces::{SetParametersRequest, SetParametersResponse};
+    use ros2_client::rcl_interfaces::{
+        ListParametersRequest, ListParametersResponse, SetParametersRequest, SetParametersResponse,
+    };
     use ros2_client::{Parameter, ParameterValue, ServiceMapping, ServiceTypeName};
     let domain = 63;
     let _node = NodeProcess::start(domain, &["clock.mode:=fast", "model.ribbon_stretch:=off"]);
@@ -350,6 +352,32 @@ fn parameters_are_checked_and_reset_applies_them() {
         tokio::time::timeout(Duration::from_secs(20), set.wait_for_service(&c))
             .await
             .expect("parameter service");
+        // Listed: every declared parameter.
+        let list = c
+            .create_client::<ListParametersRequest, ListParametersResponse>(
+                ServiceMapping::Enhanced,
+                &Name::new("/ribbon_actuator", "list_parameters").unwrap(),
+                &ServiceTypeName::new("rcl_interfaces", "ListParameters"),
+                sq.clone(),
+                sq.clone(),
+            )
+            .unwrap();
+        let listed = call(
+            &list,
+            ListParametersRequest {
+                prefixes: vec![],
+                depth: 0,
+            },
+        )
+        .await;
+        for p in ribbon_actuator::params::PARAMETERS {
+            assert!(
+                listed.result.names.iter().any(|n| n == p.name),
+                "{} not listed: {:?}",
+                p.name,
+                listed.result.names
+            );
+        }
         let request = |name: &str, value: ParameterValue| SetParametersRequest {
             parameter: vec![
                 Parameter {
