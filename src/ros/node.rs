@@ -695,7 +695,9 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
                 let mut s = state_shared.lock().unwrap();
                 (s.snapshot.clone(), s.rejected, std::mem::take(&mut s.events))
             };
-            for e in events {
+            for mut e in events {
+                // The simulation stamps in simulated time; the node's clock may differ.
+                e.stamp = stamp(e.stamp.to_nanos() as Real * 1e-9);
                 let _ = pub_snaps.async_publish(e).await;
             }
             let Some(s) = snap else { continue };
