@@ -15,9 +15,7 @@
 use futures::StreamExt;
 use ribbon_actuator::ros::args::{domain_id, localhost_only};
 use ribbon_actuator::ros::msg;
-use ros2_client::dds::rustdds::DomainParticipantBuilder;
-use ros2_client::qos::{Durability, History, WhenFull};
-use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
+use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions};
 use std::time::Duration;
 
 fn main() {
@@ -25,22 +23,12 @@ fn main() {
     let rate: f64 = args.next().and_then(|a| a.parse().ok()).unwrap_or(30.0);
     let wanted: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(5);
     let domain = domain_id().unwrap_or_else(|e| panic!("{e}"));
-    let mut builder = DomainParticipantBuilder::new(domain);
-    if localhost_only() {
-        builder = builder.with_only_networks([std::net::Ipv4Addr::LOCALHOST]);
-    }
-    let ctx = Context::from_domain_participant(builder.build().expect("DDS participant")).expect("context");
+    let ctx = ribbon_actuator::ros::context(domain, localhost_only()).expect("DDS context");
     let mut node = ctx
         .new_node(NodeName::new("/", "cyclic_snapper").unwrap(), NodeOptions::new())
         .expect("node");
-    let reliable = QosProfile::subscription_default()
-        .reliability_reliable(WhenFull::DEFAULT)
-        .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: 10 });
-    let latched = reliable
-        .clone()
-        .durability(Durability::TransientLocal)
-        .history(History::KeepLast { depth: 100 });
+    let reliable = ribbon_actuator::ros::default_qos();
+    let latched = ribbon_actuator::ros::latched_qos();
     let t_cmd = node
         .create_topic(
             &Name::new("/", "commands").unwrap(),

@@ -9,9 +9,7 @@
 
 use futures::StreamExt;
 use ribbon_actuator::ros::msg;
-use ros2_client::dds::rustdds::DomainParticipantBuilder;
-use ros2_client::qos::{Durability, History, WhenFull};
-use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
+use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions};
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
@@ -47,18 +45,11 @@ fn main() {
         .spawn()
         .unwrap_or_else(|e| panic!("{}: {e} (build it first: cargo build --release)", exe.display()));
     let pid = node.id();
-    let dp = DomainParticipantBuilder::new(domain)
-        .with_only_networks([std::net::Ipv4Addr::LOCALHOST])
-        .build()
-        .unwrap();
-    let ctx = Context::from_domain_participant(dp).unwrap();
+    let ctx = ribbon_actuator::ros::context(domain, true).unwrap();
     let mut n = ctx
         .new_node(NodeName::new("/", "latency_probe").unwrap(), NodeOptions::new())
         .unwrap();
-    let qos = QosProfile::subscription_default()
-        .reliability_reliable(WhenFull::DEFAULT)
-        .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: 10 });
+    let qos = ribbon_actuator::ros::default_qos();
     let t_state = n
         .create_topic(
             &Name::new("/", "state").unwrap(),

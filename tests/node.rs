@@ -5,16 +5,12 @@
 
 use futures::StreamExt;
 use ribbon_actuator::ros::msg;
-use ros2_client::dds::rustdds::DomainParticipantBuilder;
-use ros2_client::qos::{Durability, History, WhenFull};
-use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
+use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
 use std::time::Duration;
 
-/// snap_events' profile: reliable, transient local, keep last 100.
+/// snap_events' profile.
 fn latched() -> QosProfile {
-    qos()
-        .durability(Durability::TransientLocal)
-        .history(History::KeepLast { depth: 100 })
+    ribbon_actuator::ros::latched_qos()
 }
 
 /// A topic `ns`/`name` of type `pkg`/`ty`.
@@ -30,11 +26,9 @@ fn topic(
         .unwrap()
 }
 
+/// rclpy's default profile.
 fn qos() -> QosProfile {
-    QosProfile::subscription_default()
-        .reliability_reliable(WhenFull::DEFAULT)
-        .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: 10 })
+    ribbon_actuator::ros::default_qos()
 }
 
 /// The node binary on `domain`, loopback only; killed when dropped (also on a panic).
@@ -66,11 +60,7 @@ impl Drop for NodeProcess {
 
 /// A controller participant on `domain`, loopback only.
 fn controller(domain: u16) -> ros2_client::Node {
-    let dp = DomainParticipantBuilder::new(domain)
-        .with_only_networks([std::net::Ipv4Addr::LOCALHOST])
-        .build()
-        .unwrap();
-    let ctx = Context::from_domain_participant(dp).unwrap();
+    let ctx = ribbon_actuator::ros::context(domain, true).unwrap();
     ctx.new_node(NodeName::new("/", "test_controller").unwrap(), NodeOptions::new())
         .unwrap()
 }

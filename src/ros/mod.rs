@@ -4,3 +4,34 @@
 pub mod args;
 pub mod msg;
 pub mod node;
+
+use ros2_client::qos::{Durability, History, WhenFull};
+use ros2_client::{Context, QosProfile};
+
+/// rclpy's default profile, used for every topic but `snap_events`: reliable, volatile,
+/// keep last 10.
+pub fn default_qos() -> QosProfile {
+    QosProfile::subscription_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 })
+}
+
+/// `snap_events`' profile: reliable, transient local (kept for late joiners), keep last 100.
+pub fn latched_qos() -> QosProfile {
+    default_qos()
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 100 })
+}
+
+/// A DDS context on `domain`, restricted to 127.0.0.1 when `localhost_only` (RustDDS
+/// otherwise sends multicast on every interface).
+pub fn context(domain: u16, localhost_only: bool) -> Result<Context, String> {
+    use ros2_client::dds::rustdds::DomainParticipantBuilder;
+    let mut builder = DomainParticipantBuilder::new(domain);
+    if localhost_only {
+        builder = builder.with_only_networks([std::net::Ipv4Addr::LOCALHOST]);
+    }
+    let participant = builder.build().map_err(|e| format!("{e:?}"))?;
+    Context::from_domain_participant(participant).map_err(|e| format!("{e:?}"))
+}

@@ -24,9 +24,8 @@ use crate::rod::RodModel;
 use futures::StreamExt;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
 use ros2_client::builtin_interfaces::Time;
-use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{
-    Context, MessageTypeName, Name, NodeName, NodeOptions, ParameterValue, QosProfile, ServiceMapping, ServiceTypeName,
+    MessageTypeName, Name, NodeName, NodeOptions, ParameterValue, QosProfile, ServiceMapping, ServiceTypeName,
 };
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -425,13 +424,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
     let rate_state = settings.params.double("rate.state")?;
     let rate_center = settings.params.double("rate.centerline")?;
 
-    use ros2_client::dds::rustdds::DomainParticipantBuilder;
-    let mut builder = DomainParticipantBuilder::new(settings.domain);
-    if settings.localhost_only {
-        builder = builder.with_only_networks([std::net::Ipv4Addr::LOCALHOST]);
-    }
-    let participant = builder.build().map_err(ros_err)?;
-    let context = Context::from_domain_participant(participant).map_err(ros_err)?;
+    let context = super::context(settings.domain, settings.localhost_only).map_err(NodeError::Ros)?;
 
     let shared = Arc::new(Mutex::new(Shared::default()));
     let params_now = Arc::new(Mutex::new(settings.params.clone()));
@@ -471,14 +464,8 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
     started.store(true, std::sync::atomic::Ordering::SeqCst);
     let spinner = node.spinner().map_err(ros_err)?;
 
-    let reliable = QosProfile::subscription_default()
-        .reliability_reliable(WhenFull::DEFAULT)
-        .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: 10 });
-    let latched = QosProfile::publisher_default()
-        .reliability_reliable(WhenFull::DEFAULT)
-        .durability(Durability::TransientLocal)
-        .history(History::KeepLast { depth: 100 });
+    let reliable = super::default_qos();
+    let latched = super::latched_qos();
     // Names are resolved here against the namespace and passed as absolute ones
     // (ros2-client turns a relative name in the root namespace into "rt//name").
     let ns = settings.namespace.clone();
