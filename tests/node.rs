@@ -280,6 +280,28 @@ fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
     });
 }
 
+/// A client of the service `ns`/`name` of type `pkg`/`ty`, with the default profile.
+fn client<Req, Resp>(
+    c: &mut ros2_client::Node,
+    ns: &str,
+    name: &str,
+    pkg: &str,
+    ty: &str,
+) -> ros2_client::Client<Req, Resp>
+where
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + Clone + 'static,
+{
+    c.create_client::<Req, Resp>(
+        ros2_client::ServiceMapping::Enhanced,
+        &Name::new(ns, name).unwrap(),
+        &ros2_client::ServiceTypeName::new(pkg, ty),
+        qos(),
+        qos(),
+    )
+    .unwrap()
+}
+
 /// Calls a service with a 5 s timeout per try, up to 6 tries (a client whose service just
 /// appeared can wait seconds for its first reply).
 async fn call<Req, Resp>(client: &ros2_client::Client<Req, Resp>, request: Req) -> Resp
@@ -304,7 +326,7 @@ fn parameters_are_checked_and_reset_applies_them() {
     use ros2_client::rcl_interfaces::{
         ListParametersRequest, ListParametersResponse, SetParametersRequest, SetParametersResponse,
     };
-    use ros2_client::{Parameter, ParameterValue, ServiceMapping, ServiceTypeName};
+    use ros2_client::{Parameter, ParameterValue};
     let domain = 63;
     let _node = NodeProcess::start(domain, &["clock.mode:=fast", "model.ribbon_stretch:=off"]);
     let rt = tokio::runtime::Builder::new_multi_thread()
@@ -316,25 +338,14 @@ fn parameters_are_checked_and_reset_applies_them() {
         let mut c = controller(domain);
         let spinner = c.spinner().unwrap();
         tokio::spawn(spinner.spin());
-        let sq = qos();
-        let set = c
-            .create_client::<SetParametersRequest, SetParametersResponse>(
-                ServiceMapping::Enhanced,
-                &Name::new("/ribbon_actuator", "set_parameters").unwrap(),
-                &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
-                sq.clone(),
-                sq.clone(),
-            )
-            .unwrap();
-        let reset = c
-            .create_client::<msg::TriggerRequest, msg::TriggerResponse>(
-                ServiceMapping::Enhanced,
-                &Name::new("/", "reset").unwrap(),
-                &ServiceTypeName::new("std_srvs", "Trigger"),
-                sq.clone(),
-                sq.clone(),
-            )
-            .unwrap();
+        let set = client::<SetParametersRequest, SetParametersResponse>(
+            &mut c,
+            "/ribbon_actuator",
+            "set_parameters",
+            "rcl_interfaces",
+            "SetParameters",
+        );
+        let reset = client::<msg::TriggerRequest, msg::TriggerResponse>(&mut c, "/", "reset", "std_srvs", "Trigger");
         let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &qos());
         let state = c.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
         let mut states = Box::pin(state.async_stream());
@@ -343,15 +354,13 @@ fn parameters_are_checked_and_reset_applies_them() {
             .await
             .expect("parameter service");
         // Listed: every declared parameter.
-        let list = c
-            .create_client::<ListParametersRequest, ListParametersResponse>(
-                ServiceMapping::Enhanced,
-                &Name::new("/ribbon_actuator", "list_parameters").unwrap(),
-                &ServiceTypeName::new("rcl_interfaces", "ListParameters"),
-                sq.clone(),
-                sq.clone(),
-            )
-            .unwrap();
+        let list = client::<ListParametersRequest, ListParametersResponse>(
+            &mut c,
+            "/ribbon_actuator",
+            "list_parameters",
+            "rcl_interfaces",
+            "ListParameters",
+        );
         let listed = call(
             &list,
             ListParametersRequest {
