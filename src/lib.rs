@@ -33,6 +33,7 @@ pub mod ribbon;
 pub mod rod;
 pub mod ros;
 pub mod solver;
+pub mod stream;
 pub mod study;
 pub mod theory;
 

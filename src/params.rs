@@ -72,6 +72,8 @@ pub enum ParamKind {
     },
     /// Three finite doubles.
     Vector3,
+    /// `true` or `false`.
+    Bool,
     /// One of a fixed list of strings.
     Choice(&'static [&'static str]),
     /// A free string; `range` says in words which values are allowed, `check` decides.
@@ -264,6 +266,12 @@ pub const PARAMETERS: &[ParamSpec] = &[
         },
         default: "ribbon_base",
         doc: "frame of the centerline poses and the wrenches",
+    },
+    ParamSpec {
+        name: "iceoryx2.enabled",
+        kind: ParamKind::Bool,
+        default: "true",
+        doc: "node: publish the full state every simulation step, zero-copy, on the iceoryx2 service <node>/state",
     },
     ParamSpec {
         name: "rate.joint_states",
@@ -545,6 +553,14 @@ impl ParamMap {
         }
     }
 
+    /// A boolean parameter.
+    pub fn boolean(&self, key: &str) -> Result<bool, ConfigError> {
+        match self.get(key).0 {
+            ParamValue::Bool(b) => Ok(*b),
+            _ => Err(self.invalid(key, "true or false")),
+        }
+    }
+
     /// A free-text parameter, checked.
     pub fn text(&self, key: &str) -> Result<&str, ConfigError> {
         let Some(ParamSpec {
@@ -636,6 +652,7 @@ impl ParamMap {
             Some(ParamKind::Vector3) => self.vector3(key).map(|_| ()),
             Some(ParamKind::Choice(_)) => self.choice(key).map(|_| ()),
             Some(ParamKind::Text { .. }) => self.text(key).map(|_| ()),
+            Some(ParamKind::Bool) => self.boolean(key).map(|_| ()),
         }
     }
 }

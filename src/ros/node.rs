@@ -21,6 +21,7 @@ use crate::Real;
 use crate::dynamics::hybrid::{Mode, Simulation};
 use crate::params::{CLOCK_MODES, ParamMap, ParamValue, SimConfig, spec};
 use crate::rod::RodModel;
+use crate::stream::{StatePublisher, StepState};
 use futures::StreamExt;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
 use ros2_client::builtin_interfaces::Time;
@@ -148,8 +149,19 @@ fn active_terms(model: &RodModel) -> Vec<String> {
 
 /// The simulation thread: steps the simulation at the control period, applies the latest
 /// setpoint, resets on request, and leaves snapshots and snap events in `shared`.
-fn simulation_thread(shared: Arc<Mutex<Shared>>, mut params: ParamMap, fast: bool) {
+fn simulation_thread(shared: Arc<Mutex<Shared>>, mut params: ParamMap, fast: bool, stream_name: Option<String>) {
     let period: Real = 1e-3;
+    // The zero-copy stream: opened here (iceoryx2 ports stay on their thread). If it cannot
+    // be opened the node goes on without it, and says why.
+    let mut stream = stream_name.and_then(|name| match StatePublisher::open(&name) {
+        Ok(p) => Some(p),
+        Err(e) => {
+            eprintln!("ribbon_actuator: {e}; the zero-copy state stream is off");
+            None
+        }
+    });
+    let mut stream_failures = Warner::default();
+    let mut step_state = Box::<StepState>::default();
     let build = |p: &ParamMap| -> Option<Simulation> {
         let cfg = SimConfig::from_params(p).ok()?;
         Simulation::new(&cfg).ok()
@@ -243,6 +255,8 @@ fn simulation_thread(shared: Arc<Mutex<Shared>>, mut params: ParamMap, fast: boo
                 snap.time = sim.time();
                 snap.rtf = if wall > 0.0 { sim.time() / wall } else { 0.0 };
             }
+            step_state.sim_time = sim.time();
+            publish_step(&mut stream, &step_state, &mut stream_failures);
             // At rest, wake less often: the simulation catches up (cheaply) afterwards.
             if !fast && sim.time() - sim_origin >= wall_origin.elapsed().as_secs_f64() {
                 std::thread::sleep(Duration::from_millis(IDLE_SLEEP_MS));
@@ -315,6 +329,10 @@ fn simulation_thread(shared: Arc<Mutex<Shared>>, mut params: ParamMap, fast: boo
             rtf: if wall > 0.0 { sim.time() / wall } else { 0.0 },
             retries: sim.counters.retries as u64,
         };
+        if stream.is_some() {
+            fill_step_state(&mut step_state, &snapshot, sim.solver.model.segments, sequence);
+            publish_step(&mut stream, &step_state, &mut stream_failures);
+        }
         {
             let mut s = shared.lock().unwrap();
             s.snapshot = Some(snapshot);
@@ -322,6 +340,39 @@ fn simulation_thread(shared: Arc<Mutex<Shared>>, mut params: ParamMap, fast: boo
         }
         has_snapshot = true;
         pace(&sim, sim_origin, wall_origin, fast);
+    }
+}
+
+/// The stream's copy of a snapshot (the sequence number and send time are the publisher's).
+fn fill_step_state(out: &mut StepState, snap: &Snapshot, segments: usize, snaps: u32) {
+    out.sim_time = snap.time;
+    out.stage = snap.stage;
+    out.setpoint = snap.setpoint;
+    out.speed = snap.speed;
+    out.torque = snap.torque;
+    out.y0 = snap.y0;
+    out.elastic_energy = snap.energy.elastic();
+    out.kinetic_energy = snap.kinetic;
+    out.mode = match snap.mode {
+        Mode::QuasiStatic => crate::stream::MODE_QUASI_STATIC,
+        Mode::Dynamic => crate::stream::MODE_DYNAMIC,
+    };
+    out.snaps = snaps;
+    out.segments = segments as u32;
+    let count = snap.poses.len().min(crate::stream::MAX_POSES);
+    out.pose_count = count as u32;
+    for (k, p) in snap.poses.iter().take(count).enumerate() {
+        out.positions[k] = [p.position.x, p.position.y, p.position.z];
+        out.orientations[k] = [p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w];
+    }
+}
+
+/// Sends one step on the stream; a failure is logged (rate limited) and the step goes on.
+fn publish_step(stream: &mut Option<StatePublisher>, state: &StepState, log: &mut Warner) {
+    if let Some(p) = stream.as_mut()
+        && let Err(e) = p.publish(|sample| *sample = *state)
+    {
+        log.warn(&e.to_string());
     }
 }
 
@@ -423,6 +474,11 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
     let rate_js = settings.params.double("rate.joint_states")?;
     let rate_state = settings.params.double("rate.state")?;
     let rate_center = settings.params.double("rate.centerline")?;
+
+    let stream_name = settings
+        .params
+        .boolean("iceoryx2.enabled")?
+        .then(|| crate::stream::service_name(&settings.namespace, &settings.name));
 
     let context = super::context(settings.domain, settings.localhost_only).map_err(NodeError::Ros)?;
 
@@ -549,12 +605,16 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         if fast { "fast" } else { "realtime" },
         if fast { ", /clock" } else { "" }
     );
+    if let Some(name) = &stream_name {
+        eprintln!("ribbon_actuator: the full state of every step on the iceoryx2 service {name}");
+    }
 
     let sim_shared = shared.clone();
     let sim_params = settings.params.clone();
+    let stream_name = stream_name.clone();
     let sim_thread = std::thread::Builder::new()
         .name("ribbon-sim".into())
-        .spawn(move || simulation_thread(sim_shared, sim_params, fast))
+        .spawn(move || simulation_thread(sim_shared, sim_params, fast, stream_name))
         .map_err(|e| NodeError::Ros(e.to_string()))?;
 
     // Commands: validated here, latest wins.

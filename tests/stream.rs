@@ -1,0 +1,176 @@
+//! The zero-copy state stream (iceoryx2): the node binary in realtime mode (its default
+//! rate: one step per 1 ms of sim time, paced to the wall clock), each test on its own ROS
+//! domain and under its own node name (so its own iceoryx2 service), read by a subscriber in
+//! this process. Every wait has a deadline; no wall-clock maximum is asserted.
+
+use ribbon_actuator::ros::msg;
+use ribbon_actuator::stream::{MODE_QUASI_STATIC, StateSubscriber, StepState, service_name};
+use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions};
+use std::time::{Duration, Instant};
+
+/// The node binary on `domain` named `name`, loopback only; killed (SIGKILL) when dropped.
+struct NodeProcess(std::process::Child);
+
+impl NodeProcess {
+    fn start(domain: u16, name: &str) -> Self {
+        let child = std::process::Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
+            .args(["--ros-args", "-r", &format!("__node:={name}")])
+            .env("ROS_DOMAIN_ID", domain.to_string())
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+            .spawn()
+            .expect("the node starts");
+        NodeProcess(child)
+    }
+
+    /// SIGKILL: the node leaves its iceoryx2 resources behind, as a crash would.
+    fn crash(mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl Drop for NodeProcess {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// A unique node name per run (tests of parallel runs must not share a service).
+fn unique(name: &str) -> String {
+    format!("{name}_{}", std::process::id())
+}
+
+/// Receives samples until `done` says so, polling every 100 us (a co-located controller's
+/// loop), within `deadline`; returns copies of them in order of receipt.
+fn collect(sub: &StateSubscriber, deadline: Duration, mut done: impl FnMut(&[StepState]) -> bool) -> Vec<StepState> {
+    let start = Instant::now();
+    let mut out = Vec::new();
+    while start.elapsed() < deadline {
+        while let Some(sample) = sub.receive().expect("receive") {
+            out.push(*sample.payload());
+        }
+        if done(&out) {
+            return out;
+        }
+        std::thread::sleep(Duration::from_micros(100));
+    }
+    panic!("deadline: {} samples received", out.len());
+}
+
+/// Sequence numbers consecutive, sim time one control period (1 ms) apart, all finite.
+fn assert_every_step(samples: &[StepState]) {
+    for w in samples.windows(2) {
+        assert_eq!(w[1].sequence, w[0].sequence + 1, "a gap");
+        // The clock advances in whole 1 ms periods: the step differs from 1e-3 by round-off.
+        assert!(
+            (w[1].sim_time - w[0].sim_time - 1e-3).abs() < 1e-9,
+            "{} -> {}",
+            w[0].sim_time,
+            w[1].sim_time
+        );
+    }
+    for s in samples {
+        let n = s.pose_count as usize;
+        let scalars = [
+            s.sim_time,
+            s.y0,
+            s.elastic_energy,
+            s.kinetic_energy,
+            s.torque[0],
+            s.torque[1],
+        ];
+        assert!(scalars.iter().all(|x| x.is_finite()), "{}", s.sequence);
+        assert!(s.positions[..n].iter().flatten().all(|x| x.is_finite()));
+        assert!(s.orientations[..n].iter().flatten().all(|x| x.is_finite()));
+    }
+}
+
+#[test]
+fn every_step_arrives_in_order_and_follows_a_command() {
+    let domain = 67;
+    let name = unique("stream_test");
+    let _node = NodeProcess::start(domain, &name);
+    let sub = StateSubscriber::open(&service_name("/", &name)).expect("subscriber");
+    // Two seconds of steps at rest.
+    let rest = collect(&sub, Duration::from_secs(60), |s| s.len() >= 2000);
+    assert_every_step(&rest);
+    let s = rest.last().unwrap();
+    assert_eq!((s.segments, s.pose_count, s.mode), (50, 52, MODE_QUASI_STATIC));
+    // The arch at rest: clamp centres at (-R, 0, 0), (R, 0, 0); the apex at z = R within the
+    // circumscribed polygon's (1/cos(pi/100) - 1) R = 5e-4 R; unit quaternions.
+    let r = 0.108;
+    let (first, last) = (s.positions[0], s.positions[51]);
+    assert!((first[0] + r).abs() < 1e-9 && (last[0] - r).abs() < 1e-9 && first[2].abs() < 1e-9);
+    let top = s.positions[..52].iter().map(|p| p[2]).fold(0.0, f64::max);
+    assert!((top / r - 1.0).abs() < 5e-4, "{top}");
+    for q in &s.orientations[..52] {
+        assert!((q.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+
+    // A command over DDS: the stream shows the stages moving at no more than their speed
+    // limit (pi rad/s: 3.14e-3 rad per 1 ms step) to the setpoint, step by step, no gaps.
+    let ctx = ribbon_actuator::ros::context(domain, true).unwrap();
+    let mut c = ctx
+        .new_node(NodeName::new("/", "stream_controller").unwrap(), NodeOptions::new())
+        .unwrap();
+    let t = c
+        .create_topic(
+            &Name::new("/", "commands").unwrap(),
+            MessageTypeName::new("std_msgs", "Float64MultiArray"),
+            &ribbon_actuator::ros::default_qos(),
+        )
+        .unwrap();
+    let cmd = c.create_publisher::<msg::Float64MultiArray>(&t, None).unwrap();
+    let target = 0.1;
+    let mut last_sent = Instant::now() - Duration::from_secs(1);
+    let moving = collect(&sub, Duration::from_secs(60), |s| {
+        if last_sent.elapsed() > Duration::from_millis(100) {
+            let m = msg::Float64MultiArray {
+                layout: Default::default(),
+                data: vec![target, target],
+            };
+            cmd.publish(m).unwrap();
+            last_sent = Instant::now();
+        }
+        s.last()
+            .is_some_and(|x| (x.stage[0] - target).abs() < 1e-12 && x.speed[0] == 0.0)
+    });
+    let all: Vec<StepState> = rest.iter().chain(&moving).copied().collect();
+    assert_every_step(&all);
+    for w in moving.windows(2) {
+        assert!((w[1].stage[0] - w[0].stage[0]).abs() <= std::f64::consts::PI * 1e-3 * (1.0 + 1e-9));
+    }
+    let end = moving.last().unwrap();
+    assert_eq!(end.setpoint, [target, target]);
+    // Twisted both ways by 0.1 rad: y0 follows the linear theory of this ribbon (src/theory.rs,
+    // -0.3454 phi R) within 1 %: at 0.1 rad the nonlinear terms are ~0.3 % (the sweep's
+    // y0/R at 10 deg is 1.003 x the linear one), and the discrete rod is within 0.1 %
+    // (tests/linear_response.rs).
+    let ribbon = ribbon_actuator::params::SimConfig::default_config().ribbon;
+    let linear = ribbon_actuator::theory::ribbon_response(&ribbon).y0_slope * target * r;
+    assert!((end.y0 / linear - 1.0).abs() < 1e-2, "{} vs {linear}", end.y0);
+}
+
+#[test]
+fn a_crashed_node_does_not_break_the_next_start() {
+    let domain = 68;
+    let name = unique("stream_crash");
+    let service = service_name("/", &name);
+    let first = NodeProcess::start(domain, &name);
+    {
+        let sub = StateSubscriber::open(&service).expect("subscriber");
+        collect(&sub, Duration::from_secs(60), |s| s.len() >= 10);
+    }
+    first.crash();
+    // The next node of the same name opens the same service over the dead one's resources;
+    // a new subscriber gets its steps, numbered from the start again.
+    let _second = NodeProcess::start(domain, &name);
+    let sub = StateSubscriber::open(&service).expect("subscriber after the crash");
+    let samples = collect(&sub, Duration::from_secs(60), |s| {
+        s.iter().any(|x| x.sequence < 100) && s.len() >= 200
+    });
+    let fresh: Vec<StepState> = samples.iter().skip_while(|x| x.sequence >= 100).copied().collect();
+    assert!(fresh.len() >= 100, "{} samples of the new node", fresh.len());
+    assert_every_step(&fresh);
+}
