@@ -14,6 +14,7 @@ ribbon_actuator:
       segments: 50             # N segments of the arch between the clamp centres (>= 4)
       gravity: [0.0, 0.0, 0.0] # m/s^2 in the lab frame (x: left to right clamp, z: to the apex)
       ribbon_stretch: auto     # off | quartic | quartic-1mnu | saturating | auto
+      bending_stiffness: auto  # rod | plate | auto
     solver:
       tolerance: 1.0e-9        # Newton: last step's largest component (relative to R, rad)
       max_iterations: 200      # Newton iterations per equilibrium

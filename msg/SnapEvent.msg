@@ -20,5 +20,6 @@ float64 duration
 float64 duration_over_tb
 # Onset to the midpoint passing through the ribbon's plane (s); -1 if it did not pass.
 float64 transit_time
-# "flip" (turned inside out) or "fold".
+# "flip" (turned inside out), "m-shape" (into the M-shape: the sides inside out, the middle
+# not), "fold" (not inside out, the twist at the clamps) or "other".
 string kind

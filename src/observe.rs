@@ -119,3 +119,94 @@ pub fn min_distance_over_width(model: &RodModel, state: &RodState, gap: usize) -
     }
     best / model.ribbon.width
 }
+
+/// The shape of the ribbon beyond the observables: how close it comes to itself, whether it
+/// touches itself, and whether it is in the M-shape.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Shape {
+    /// Closest distance between edge midpoints more than [`SELF_DISTANCE_GAP_WIDTHS`] `w`
+    /// apart along the centerline, over `w`.
+    pub min_distance_over_w: Real,
+    /// Closest distance between the cross-sections (segments of length `w` along `d2`) of
+    /// those edges, over `h`: the ribbon touches itself where it is below 1.
+    pub surface_gap_over_h: Real,
+    /// `(max z - z(s = 0)) / R`: how far the middle sags below the highest point (0 for an
+    /// arch with its apex in the middle).
+    pub middle_dip_over_r: Real,
+    /// The easy-axis curvature `Omega2` (curvature binormal · d2, 1/m) at `s = -L/4, 0, L/4`,
+    /// times `R`: +1 in the base arch, -1 where the ribbon is inside out. Its sign tells
+    /// local inversion whatever the gravity does to the centerline.
+    pub omega2_r: [Real; 3],
+    /// The M-shape: the middle not inverted while the sides at `s = ±L/4` are (`Omega2(0)`
+    /// of the opposite sign to both sides'; from the base state, `Omega2(0) > 0` and the
+    /// sides' < 0), and the middle dipped by more than [`M_SHAPE_DIP`] R below the highest
+    /// point.
+    pub m_shape: bool,
+}
+
+/// Parts of the centerline closer than this many widths along it count as neighbours.
+pub const SELF_DISTANCE_GAP_WIDTHS: Real = 3.0;
+
+/// Sag of the middle (relative to `R`) that an M-shape needs.
+pub const M_SHAPE_DIP: Real = 0.02;
+
+/// Closest distance between the segments `p + a u` and `q + b v`, `|a|, |b| <= half`
+/// (`u`, `v` unit).
+fn segment_distance(p: Vector3<Real>, u: Vector3<Real>, q: Vector3<Real>, v: Vector3<Real>, half: Real) -> Real {
+    let d = p - q;
+    let (uv, du, dv) = (u.dot(&v), d.dot(&u), d.dot(&v));
+    let den = 1.0 - uv * uv;
+    // Unconstrained minimizer, then clamp one parameter and re-solve the other (twice
+    // suffices for two segments).
+    let mut a = if den > 1e-12 { (uv * dv - du) / den } else { 0.0 };
+    a = a.clamp(-half, half);
+    let mut b = (dv + a * uv).clamp(-half, half);
+    a = (b * uv - du).clamp(-half, half);
+    b = (dv + a * uv).clamp(-half, half);
+    (d + a * u - b * v).norm()
+}
+
+/// Computes the [`Shape`] of `state`, given an evaluation at `state.q` (its kinematics).
+pub fn shape(model: &RodModel, state: &RodState, eval: &Evaluation) -> Shape {
+    let kin = &eval.kin;
+    let r = model.ribbon;
+    let edges = model.edges();
+    let mid: Vec<Vector3<Real>> = (0..edges).map(|j| 0.5 * (state.node(j) + state.node(j + 1))).collect();
+    let gap = (SELF_DISTANCE_GAP_WIDTHS * r.width / model.rest_length).ceil() as usize;
+    let (mut centre, mut surface) = (Real::INFINITY, Real::INFINITY);
+    for i in 0..edges {
+        for j in (i + gap + 1)..edges {
+            let d = (mid[i] - mid[j]).norm();
+            centre = centre.min(d);
+            let s = segment_distance(mid[i], kin.d2[i], mid[j], kin.d2[j], 0.5 * r.width);
+            surface = surface.min(s / r.thickness);
+        }
+    }
+    let pts = centerline(model, state);
+    let n = model.segments;
+    let z_mid = if n % 2 == 0 {
+        0.5 * (pts[n / 2][2] + pts[n / 2 + 1][2])
+    } else {
+        pts[n.div_ceil(2)][2]
+    };
+    let z_max = pts.iter().map(|p| p[2]).fold(Real::NEG_INFINITY, Real::max);
+    let dip = (z_max - z_mid) / r.arch_radius;
+    // Vertex v (1..=N) joins edges v - 1 and v, at s = ((v - 1/2)/N - 1/2) L_d; average the
+    // three vertices nearest to each fraction of the arch.
+    let omega2 = |v: usize| {
+        let d2 = kin.d2[v - 1] + kin.d2[v];
+        kin.kb[v - 1].dot(&d2) / (d2.norm() * model.rest_length)
+    };
+    let at = |frac: Real| {
+        let v = ((frac * n as Real + 0.5).round() as usize).clamp(2, n - 1);
+        (omega2(v - 1) + omega2(v) + omega2(v + 1)) / 3.0 * r.arch_radius
+    };
+    let omega2_r = [at(0.25), at(0.5), at(0.75)];
+    Shape {
+        min_distance_over_w: centre / r.width,
+        surface_gap_over_h: surface,
+        middle_dip_over_r: dip,
+        omega2_r,
+        m_shape: dip > M_SHAPE_DIP && omega2_r[1] * omega2_r[0] < 0.0 && omega2_r[1] * omega2_r[2] < 0.0,
+    }
+}

@@ -124,6 +124,9 @@ pub const CLOCK_MODES: &[&str] = &["realtime", "fast"];
 /// The names of the time integrators (see [`crate::dynamics`]).
 pub const INTEGRATORS: &[&str] = &["implicit-euler", "bdf2", "newmark", "symplectic", "hybrid"];
 
+/// The names of the section's bending stiffness choices (see [`BendingStiffness`]).
+pub const BENDING_STIFFNESSES: &[&str] = &["rod", "plate", "auto"];
+
 /// The names of the ribbon in-plane stretching forms (see [`crate::rod::energy`]).
 pub const RIBBON_STRETCH_FORMS: &[&str] = &["off", "quartic", "quartic-1mnu", "saturating", "auto"];
 
@@ -200,6 +203,12 @@ pub const PARAMETERS: &[ParamSpec] = &[
         kind: ParamKind::Choice(RIBBON_STRETCH_FORMS),
         default: "auto",
         doc: "ribbon in-plane stretching term: off | quartic | quartic-1mnu | saturating | auto",
+    },
+    ParamSpec {
+        name: "model.bending_stiffness",
+        kind: ParamKind::Choice(BENDING_STIFFNESSES),
+        default: "auto",
+        doc: "easy-axis bending stiffness: rod (E h^3 w / 12) | plate (E h^3 w / (12 (1 - nu^2))) | auto (plate where w^2/(R h) > 10 and nu > 0.21, see README)",
     },
     ParamSpec {
         name: "damping.drag",
@@ -704,6 +713,65 @@ pub fn resolve_ribbon_stretch(choice: &str, r: &Ribbon) -> RibbonStretchForm {
     }
 }
 
+/// The easy-axis bending stiffness of the section.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BendingStiffness {
+    /// `A2 = E h³ w / 12` (the paper's): a narrow strip, free to curve anticlastically.
+    Rod,
+    /// `D w = E h³ w / (12 (1 - nu²))`: a wide strip whose anticlastic curvature is
+    /// suppressed (Searle's parameter `w² / (R h)` large).
+    Plate,
+}
+
+impl BendingStiffness {
+    /// The parameter value naming this choice.
+    pub fn name(self) -> &'static str {
+        match self {
+            BendingStiffness::Rod => "rod",
+            BendingStiffness::Plate => "plate",
+        }
+    }
+
+    /// `A2 / (E h³ w / 12)`.
+    pub fn factor(self, r: &Ribbon) -> Real {
+        match self {
+            BendingStiffness::Rod => 1.0,
+            BendingStiffness::Plate => 1.0 / (1.0 - r.poisson_ratio * r.poisson_ratio),
+        }
+    }
+}
+
+/// Searle's parameter `w² / (R h)`: how far the anticlastic curvature of the bent arch is
+/// suppressed (about 1 at the crossover from rod to plate behaviour).
+pub fn searle_parameter(r: &Ribbon) -> Real {
+    r.width * r.width / (r.arch_radius * r.thickness)
+}
+
+/// Searle's parameter above which `auto` takes the plate stiffness: the anticlastic
+/// curvature is then confined to edge layers of width ~ sqrt(R h), a third of the width or
+/// less, and most of the section bends as a plate.
+pub const BENDING_AUTO_SEARLE: Real = 10.0;
+
+/// The smallest change of `A2` that `auto` lets through: below it (`1/(1 - nu²) - 1 < 5 %`,
+/// i.e. `|nu| < 0.21`) rod and plate are the same model within the scenes' tolerance.
+pub const BENDING_AUTO_CHANGE: Real = 0.05;
+
+/// Resolves `auto`: the plate stiffness where the section is wide against the arch
+/// (`w² / (R h) >` [`BENDING_AUTO_SEARLE`]) and the plate factor changes `A2` by more than
+/// [`BENDING_AUTO_CHANGE`]; the rod's otherwise.
+pub fn resolve_bending_stiffness(choice: &str, r: &Ribbon) -> BendingStiffness {
+    match choice {
+        "rod" => BendingStiffness::Rod,
+        "plate" => BendingStiffness::Plate,
+        _ if searle_parameter(r) > BENDING_AUTO_SEARLE
+            && BendingStiffness::Plate.factor(r) - 1.0 > BENDING_AUTO_CHANGE =>
+        {
+            BendingStiffness::Plate
+        }
+        _ => BendingStiffness::Rod,
+    }
+}
+
 /// Newton solver settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverParams {
@@ -740,12 +808,19 @@ pub struct SimConfig {
     pub ribbon: Ribbon,
     /// Number `N` of segments of the arch between the clamp centres.
     pub segments: usize,
-    /// Gravitational acceleration, lab frame (m/s², default zero).
+    /// Gravitational acceleration in use, lab frame (m/s², default zero): the requested one,
+    /// or zero where its share is below [`crate::scene::GRAVITY_MIN_SHARE`].
     pub gravity: Vector3<Real>,
+    /// Gravitational acceleration as requested (`model.gravity`).
+    pub gravity_requested: Vector3<Real>,
     /// The requested in-plane stretching form (`auto` unresolved).
     pub ribbon_stretch_choice: String,
     /// The in-plane stretching form in use.
     pub ribbon_stretch: RibbonStretchForm,
+    /// The requested bending stiffness (`auto` unresolved).
+    pub bending_stiffness_choice: String,
+    /// The bending stiffness in use.
+    pub bending_stiffness: BendingStiffness,
     /// Solver settings.
     pub solver: SolverParams,
     /// Damping.
@@ -770,12 +845,21 @@ impl SimConfig {
             density: p.double("ribbon.density")?,
         };
         let choice = p.choice("model.ribbon_stretch")?.to_string();
+        let bending = p.choice("model.bending_stiffness")?.to_string();
+        let gravity = p.vector3("model.gravity")?;
         Ok(Self {
             ribbon,
             segments: p.integer("model.segments")? as usize,
-            gravity: p.vector3("model.gravity")?,
+            gravity: if crate::scene::gravity_share(&ribbon, gravity.norm()) > crate::scene::GRAVITY_MIN_SHARE {
+                gravity
+            } else {
+                Vector3::zeros()
+            },
+            gravity_requested: gravity,
             ribbon_stretch: resolve_ribbon_stretch(&choice, &ribbon),
             ribbon_stretch_choice: choice,
+            bending_stiffness: resolve_bending_stiffness(&bending, &ribbon),
+            bending_stiffness_choice: bending,
             solver: SolverParams {
                 tolerance: p.double("solver.tolerance")?,
                 max_iterations: p.integer("solver.max_iterations")? as usize,

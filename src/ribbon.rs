@@ -136,14 +136,22 @@ impl Ribbon {
         self.arch_radius.powi(2) / (self.thickness * self.sound_speed())
     }
 
-    /// Gravito-bending length scale `(E h² / (rho g))^(1/3)` (m) for gravity of magnitude
-    /// `g` (m/s²), with unit prefactor: the paper gives it only as a scaling.
-    pub fn gravity_length_scale(&self, g: Real) -> Real {
-        (self.young_modulus * self.thickness.powi(2) / (self.density * g)).cbrt()
+    /// The gravito-bending length `l_g = (A2 / (rho g w h))^(1/3) = (E h² / (12 rho g))^(1/3)`
+    /// (m), with the rod's `A2`: the definition that places the paper's thresholds
+    /// `R/l_g = 1.16` (M-shape) and `1.43` (no flip) where the rod model finds them (README,
+    /// "Gravity").
+    pub fn gravito_bending_length(&self, g: Real) -> Real {
+        (self.young_modulus * self.thickness.powi(2) / (12.0 * self.density * g)).cbrt()
     }
 
     /// The paper's critical width for folding, `w* = 2.3 sqrt(R h)` (m).
     pub fn critical_width(&self) -> Real {
         2.3 * (self.arch_radius * self.thickness).sqrt()
     }
+}
+
+/// `R / l_g` of a ribbon under gravity `g` ([`Ribbon::gravito_bending_length`]); its cube
+/// is the gravity number `rho g w h R³ / A2`.
+pub fn gravity_ratio(r: &Ribbon, g: Real) -> Real {
+    r.arch_radius / r.gravito_bending_length(g)
 }

@@ -131,9 +131,14 @@ pub fn gamma_zero_response() -> LinearResponse {
     }
 }
 
-/// Linear response of a ribbon (its `A1`, `A2`, `C`, `R`).
+/// Linear response of a ribbon (its `A1`, `A2`, `C`, `R`), with the rod's `A2`.
 pub fn ribbon_response(r: &crate::ribbon::Ribbon) -> LinearResponse {
     linear_response(r.a1(), r.a2(), r.twist_stiffness(), r.arch_radius)
+}
+
+/// Linear response of a model's stiffnesses (the plate's `A2` where it uses it).
+pub fn model_response(m: &crate::rod::RodModel) -> LinearResponse {
+    linear_response(m.a1, m.a2, m.c, m.ribbon.arch_radius)
 }
 
 #[cfg(test)]

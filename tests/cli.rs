@@ -246,3 +246,82 @@ fn node_refuses_bad_start_up_input() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("ROS_DOMAIN_ID"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn json_sweep_reports_snaps_shape_and_terms() {
+    // The fields beyond the snap angle (README, `ribbon-sim sweep`): every jump with its kind,
+    // the closest approach, the end's twist fraction, the M-shape, the terms in use and why.
+    let out = sim(&["sweep", "--config", "config/wide.yaml", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["transition"], "fold");
+    assert!(v["phi_star_deg"].is_null());
+    assert_eq!(v["snaps"].as_array().map(Vec::len), Some(0));
+    assert!(v["min_distance_over_w"].as_f64().unwrap() < 2.0);
+    assert!(v["end_twist_fraction"].as_f64().unwrap() > 0.9);
+    assert_eq!(v["m_shape"], false);
+    assert!(v["contact"].is_null());
+    let terms: Vec<&str> = v["active_terms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_str().unwrap())
+        .collect();
+    assert_eq!(
+        terms,
+        ["stretch", "bend", "twist", "ribbon_stretch:saturating", "bending:plate"]
+    );
+    let why = v["terms_why"].as_array().unwrap();
+    assert!(why.iter().all(|t| !t["why"].as_str().unwrap().is_empty()));
+
+    // Gravity at R/l_g = 1.3: an M-shape jump, then the flip; phi* is the flip's.
+    let g = 20e6 * 1e-6 / (12.0 * 1100.0 * (0.240 / std::f64::consts::PI / 1.3f64).powi(3));
+    let grav = format!("model.gravity=[0, 0, {}]", -g);
+    let out = sim(&[
+        "sweep",
+        "--config",
+        "config/elastomer.yaml",
+        "--set",
+        "model.bending_stiffness=rod",
+        "--set",
+        "ribbon.arch_radius=0.0763944",
+        "--set",
+        &grav,
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let kinds: Vec<&str> = v["snaps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["kind"].as_str().unwrap())
+        .collect();
+    assert_eq!(kinds, ["m-shape", "flip"]);
+    assert_eq!(v["m_shape"], true);
+    let flip = v["snaps"][1]["phi_deg"].as_f64().unwrap();
+    assert_eq!(v["phi_star_deg"].as_f64(), Some(flip));
+    assert!(v["active_terms"].as_array().unwrap().iter().any(|t| t == "gravity"));
+}
+
+#[test]
+fn phase_prints_json_points_and_draws_the_chart() {
+    let dir = std::env::temp_dir().join(format!("ribbon-phase-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("phi-eps.svg");
+    let out = sim(&["phase", "--kind", "phi-eps", "--json", "--out", svg.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let points = v["points"].as_array().unwrap();
+    assert_eq!(points.len(), 25);
+    // Fig. 3's ends: the nearly square section flips continuously at 90 deg (the small-eps
+    // limit, T(phi*) = 0 located to 1e-7 rad), the thin ribbon snaps near 115 deg.
+    assert_eq!(points[0]["transition"], "continuous");
+    assert!((points[0]["phi_star_deg"].as_f64().unwrap() - 90.0).abs() < 0.01);
+    let thin = points.iter().rev().find(|p| p["transition"] == "flip").unwrap();
+    assert!((thin["phi_star_deg"].as_f64().unwrap() - 115.0).abs() < 3.0);
+    assert!(points.iter().all(|p| p["error"].is_null()));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg") && text.contains("phi*"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

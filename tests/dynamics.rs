@@ -277,7 +277,7 @@ fn snap_time_scales_with_the_bending_time() {
                 c.damping.drag = 0.0;
             });
             let res = run_sweep(&cfg, 125.0);
-            let jump = &res.jumps[0];
+            let jump = &res.snaps[0].jump;
             let t_b = cfg.ribbon.bending_time();
             let mut s = solver(&cfg);
             let mut d = DynState::at_rest(jump.state_before.clone(), 0.0);

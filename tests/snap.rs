@@ -15,7 +15,7 @@ fn thin_phi_star(f: impl FnOnce(&mut ribbon_actuator::params::SimConfig)) -> f64
     let cfg = kirchhoff(f);
     let res = run_sweep(&cfg, 125.0);
     assert_eq!(res.transition, Transition::Flip, "{cfg:?}");
-    let snap = &res.jumps[0];
+    let snap = &res.snaps[0].jump;
     assert!(is_flip(snap));
     // A snap, not a continuous passage: the energy drops by a finite amount and the
     // ribbon moves by a finite distance at one angle.
@@ -69,7 +69,7 @@ fn nearly_square_section_flips_continuously_at_90_deg() {
     let cfg = kirchhoff(|c| c.ribbon.width = (1.0 + eps) * c.ribbon.thickness);
     let res = run_sweep(&cfg, 180.0);
     assert_eq!(res.transition, Transition::Continuous);
-    assert!(res.jumps.is_empty());
+    assert!(res.snaps.is_empty());
     let p = res.phi_star.unwrap().to_degrees();
     assert!((p - 90.0).abs() < 1.0, "phi* = {p}");
     // Every sample stable: a continuous transition.

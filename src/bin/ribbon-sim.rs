@@ -8,7 +8,7 @@ use clap::{Parser, Subcommand};
 use ribbon_actuator::params::{ParamMap, SimConfig};
 use ribbon_actuator::rod::RodModel;
 use ribbon_actuator::solver::Solver;
-use ribbon_actuator::solver::sweep::{SweepOptions, SweepResult, is_flip, sweep};
+use ribbon_actuator::solver::sweep::{SweepOptions, SweepResult, sweep};
 use ribbon_actuator::theory;
 use serde_json::json;
 use std::io::{IsTerminal, Write};
@@ -52,6 +52,19 @@ enum Command {
         /// The chart (SVG); the table is written beside it as .json and .csv.
         #[arg(long, default_value = "docs/pareto.svg")]
         out: PathBuf,
+    },
+    /// The paper's phase diagrams: Fig. 2a (flip-fold), Fig. 3 (phi-eps), Fig. 4a (gravity),
+    /// each many sweeps run in parallel over the cores.
+    Phase {
+        /// Which diagram.
+        #[arg(long, value_enum)]
+        kind: PhaseArg,
+        /// The chart (SVG).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print the points as one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
     },
     /// A dynamic run: both stages ramp together at --rate to --to-deg, then hold until the
     /// motion settles (at most 100 t_b more).
@@ -144,6 +157,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             run_sweep(&cfg, to_deg, step_deg, json)
         }
         Command::Pareto { out } => run_pareto(&out),
+        Command::Phase { kind, out, json } => run_phase(kind, out.as_deref(), json),
         Command::Run {
             config,
             set,
@@ -328,7 +342,7 @@ fn run_sweep(cfg: &SimConfig, to_deg: f64, step_deg: f64, json: bool) -> Result<
     if progress {
         eprint!("\r{:40}\r", "");
     }
-    let th = theory::ribbon_response(&ribbon);
+    let th = theory::model_response(&solver.model);
     if json {
         println!("{}", sweep_json(&res, cfg, r, th, wall_ms));
     } else {
@@ -351,14 +365,31 @@ fn sweep_json(res: &SweepResult, cfg: &SimConfig, r: f64, th: theory::LinearResp
                 "negative_eigenvalues": s.negative_eigenvalues,
                 "lowest_eigenvalue": s.lowest_eigenvalue,
                 "end_twist_fraction": s.obs.end_twist_fraction,
+                "min_distance_over_w": s.shape.min_distance_over_w,
+                "surface_gap_over_h": s.shape.surface_gap_over_h,
+                "middle_dip_over_r": s.shape.middle_dip_over_r,
+                "omega2_r": s.shape.omega2_r,
+                "flip_indicator": s.obs.flip_indicator,
+                "m_shape": s.shape.m_shape,
             })
         })
         .collect();
     let snaps: Vec<_> = res
-        .jumps
+        .snaps
         .iter()
-        .map(|j| json!({"phi_deg": j.stage_at_fold[0].to_degrees(), "kind": if is_flip(j) { "flip" } else { "other" }}))
+        .map(|s| {
+            let j = &s.jump;
+            json!({
+                "phi_deg": j.stage_at_fold[0].to_degrees(),
+                "kind": s.kind,
+                "y0_before_over_r": j.before.y0 / r,
+                "y0_after_over_r": j.after.y0 / r,
+                "energy_released": j.before.energy.elastic() - j.after.energy.elastic(),
+            })
+        })
         .collect();
+    let (used, left_out) = ribbon_actuator::scene::terms(cfg);
+    let last = res.samples.last().expect("the base sample at least");
     json!({
         "phi_star_deg": res.phi_star.map(f64::to_degrees),
         "transition": res.transition,
@@ -367,8 +398,23 @@ fn sweep_json(res: &SweepResult, cfg: &SimConfig, r: f64, th: theory::LinearResp
         "theory": {"y0_slope": th.y0_slope, "torque_slope": th.torque_slope},
         "segments": cfg.segments,
         "ribbon_stretch": cfg.ribbon_stretch.name(),
+        "bending_stiffness": cfg.bending_stiffness.name(),
         "wall_ms": wall_ms,
         "snaps": snaps,
+        "min_distance_over_w": res.min_distance_over_w,
+        "end_twist_fraction": last.obs.end_twist_fraction,
+        "m_shape": res.m_shape,
+        "contact": res.contact.map(|c| json!({
+            "phi_deg": c.phi.to_degrees(),
+            "surface_gap_over_h": c.surface_gap_over_h,
+            "min_distance_over_w": c.min_distance_over_w,
+        })),
+        "active_terms": used.iter().map(|t| t.name.clone()).collect::<Vec<_>>(),
+        "terms_why": used.iter().chain(&left_out).map(|t| json!({
+            "term": t.name,
+            "in": used.contains(t),
+            "why": t.reason,
+        })).collect::<Vec<_>>(),
         "samples": samples,
     })
     .to_string()
@@ -393,9 +439,9 @@ fn print_table(res: &SweepResult, cfg: &SimConfig, r: f64, c: f64, th: theory::L
     let every = (res.samples.len() / 36).max(1);
     for (k, s) in res.samples.iter().enumerate() {
         let near_jump = res
-            .jumps
+            .snaps
             .iter()
-            .any(|j| (j.stage_at_fold[0] - s.phi).abs() < 0.6_f64.to_radians());
+            .any(|j| (j.jump.stage_at_fold[0] - s.phi).abs() < 0.6_f64.to_radians());
         if k % every == 0 || near_jump || k + 1 == res.samples.len() {
             println!(
                 "{:9.2} {:+10.5} {:+12.4e} {:+12.4e} {:12.5e} {:4} {:12.4e}",
@@ -409,15 +455,39 @@ fn print_table(res: &SweepResult, cfg: &SimConfig, r: f64, c: f64, th: theory::L
             );
         }
     }
-    for j in &res.jumps {
+    for s in &res.snaps {
+        let j = &s.jump;
         println!(
             "jump at phi = {:.3} deg ({}): y0/R {:+.4} -> {:+.4}, energy released {:.4e} J",
             j.stage_at_fold[0].to_degrees(),
-            if is_flip(j) { "flip" } else { "other" },
+            serde_json::to_value(s.kind)
+                .ok()
+                .and_then(|v| v.as_str().map(String::from))
+                .unwrap_or_default(),
             j.before.y0 / r,
             j.after.y0 / r,
             j.before.energy.elastic() - j.after.energy.elastic()
         );
+    }
+    let last = res.samples.last().expect("the base sample at least");
+    println!(
+        "closest approach of the centerline to itself: {:.3} w; at the end: twist in the outer fifths {:.3}, middle dip {:.4} R{}{}",
+        res.min_distance_over_w,
+        last.obs.end_twist_fraction,
+        last.shape.middle_dip_over_r,
+        if res.m_shape { "; M-shape on the path" } else { "" },
+        res.contact.map_or(String::new(), |c| format!(
+            "; self-contact from phi = {:.1} deg (gap {:.2} h)",
+            c.phi.to_degrees(),
+            c.surface_gap_over_h
+        ))
+    );
+    let (used, left_out) = ribbon_actuator::scene::terms(cfg);
+    for t in &used {
+        println!("term in: {} ({})", t.name, t.reason);
+    }
+    for t in &left_out {
+        println!("term out: {} ({})", t.name, t.reason);
     }
     println!(
         "transition: {:?}, phi* = {}",
@@ -559,6 +629,328 @@ fn draw_pareto(out: &std::path::Path, scored: &[ribbon_actuator::study::Scored])
             .label_font(("sans-serif", 11))
             .draw()?;
     }
+    root.present()?;
+    Ok(())
+}
+
+/// The diagrams of `ribbon-sim phase`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum PhaseArg {
+    /// Fig. 2a: flip or fold over w/R and h/R, and the critical width at R = 115 mm.
+    FlipFold,
+    /// Fig. 3: phi* against eps = w/h - 1.
+    PhiEps,
+    /// Fig. 4a: phi* against R/l_g.
+    Gravity,
+}
+
+fn run_phase(kind: PhaseArg, out: Option<&std::path::Path>, json: bool) -> Result<ExitCode> {
+    use ribbon_actuator::phase::{self, PhaseKind};
+    let kind = match kind {
+        PhaseArg::FlipFold => PhaseKind::FlipFold,
+        PhaseArg::PhiEps => PhaseKind::PhiEps,
+        PhaseArg::Gravity => PhaseKind::Gravity,
+    };
+    let configs = phase::configs(kind).map_err(anyhow::Error::msg)?;
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let start = std::time::Instant::now();
+    let shown = std::io::stderr().is_terminal();
+    let progress = |done: usize, total: usize| {
+        if shown {
+            eprint!("\r  {done}/{total} sweeps");
+            let _ = std::io::stderr().flush();
+        } else if done == total || done % 10 == 0 {
+            eprintln!("  {done}/{total} sweeps");
+        }
+    };
+    let points = phase::run_all(&configs, threads, &progress);
+    if shown {
+        eprintln!();
+    }
+    // The critical width at R = 115 mm, h = 0.2 mm, to 0.1 mm, for each in-plane form.
+    let mut widths = Vec::new();
+    if kind == PhaseKind::FlipFold {
+        let forms = ["quartic", "quartic-1mnu", "saturating"];
+        let found: Vec<_> = std::thread::scope(|scope| {
+            let handles: Vec<_> = forms
+                .iter()
+                .map(|f| {
+                    scope.spawn(move || {
+                        let extra = [format!("model.ribbon_stretch={f}")];
+                        (*f, phase::critical_width(2e-4, 0.115, 0.006, 0.020, 1e-4, &extra))
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().expect("bracket thread")).collect()
+        });
+        let sqrt_rh = (0.115f64 * 2e-4).sqrt();
+        for (form, bracket) in found {
+            match bracket {
+                Some((a, b)) => {
+                    eprintln!(
+                        "critical width ({form}): {:.2}-{:.2} mm, w_c/sqrt(R h) = {:.3} (paper 2.3)",
+                        a * 1e3,
+                        b * 1e3,
+                        0.5 * (a + b) / sqrt_rh
+                    );
+                    widths.push(json!({"form": form, "flips_mm": a * 1e3, "folds_mm": b * 1e3,
+                        "wc_over_sqrt_rh": 0.5 * (a + b) / sqrt_rh}));
+                }
+                None => {
+                    eprintln!("critical width ({form}): no flip/fold boundary between 6 and 20 mm");
+                    widths.push(json!({"form": form, "flips_mm": null, "folds_mm": null, "wc_over_sqrt_rh": null}));
+                }
+            }
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    eprintln!("{} sweeps on {threads} threads in {wall:.1} s", points.len());
+    for p in points.iter().filter(|p| p.error.is_some()) {
+        eprintln!(
+            "  failed: (h, w, R) = ({:.3}, {:.3}, {:.1}) mm, R/l_g = {:.3}: {}",
+            p.h * 1e3,
+            p.w * 1e3,
+            p.r * 1e3,
+            p.r_over_lg,
+            p.error.as_deref().unwrap_or("")
+        );
+    }
+    if let Some(out) = out {
+        match kind {
+            PhaseKind::FlipFold => draw_flip_fold(out, &points, &widths)?,
+            PhaseKind::PhiEps => draw_phi_eps(out, &points)?,
+            PhaseKind::Gravity => draw_gravity(out, &points)?,
+        }
+        eprintln!("chart: {}", out.display());
+    }
+    if json {
+        println!(
+            "{}",
+            json!({"kind": format!("{kind:?}"), "wall_s": wall, "threads": threads,
+                "points": points, "critical_widths": widths})
+        );
+    } else {
+        print_phase(kind, &points);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_phase(kind: ribbon_actuator::phase::PhaseKind, points: &[ribbon_actuator::phase::Point]) {
+    println!(
+        "{:>7} {:>7} {:>7} {:>7} {:>11} {:>9} {:>7}  snaps",
+        "h[mm]", "w[mm]", "R[mm]", "R/l_g", "transition", "phi*[deg]", "min d/w"
+    );
+    for p in points {
+        let snaps: Vec<String> = p.snaps.iter().map(|(a, k)| format!("{a:.1} {k:?}")).collect();
+        println!(
+            "{:7.3} {:7.3} {:7.1} {:7.3} {:>11} {:>9} {:7.2}  {}",
+            p.h * 1e3,
+            p.w * 1e3,
+            p.r * 1e3,
+            p.r_over_lg,
+            format!("{:?}", p.transition).to_lowercase(),
+            p.phi_star_deg.map_or("-".into(), |x| format!("{x:.2}")),
+            p.min_distance_over_w,
+            snaps.join(", ")
+        );
+    }
+    let _ = kind;
+}
+
+fn draw_flip_fold(
+    out: &std::path::Path,
+    points: &[ribbon_actuator::phase::Point],
+    widths: &[serde_json::Value],
+) -> Result<()> {
+    use plotters::prelude::*;
+    use ribbon_actuator::solver::sweep::Transition;
+    let root = SVGBackend::new(out, (760, 560)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let xmax = points.iter().map(|p| p.h / p.r).fold(0.0, f64::max) * 1.1;
+    let ymax = points.iter().map(|p| p.w / p.r).fold(0.0, f64::max) * 1.1;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "flip (o) or fold (x) of steel ribbons, R = 100 mm (Fig. 2a)",
+            ("sans-serif", 17),
+        )
+        .margin(14)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..xmax, 0.0..ymax)?;
+    chart.configure_mesh().x_desc("h / R").y_desc("w / R").draw()?;
+    let flips = points
+        .iter()
+        .filter(|p| matches!(p.transition, Transition::Flip | Transition::Continuous));
+    chart
+        .draw_series(flips.map(|p| Circle::new((p.h / p.r, p.w / p.r), 5, BLUE.stroke_width(2))))?
+        .label("flip")
+        .legend(|(x, y)| Circle::new((x + 10, y), 5, BLUE.stroke_width(2)));
+    let folds = points.iter().filter(|p| p.transition == Transition::Fold);
+    chart
+        .draw_series(folds.map(|p| Cross::new((p.h / p.r, p.w / p.r), 5, RED.stroke_width(2))))?
+        .label("fold")
+        .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
+    let other = points
+        .iter()
+        .filter(|p| p.transition == Transition::None || p.error.is_some());
+    chart.draw_series(other.map(|p| TriangleMarker::new((p.h / p.r, p.w / p.r), 5, BLACK)))?;
+    let line = |c: f64| {
+        (0..=100).map(move |k| {
+            let x = xmax * k as f64 / 100.0;
+            (x, c * x.sqrt())
+        })
+    };
+    chart
+        .draw_series(LineSeries::new(line(2.3), BLACK.stroke_width(2)))?
+        .label("paper: w*/R = 2.3 sqrt(h/R)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+    if let Some(c) = widths
+        .iter()
+        .find(|w| w["form"] == "saturating")
+        .and_then(|w| w["wc_over_sqrt_rh"].as_f64())
+    {
+        chart
+            .draw_series(LineSeries::new(line(c), GREEN.stroke_width(2)))?
+            .label(format!("bracketed at R = 115 mm: {c:.2} sqrt(h/R)"))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], GREEN.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+fn draw_phi_eps(out: &std::path::Path, points: &[ribbon_actuator::phase::Point]) -> Result<()> {
+    use plotters::prelude::*;
+    let root = SVGBackend::new(out, (760, 520)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let eps: Vec<(f64, f64)> = points
+        .iter()
+        .filter_map(|p| p.phi_star_deg.map(|phi| (p.w / p.h - 1.0, phi)))
+        .collect();
+    let xmin = eps.iter().map(|e| e.0).fold(f64::INFINITY, f64::min) * 0.8;
+    let xmax = eps.iter().map(|e| e.0).fold(0.0, f64::max) * 1.25;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "phi* against eps = w/h - 1, h = 0.2 mm, R = 108 mm (Fig. 3)",
+            ("sans-serif", 17),
+        )
+        .margin(14)
+        .x_label_area_size(45)
+        .y_label_area_size(55)
+        .build_cartesian_2d((xmin..xmax).log_scale(), 80.0..125.0)?;
+    chart
+        .configure_mesh()
+        .x_desc("eps")
+        .y_desc("phi* (deg)")
+        .x_label_formatter(&|x| format!("{x:.2}"))
+        .draw()?;
+    chart
+        .draw_series(LineSeries::new(eps.clone(), BLUE.stroke_width(2)))?
+        .label("this model (default: in-plane stretching auto)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
+    chart.draw_series(eps.iter().map(|p| Circle::new(*p, 3, BLUE.filled())))?;
+    for (v, label) in [
+        (90.0, "paper: 90 deg (eps -> 0)"),
+        (115.0, "paper: about 115 deg (thin)"),
+    ] {
+        chart
+            .draw_series(LineSeries::new(
+                vec![(xmin, v), (xmax, v)],
+                BLACK.mix(0.6).stroke_width(1),
+            ))?
+            .label(label)
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.6)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+fn draw_gravity(out: &std::path::Path, points: &[ribbon_actuator::phase::Point]) -> Result<()> {
+    use plotters::prelude::*;
+    use ribbon_actuator::solver::sweep::SnapKind;
+    let root = SVGBackend::new(out, (760, 520)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "phi* against R/l_g, h = 1 mm, L = 240 mm, nu = 0.5, gravity -z (Fig. 4a)",
+            ("sans-serif", 16),
+        )
+        .margin(14)
+        .x_label_area_size(45)
+        .y_label_area_size(55)
+        .build_cartesian_2d(0.45..1.65, 100.0..185.0)?;
+    chart
+        .configure_mesh()
+        .x_desc("R / l_g,  l_g = (E h^2 / (12 rho g))^(1/3)")
+        .y_desc("phi* (deg)")
+        .draw()?;
+    for (v, label) in [(1.16, "paper: M-shape above 1.16"), (1.43, "paper: no flip above 1.43")] {
+        chart
+            .draw_series(LineSeries::new(
+                vec![(v, 100.0), (v, 185.0)],
+                BLACK.mix(0.5).stroke_width(1),
+            ))?
+            .label(label)
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5)));
+    }
+    let via_m = |p: &&ribbon_actuator::phase::Point| p.snaps.iter().any(|s| s.1 == SnapKind::MShape);
+    let direct: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|p| !via_m(p))
+        .filter_map(|p| p.phi_star_deg.map(|phi| (p.r_over_lg, phi)))
+        .collect();
+    chart
+        .draw_series(direct.iter().map(|p| Circle::new(*p, 4, BLUE.filled())))?
+        .label("flip")
+        .legend(|(x, y)| Circle::new((x + 10, y), 4, BLUE.filled()));
+    let through_m: Vec<(f64, f64)> = points
+        .iter()
+        .filter(via_m)
+        .filter_map(|p| p.phi_star_deg.map(|phi| (p.r_over_lg, phi)))
+        .collect();
+    chart
+        .draw_series(through_m.iter().map(|p| Circle::new(*p, 4, MAGENTA.filled())))?
+        .label("flip from an M-shape")
+        .legend(|(x, y)| Circle::new((x + 10, y), 4, MAGENTA.filled()));
+    let m_onset: Vec<(f64, f64)> = points
+        .iter()
+        .flat_map(|p| {
+            p.snaps
+                .iter()
+                .filter(|s| s.1 == SnapKind::MShape)
+                .map(move |s| (p.r_over_lg, s.0))
+        })
+        .collect();
+    chart
+        .draw_series(m_onset.iter().map(|p| Cross::new(*p, 4, MAGENTA.stroke_width(1))))?
+        .label("jump into the M-shape")
+        .legend(|(x, y)| Cross::new((x + 10, y), 4, MAGENTA.stroke_width(1)));
+    let stuck: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|p| p.phi_star_deg.is_none())
+        .map(|p| (p.r_over_lg, 180.0))
+        .collect();
+    chart
+        .draw_series(stuck.iter().map(|p| TriangleMarker::new(*p, 5, RED.filled())))?
+        .label("no flip by 180 deg")
+        .legend(|(x, y)| TriangleMarker::new((x + 10, y), 5, RED.filled()));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
     root.present()?;
     Ok(())
 }

@@ -66,14 +66,8 @@ pub enum Mode {
 }
 
 /// The kind of a snap.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum SnapKind {
-    /// The ribbon turned inside out.
-    Flip,
-    /// The ribbon did not turn inside out: its helices stayed near the clamps.
-    Fold,
-}
+/// What a snap did: the sweep's classification ([`crate::solver::sweep::classify_shapes`]).
+pub use crate::solver::sweep::SnapKind;
 
 /// A snap: the loss of a stable equilibrium and the motion to the next one.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -141,6 +135,7 @@ struct Pending {
     y0: Real,
     elastic: Real,
     flip_indicator: Real,
+    shape: crate::observe::Shape,
     peak_kinetic: Real,
     transit: Option<Real>,
 }
@@ -392,6 +387,7 @@ impl Simulation {
                 y0: obs.y0,
                 elastic: obs.energy.elastic(),
                 flip_indicator: obs.flip_indicator,
+                shape: self.solver.shape(&mut self.state.rod),
                 peak_kinetic: 0.0,
                 transit: None,
             });
@@ -428,6 +424,7 @@ impl Simulation {
                 y0: obs.y0,
                 elastic: obs.energy.elastic(),
                 flip_indicator: obs.flip_indicator,
+                shape: self.solver.shape(&mut self.state.rod),
                 peak_kinetic: self.kinetic,
                 transit: None,
             });
@@ -481,6 +478,7 @@ impl Simulation {
         let Some(p) = self.pending.take() else { return };
         self.ringing = true;
         let obs = self.solver.observe(&mut self.state.rod);
+        let shape = self.solver.shape(&mut self.state.rod);
         let duration = self.state.time - p.time;
         self.events.push(SnapEvent {
             time: p.time,
@@ -492,11 +490,7 @@ impl Simulation {
             duration,
             duration_over_tb: duration / self.t_b,
             transit_time: p.transit,
-            kind: if p.flip_indicator * obs.flip_indicator < 0.0 {
-                SnapKind::Flip
-            } else {
-                SnapKind::Fold
-            },
+            kind: crate::solver::sweep::classify_shapes(&p.shape, &shape, &obs),
         });
     }
 }

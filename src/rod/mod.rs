@@ -49,8 +49,10 @@ pub struct RodModel {
     pub ribbon_stretch: RibbonStretchForm,
     /// Stiff bending stiffness `A1` (N m²).
     pub a1: Real,
-    /// Easy bending stiffness `A2` (N m²).
+    /// Easy bending stiffness `A2` (N m²): the rod's or the plate's (`model.bending_stiffness`).
     pub a2: Real,
+    /// The bending stiffness in use.
+    pub bending_stiffness: crate::params::BendingStiffness,
     /// Twist stiffness `C` (N m²).
     pub c: Real,
     /// Axial stiffness `E w h` (N).
@@ -94,8 +96,9 @@ impl RodModel {
             rest_length,
             gravity: cfg.gravity,
             ribbon_stretch: cfg.ribbon_stretch,
+            bending_stiffness: cfg.bending_stiffness,
             a1: r.a1(),
-            a2: r.a2(),
+            a2: r.a2() * cfg.bending_stiffness.factor(&r),
             c: r.twist_stiffness(),
             ea: r.axial_stiffness(),
             node_mass,

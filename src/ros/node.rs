@@ -136,10 +136,14 @@ fn poses(sim: &Simulation) -> Vec<msg::Pose> {
         .collect()
 }
 
+/// The names of the energy terms in use ([`crate::scene::terms`] says why).
 fn active_terms(model: &RodModel) -> Vec<String> {
     let mut t = vec!["stretch".to_string(), "bend".into(), "twist".into()];
     if model.ribbon_stretch != crate::params::RibbonStretchForm::Off {
         t.push(format!("ribbon_stretch:{}", model.ribbon_stretch.name()));
+    }
+    if model.bending_stiffness == crate::params::BendingStiffness::Plate {
+        t.push("bending:plate".into());
     }
     if model.gravity != nalgebra::Vector3::zeros() {
         t.push("gravity".into());
@@ -302,10 +306,7 @@ fn simulation_thread(shared: Arc<Mutex<Shared>>, mut params: ParamMap, fast: boo
                     duration: finite_or(e.duration, 0.0),
                     duration_over_tb: finite_or(e.duration / t_b, 0.0),
                     transit_time: e.transit_time.map_or(-1.0, |t| finite_or(t, -1.0)),
-                    kind: match e.kind {
-                        crate::dynamics::hybrid::SnapKind::Flip => "flip".into(),
-                        crate::dynamics::hybrid::SnapKind::Fold => "fold".into(),
-                    },
+                    kind: e.kind.name().into(),
                 }
             })
             .collect();
@@ -605,6 +606,13 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         if fast { "fast" } else { "realtime" },
         if fast { ", /clock" } else { "" }
     );
+    let (used, left_out) = crate::scene::terms(&cfg);
+    for t in &used {
+        eprintln!("ribbon_actuator: term in: {} ({})", t.name, t.reason);
+    }
+    for t in &left_out {
+        eprintln!("ribbon_actuator: term out: {} ({})", t.name, t.reason);
+    }
     if let Some(name) = &stream_name {
         eprintln!("ribbon_actuator: the full state of every step on the iceoryx2 service {name}");
     }

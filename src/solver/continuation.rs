@@ -60,6 +60,9 @@ pub struct Jump {
     /// The last stable state before the fold.
     #[serde(skip)]
     pub state_before: RodState,
+    /// The post-jump equilibrium.
+    #[serde(skip)]
+    pub state_after: RodState,
 }
 
 /// Why a continuation stopped.
@@ -177,15 +180,23 @@ impl<'a> Continuation<'a> {
                     dt = 0.5 * h;
                 }
                 Err(err) => {
+                    // The corrector fails at the smallest step: a fold (the lowest eigenvalue
+                    // has dropped), or, far from one, a branch that bends too sharply for the
+                    // predictor (near the flip/fold boundary, where two folds meet). Either
+                    // way descend from here: a landing next to the old state continues the
+                    // branch; only a failed descent far from a fold stops the path.
                     let ratio = self.lambda / self.lambda_max;
-                    if ratio > FOLD_EIGENVALUE_RATIO {
-                        return Err(ContinuationError::StepFailed {
-                            phi_deg: state.stage[0].to_degrees(),
-                            ratio,
-                            source: err,
-                        });
-                    }
-                    let jump = self.jump(state, dir, h)?;
+                    let jump = match self.jump(state, dir, h) {
+                        Ok(j) => j,
+                        Err(_) if ratio > FOLD_EIGENVALUE_RATIO => {
+                            return Err(ContinuationError::StepFailed {
+                                phi_deg: state.stage[0].to_degrees(),
+                                ratio,
+                                source: err,
+                            });
+                        }
+                        Err(e) => return Err(e),
+                    };
                     done += h;
                     self.previous = None;
                     if jump.displacement > MIN_JUMP {
@@ -248,6 +259,7 @@ impl<'a> Continuation<'a> {
         self.lambda = lambda;
         *state = next;
         Ok(Jump {
+            state_after: state.clone(),
             stage_at_fold: [stage_before[0] + 0.5 * h * dir[0], stage_before[1] + 0.5 * h * dir[1]],
             stage_before,
             stage_after,

@@ -281,6 +281,12 @@ impl Solver {
         observe(&self.model, state, &self.eval)
     }
 
+    /// The shape of `state`: self-distance, self-contact, the M-shape.
+    pub fn shape(&mut self, state: &mut RodState) -> crate::observe::Shape {
+        self.evaluate(state, Level::Gradient);
+        crate::observe::shape(&self.model, state, &self.eval)
+    }
+
     /// Largest component of a free-DOF step: positions relative to `R`, twists in rad.
     fn step_size(&self, dq: &[Real]) -> Real {
         let r = self.model.ribbon.arch_radius;

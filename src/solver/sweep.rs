@@ -7,15 +7,15 @@
 //! - `continuous`: no jump, but the ribbon passes inside out along the stable branch
 //!   (`d2(0) · y` changes sign continuously). `phi*` is where the stage torque returns to
 //!   zero (the paper's `T(phi*) = 0`), refined by regula falsi on the branch.
-//! - `fold`: no flip by the end of the path, `y0 < 0`, and the twist gathered near the
-//!   clamps: more than [`FOLD_END_TWIST_FRACTION`] of `∫|Omega3|` in the outer fifths
-//!   (the linear response has 0.54 there).
+//! - `fold`: no flip by the end of the path, not an M-shape, and the twist gathered near
+//!   the clamps: more than [`FOLD_END_TWIST_FRACTION`] of `∫|Omega3|` in the outer fifths
+//!   (the linear response has 0.54 there, a flipped ribbon at 180 deg 0.46).
 //! - `none`: none of these by the end of the path.
 
 use super::continuation::{Continuation, ContinuationError, ContinuationOptions, Jump};
 use super::{SolveError, Solver};
 use crate::Real;
-use crate::observe::Observables;
+use crate::observe::{Observables, Shape};
 use crate::rod::RodState;
 use thiserror::Error;
 
@@ -36,6 +36,54 @@ pub enum Transition {
     None,
 }
 
+/// What a jump did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SnapKind {
+    /// Inside out ([`is_flip`]).
+    Flip,
+    /// Into an M-shape ([`Shape::m_shape`]).
+    MShape,
+    /// Into a folded state: not inverted, `y0 < 0`, the twist in the outer fifths.
+    Fold,
+    /// Anything else.
+    Other,
+}
+
+impl SnapKind {
+    /// The name used in JSON and in `SnapEvent.kind`.
+    pub fn name(self) -> &'static str {
+        match self {
+            SnapKind::Flip => "flip",
+            SnapKind::MShape => "m-shape",
+            SnapKind::Fold => "fold",
+            SnapKind::Other => "other",
+        }
+    }
+}
+
+/// One jump on the path, classified.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snap {
+    /// The jump.
+    pub jump: Jump,
+    /// What it did.
+    pub kind: SnapKind,
+    /// The shape after it.
+    pub shape_after: Shape,
+}
+
+/// The first self-contact on the path.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Contact {
+    /// Stage angle of the first sample in contact (rad).
+    pub phi: Real,
+    /// The cross-sections' closest distance there, over `h` (< 1).
+    pub surface_gap_over_h: Real,
+    /// The centerline's closest distance there, over `w`.
+    pub min_distance_over_w: Real,
+}
+
 /// One sample of the sweep, at a multiple of the step.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Sample {
@@ -43,6 +91,8 @@ pub struct Sample {
     pub phi: Real,
     /// Observables.
     pub obs: Observables,
+    /// Self-distance, contact, M-shape.
+    pub shape: Shape,
     /// Negative eigenvalues of the free-DOF Hessian.
     pub negative_eigenvalues: usize,
     /// Lowest eigenvalue of `H v = lambda M v` (1/s²).
@@ -75,8 +125,14 @@ impl Default for SweepOptions {
 pub struct SweepResult {
     /// Samples at `0, step, 2 step, ..., to`.
     pub samples: Vec<Sample>,
-    /// Every jump, in order.
-    pub jumps: Vec<Jump>,
+    /// Every jump, in order, classified.
+    pub snaps: Vec<Snap>,
+    /// The closest approach of the centerline to itself on the path (over `w`).
+    pub min_distance_over_w: Real,
+    /// The first self-contact, if any.
+    pub contact: Option<Contact>,
+    /// An M-shape on the path (a stable sample or a jump's end).
+    pub m_shape: bool,
     /// Overall outcome.
     pub transition: Transition,
     /// The flip angle (rad): the fold of a snap or the torque zero of a continuous flip.
@@ -100,7 +156,8 @@ pub enum SweepError {
     Continuation(#[from] ContinuationError),
 }
 
-/// Whether a jump takes the ribbon inside out.
+/// Whether a jump turns the width direction at the middle over (`d2(0) · y` from > 0 to
+/// < 0): inside out when gravity does not move the arch out of its plane.
 pub fn is_flip(jump: &Jump) -> bool {
     jump.before.flip_indicator > 0.0 && jump.after.flip_indicator < 0.0
 }
@@ -125,10 +182,12 @@ pub fn sweep(
     let mut jumps = Vec::new();
     let mut sample_here = |cont: &mut Continuation<'_>, state: &mut RodState, phi: Real| {
         let obs = cont.solver.observe(state);
+        let shape = cont.solver.shape(state);
         let neg = cont.solver.stability(state);
         let s = Sample {
             phi,
             obs,
+            shape,
             negative_eigenvalues: neg,
             lowest_eigenvalue: cont.lowest_eigenvalue(),
         };
@@ -147,9 +206,27 @@ pub fn sweep(
         states.push(state.clone());
     }
 
-    let flip = jumps.iter().find(|j| is_flip(j));
-    let inside_out =
-        (1..samples.len()).find(|&k| samples[k - 1].obs.flip_indicator > 0.0 && samples[k].obs.flip_indicator <= 0.0);
+    let snaps: Vec<Snap> = jumps
+        .into_iter()
+        .map(|jump| {
+            let mut before = jump.state_before.clone();
+            let shape_before = cont.solver.shape(&mut before);
+            let mut after = jump.state_after.clone();
+            let shape_after = cont.solver.shape(&mut after);
+            let kind = classify(&jump, &shape_before, &shape_after);
+            Snap {
+                jump,
+                kind,
+                shape_after,
+            }
+        })
+        .collect();
+    let flip = snaps.iter().find(|s| s.kind == SnapKind::Flip).map(|s| &s.jump);
+    // Inside out along the stable branch: the middle's easy-axis curvature changes sign
+    // (into a state that is not an M-shape, which keeps the middle upright).
+    let inside_out = (1..samples.len()).find(|&k| {
+        samples[k - 1].shape.omega2_r[1] > 0.0 && samples[k].shape.omega2_r[1] <= 0.0 && !samples[k].shape.m_shape
+    });
     let continuous = if flip.is_none() {
         inside_out.and_then(|k| torque_zero(&mut cont, &samples, &states, k))
     } else {
@@ -161,22 +238,67 @@ pub fn sweep(
         (Transition::Continuous, Some(phi))
     } else {
         let last = samples.last().expect("at least the base sample");
-        if last.obs.y0 < 0.0 && last.obs.end_twist_fraction > FOLD_END_TWIST_FRACTION {
+        // No flip, no M-shape, the twist gathered at the clamps. (Neither `y0 < 0` nor
+        // `d2(0) · y > 0` is a reliable sign here: at 180 deg the folded state can be
+        // symmetric, `y0 = 0`, with its nearly straight middle turned either way.)
+        if !last.shape.m_shape && last.obs.end_twist_fraction > FOLD_END_TWIST_FRACTION {
             (Transition::Fold, None)
         } else {
             (Transition::None, None)
         }
     };
     let c = model.c;
+    let min_distance_over_w = samples
+        .iter()
+        .map(|s| s.shape.min_distance_over_w)
+        .chain(snaps.iter().map(|s| s.shape_after.min_distance_over_w))
+        .fold(Real::INFINITY, Real::min);
+    let contact = samples
+        .iter()
+        .find(|s| s.shape.surface_gap_over_h < 1.0)
+        .map(|s| Contact {
+            phi: s.phi,
+            surface_gap_over_h: s.shape.surface_gap_over_h,
+            min_distance_over_w: s.shape.min_distance_over_w,
+        });
+    let m_shape = samples.iter().any(|s| s.shape.m_shape) || snaps.iter().any(|s| s.shape_after.m_shape);
     Ok(SweepResult {
         samples,
-        jumps,
+        snaps,
+        min_distance_over_w,
+        contact,
+        m_shape,
         transition,
         phi_star,
         y0_slope: dy0 / r,
         torque_slope: dtau * r / c,
         final_state: state,
     })
+}
+
+/// What a jump did, from the shapes before and after it: a flip turns the middle over
+/// (`Omega2(0)` changes sign: inside out, or back from a previous flip) into a state that is
+/// not an M-shape; a jump into an
+/// M-shape is `m-shape`; a fold ends not inverted in the middle, with the twist gathered at
+/// the clamps.
+pub fn classify(jump: &Jump, before: &Shape, after: &Shape) -> SnapKind {
+    classify_shapes(before, after, &jump.after)
+}
+
+/// [`classify`] from the shapes and the observables after the jump (also used for dynamic
+/// snaps).
+pub fn classify_shapes(before: &Shape, after: &Shape, after_obs: &Observables) -> SnapKind {
+    if after.m_shape && !before.m_shape {
+        SnapKind::MShape
+    } else if before.omega2_r[1] * after.omega2_r[1] < 0.0 {
+        SnapKind::Flip
+    } else if after.m_shape {
+        SnapKind::MShape
+    } else if before.omega2_r[1] * after.omega2_r[1] > 0.0 && after_obs.end_twist_fraction > FOLD_END_TWIST_FRACTION {
+        SnapKind::Fold
+    } else {
+        SnapKind::Other
+    }
 }
 
 /// The angle where the left stage torque returns to zero, searched from the sample before

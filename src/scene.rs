@@ -1,0 +1,115 @@
+//! As little model as the scene needs: which energy terms a configuration uses, and why.
+//!
+//! The rod's stretching, bending and twisting are always in. The others are estimated from
+//! the scene's scales and included only where they change the answer by more than a stated
+//! tolerance:
+//! - in-plane stretching of the twisted ribbon (`model.ribbon_stretch = auto`): its share of
+//!   the twist energy at twist density `1/R`, `(1 + nu) w⁴ / (120 R² h²)`
+//!   ([`crate::params::ribbon_stretch_share`]), above 1 %;
+//! - the plate's bending stiffness (`model.bending_stiffness = auto`): Searle's parameter
+//!   `w² / (R h)` above 10 and the factor `1 / (1 - nu²)` above 1.05;
+//! - gravity (`model.gravity` non-zero): its share of the bending energy, the gravity
+//!   number `rho g w h R³ / A2` ([`gravity_share`]), above [`GRAVITY_MIN_SHARE`].
+
+use crate::Real;
+use crate::params::{
+    BENDING_AUTO_SEARLE, BendingStiffness, RIBBON_STRETCH_AUTO_SHARE, RibbonStretchForm, SimConfig,
+    ribbon_stretch_share, searle_parameter,
+};
+
+/// Gravity's share below which it is left out (0.1 %: the response then moves by less than
+/// that fraction of the bending scale).
+pub const GRAVITY_MIN_SHARE: Real = 1e-3;
+
+/// The gravity number `rho g w h R³ / A2` (rod `A2`): weight against bending stiffness. It is
+/// `(R / l_g)³` for `l_g = (A2 / (rho g w h))^(1/3) = (E h² / (12 rho g))^(1/3)`.
+pub fn gravity_share(r: &crate::ribbon::Ribbon, g: Real) -> Real {
+    r.density * g * r.area() * r.arch_radius.powi(3) / r.a2()
+}
+
+/// One energy term in use.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Term {
+    /// Its name (`stretch`, `bend`, `twist`, `ribbon_stretch:<form>`, `bending:plate`,
+    /// `gravity`).
+    pub name: String,
+    /// Why it is in.
+    pub reason: String,
+}
+
+/// The terms a configuration uses, with the reasons; and, as terms left out, why.
+pub fn terms(cfg: &SimConfig) -> (Vec<Term>, Vec<Term>) {
+    let r = &cfg.ribbon;
+    let term = |name: &str, reason: String| Term {
+        name: name.into(),
+        reason,
+    };
+    let mut used = vec![
+        term("stretch", "always (a stiff penalty for inextensibility)".into()),
+        term("bend", "always".into()),
+        term("twist", "always".into()),
+    ];
+    let mut left_out = Vec::new();
+    let share = ribbon_stretch_share(r);
+    let how = |choice: &str, auto_reason: String| {
+        if choice == "auto" {
+            auto_reason
+        } else {
+            format!("requested ({choice})")
+        }
+    };
+    match cfg.ribbon_stretch {
+        RibbonStretchForm::Off => left_out.push(term(
+            "ribbon_stretch",
+            how(
+                &cfg.ribbon_stretch_choice,
+                format!(
+                    "share (1 + nu) w^4/(120 R^2 h^2) = {:.2} % <= {:.0} %",
+                    100.0 * share,
+                    100.0 * RIBBON_STRETCH_AUTO_SHARE
+                ),
+            ),
+        )),
+        form => used.push(term(
+            &format!("ribbon_stretch:{}", form.name()),
+            how(
+                &cfg.ribbon_stretch_choice,
+                format!(
+                    "share (1 + nu) w^4/(120 R^2 h^2) = {:.2} % > {:.0} %",
+                    100.0 * share,
+                    100.0 * RIBBON_STRETCH_AUTO_SHARE
+                ),
+            ),
+        )),
+    }
+    let searle = searle_parameter(r);
+    let plate_change = BendingStiffness::Plate.factor(r) - 1.0;
+    let bending_reason = format!(
+        "w^2/(R h) = {searle:.2} (plate above {BENDING_AUTO_SEARLE}), 1/(1 - nu^2) - 1 = {:.1} %",
+        100.0 * plate_change
+    );
+    match cfg.bending_stiffness {
+        BendingStiffness::Plate => used.push(term(
+            "bending:plate",
+            how(&cfg.bending_stiffness_choice, bending_reason),
+        )),
+        BendingStiffness::Rod => left_out.push(term(
+            "bending:plate",
+            how(&cfg.bending_stiffness_choice, bending_reason),
+        )),
+    }
+    let g = cfg.gravity_requested.norm();
+    if g > 0.0 {
+        let share = gravity_share(r, g);
+        let reason = format!(
+            "rho g w h R^3/A2 = {share:.3e} (R/l_g = {:.3}) vs {GRAVITY_MIN_SHARE:.0e}",
+            crate::ribbon::gravity_ratio(r, g)
+        );
+        if cfg.gravity.norm() > 0.0 {
+            used.push(term("gravity", reason));
+        } else {
+            left_out.push(term("gravity", reason));
+        }
+    }
+    (used, left_out)
+}

@@ -1,0 +1,212 @@
+//! Beyond the narrow ribbon (the paper's Figs. 2a, 3, 4): flip against fold, the critical
+//! width, gravity and the M-shape, the bending stiffness of the section, and which terms a
+//! scene uses. Every expectation is a paper value with a stated tolerance, or a property that
+//! a wrong model would break.
+
+mod common;
+
+use ribbon_actuator::params::{BendingStiffness, ParamMap, SimConfig};
+use ribbon_actuator::phase;
+use ribbon_actuator::solver::sweep::{SnapKind, Transition};
+
+fn config(settings: &[&str]) -> SimConfig {
+    let mut p = ParamMap::defaults();
+    for s in settings {
+        p.set_from_str(s, "test").unwrap();
+    }
+    SimConfig::from_params(&p).unwrap()
+}
+
+fn all_finite(res: &ribbon_actuator::solver::sweep::SweepResult) -> bool {
+    res.samples.iter().all(|s| {
+        let o = &s.obs;
+        [
+            o.y0,
+            o.stage_torque[0],
+            o.stage_torque[1],
+            o.energy.total(),
+            o.end_twist_fraction,
+        ]
+        .iter()
+        .chain(&s.shape.omega2_r)
+        .chain(&[s.shape.min_distance_over_w, s.shape.middle_dip_over_r])
+        .all(|x| x.is_finite())
+    })
+}
+
+#[test]
+fn the_papers_narrow_ribbon_flips_and_the_wide_one_folds() {
+    // (h, w, R) = (0.2, 8, 115) mm: w/w* = 0.73, a flip near 115 deg; (0.2, 15, 115) mm:
+    // w/w* = 1.36, a fold: no jump, the twist gathered at the clamps, the ribbon coming close
+    // to itself, not inverted in the middle.
+    let narrow = common::run_sweep(&config(&["ribbon.width=0.008", "ribbon.arch_radius=0.115"]), 180.0);
+    assert_eq!(narrow.transition, Transition::Flip);
+    assert_eq!(narrow.snaps.len(), 1);
+    assert_eq!(narrow.snaps[0].kind, SnapKind::Flip);
+    // The paper's 90-115 deg; this model gives 115.7 (README): 2 deg either way.
+    let phi = narrow.phi_star.unwrap().to_degrees();
+    assert!((phi - 115.7).abs() < 2.0, "{phi}");
+    assert!(!narrow.m_shape && narrow.contact.is_none());
+    assert!(all_finite(&narrow));
+
+    let wide = common::run_sweep(&config(&["ribbon.width=0.015", "ribbon.arch_radius=0.115"]), 180.0);
+    assert_eq!(wide.transition, Transition::Fold);
+    assert!(
+        wide.snaps.is_empty(),
+        "{:?}",
+        wide.snaps.iter().map(|s| s.kind).collect::<Vec<_>>()
+    );
+    assert!(wide.phi_star.is_none());
+    let end = wide.samples.last().unwrap();
+    // Localized helices: > 90 % of the twist in the outer fifths (the uniform linear
+    // response has 54 %, the flipped narrow ribbon at 180 deg 46 %).
+    assert!(end.obs.end_twist_fraction > 0.9, "{}", end.obs.end_twist_fraction);
+    let narrow_end = narrow.samples.last().unwrap();
+    assert!(narrow_end.obs.end_twist_fraction < 0.6);
+    // The helices bring the ribbon within 2 w of itself (the flipped narrow one stays > 3 w
+    // away, the gap excluded being 3 w along the centerline), without touching.
+    assert!(wide.min_distance_over_w < 2.0, "{}", wide.min_distance_over_w);
+    assert!(narrow.min_distance_over_w > 3.0, "{}", narrow.min_distance_over_w);
+    assert!(wide.contact.is_none());
+    // Not inverted in the middle along the whole path.
+    assert!(wide.samples.iter().all(|s| s.shape.omega2_r[1] > 0.0));
+    assert!(all_finite(&wide));
+}
+
+#[test]
+fn only_the_saturating_stretch_folds_and_its_critical_width_is_near_the_papers() {
+    // The quartic forms stiffen the twist at any curvature and never fold up to 20 mm at
+    // R = 115 mm; the saturating one folds above w_c. Bracketed here to 0.5 mm (the
+    // `phase --kind flip-fold` run brackets it to 0.1 mm: 10.21-10.27 mm at N = 50,
+    // 2.13 sqrt(R h)): w_c / sqrt(R h) within 10 % of the paper's 2.3.
+    for form in ["quartic", "quartic-1mnu"] {
+        let res = common::run_sweep(
+            &config(&[
+                "ribbon.width=0.020",
+                "ribbon.arch_radius=0.115",
+                &format!("model.ribbon_stretch={form}"),
+            ]),
+            180.0,
+        );
+        assert_eq!(res.transition, Transition::Flip, "{form}");
+    }
+    let extra = ["model.ribbon_stretch=saturating".to_string()];
+    let (a, b) = phase::critical_width(2e-4, 0.115, 0.006, 0.020, 5e-4, &extra).expect("a boundary");
+    let c = 0.5 * (a + b) / (0.115f64 * 2e-4).sqrt();
+    assert!((c / 2.3 - 1.0).abs() < 0.10, "w_c/sqrt(Rh) = {c} ({a}, {b})");
+}
+
+#[test]
+fn gravity_regimes_of_fig_4a() {
+    // The paper's gravity study (h = 1 mm, L = 240 mm, nu = 0.5, bending plane vertical):
+    // phi* about 115 deg below R/l_g = 1.16; an M-shape and a jump of phi* above; no flip
+    // above 1.43. With l_g = (E h²/(12 rho g))^(1/3) this model has its thresholds at
+    // 1.15-1.175 and 1.425-1.45 (README): each case here is 0.1 from a threshold.
+    let run = |x: f64| common::run_sweep(&phase::gravity_config(x, &[]).unwrap(), 180.0);
+    let below = run(1.05);
+    assert_eq!(below.transition, Transition::Flip);
+    assert_eq!(below.snaps.len(), 1);
+    assert!(!below.m_shape);
+    let phi = below.phi_star.unwrap().to_degrees();
+    assert!((phi - 115.0).abs() < 2.0, "{phi}");
+
+    let between = run(1.3);
+    let kinds: Vec<SnapKind> = between.snaps.iter().map(|s| s.kind).collect();
+    assert_eq!(kinds, [SnapKind::MShape, SnapKind::Flip]);
+    assert!(between.m_shape);
+    // The M-shape: middle upright, sides inside out, the middle sagging.
+    let m = &between.snaps[0].shape_after;
+    assert!(m.omega2_r[1] > 0.0 && m.omega2_r[0] < 0.0 && m.omega2_r[2] < 0.0 && m.middle_dip_over_r > 0.1);
+    // phi* jumps: well above the no-gravity 115 deg (the paper's elastomer at 1.3: 150 deg).
+    let phi = between.phi_star.unwrap().to_degrees();
+    assert!(phi > 140.0 && phi < 165.0, "{phi}");
+    // The M-shape jump itself comes at the old angle, within 2 deg of 116.
+    let onset = between.snaps[0].jump.stage_at_fold[0].to_degrees();
+    assert!((onset - 116.0).abs() < 2.0, "{onset}");
+
+    let above = run(1.55);
+    assert_eq!(above.transition, Transition::None);
+    assert!(above.phi_star.is_none() && above.m_shape);
+    assert!(above.snaps.iter().all(|s| s.kind != SnapKind::Flip));
+    for r in [&below, &between, &above] {
+        assert!(all_finite(r));
+    }
+}
+
+#[test]
+fn the_elastomer_case_needs_the_plate_stiffness() {
+    // (1, 4, 76) mm, E = 20 MPa, rho = 1100, nu = 0.5 under gravity: the paper has
+    // phi* about 150 deg at R/l_g about 1.3. The plate's stiffness (R/l_g = 1.29 with D)
+    // gives 153 deg; the rod's (R/l_g = 1.42) 167 deg. 5 deg either way separates them.
+    let mut p = ParamMap::defaults();
+    p.load_file(std::path::Path::new("config/elastomer.yaml")).unwrap();
+    let plate_cfg = SimConfig::from_params(&p).unwrap();
+    assert_eq!(plate_cfg.bending_stiffness, BendingStiffness::Plate);
+    let plate = common::run_sweep(&plate_cfg, 180.0);
+    p.set_from_str("model.bending_stiffness=rod", "test").unwrap();
+    let rod = common::run_sweep(&SimConfig::from_params(&p).unwrap(), 180.0);
+    let (pp, pr) = (plate.phi_star.unwrap().to_degrees(), rod.phi_star.unwrap().to_degrees());
+    assert!((pp - 150.0).abs() < 5.0, "plate {pp}");
+    assert!((pr - 150.0).abs() > 10.0, "rod {pr}");
+    assert!(plate.m_shape && rod.m_shape);
+}
+
+#[test]
+fn the_plate_stiffness_is_the_rods_over_one_minus_nu_squared() {
+    let rod = config(&["model.bending_stiffness=rod"]);
+    let plate = config(&["model.bending_stiffness=plate"]);
+    let (mr, mp) = (
+        ribbon_actuator::rod::RodModel::new(&rod).unwrap(),
+        ribbon_actuator::rod::RodModel::new(&plate).unwrap(),
+    );
+    let nu: f64 = 0.3;
+    assert!((mp.a2 / mr.a2 - 1.0 / (1.0 - nu * nu)).abs() < 1e-14);
+    assert_eq!((mp.a1, mp.c), (mr.a1, mr.c));
+    // The base arch's bending energy scales with A2 exactly.
+    let mut sr = common::solver(&rod);
+    let mut sp = common::solver(&plate);
+    let (mut qr, mut qp) = (mr.base_state(), mp.base_state());
+    sr.newton(&mut qr).unwrap();
+    sp.newton(&mut qp).unwrap();
+    let (er, ep) = (sr.observe(&mut qr).energy.bend, sp.observe(&mut qp).energy.bend);
+    assert!((ep / er - 1.0 / (1.0 - nu * nu)).abs() < 1e-9, "{ep} {er}");
+    // auto: rod for the narrow default (w²/(R h) = 3), plate for a wide thin strip (> 10).
+    assert_eq!(config(&[]).bending_stiffness, BendingStiffness::Rod);
+    let wide = config(&["ribbon.width=0.016", "ribbon.thickness=0.0001"]);
+    assert_eq!(wide.bending_stiffness, BendingStiffness::Plate);
+    // ... but not when nu is so small that the plate changes A2 by < 5 %.
+    let low_nu = config(&[
+        "ribbon.width=0.016",
+        "ribbon.thickness=0.0001",
+        "ribbon.poisson_ratio=0.1",
+    ]);
+    assert_eq!(low_nu.bending_stiffness, BendingStiffness::Rod);
+}
+
+#[test]
+fn each_scene_reports_its_terms_and_why() {
+    use ribbon_actuator::scene::terms;
+    let names = |cfg: &SimConfig| terms(cfg).0.into_iter().map(|t| t.name).collect::<Vec<_>>();
+    // Narrow steel: the in-plane share is 9.5 % (> 1 %), no gravity.
+    assert_eq!(
+        names(&config(&[])),
+        ["stretch", "bend", "twist", "ribbon_stretch:saturating"]
+    );
+    // A ribbon four times thicker: share 0.6 %, left out, with the number in the reason.
+    let thick = config(&["ribbon.thickness=0.0008"]);
+    assert_eq!(names(&thick), ["stretch", "bend", "twist"]);
+    let (_, out) = terms(&thick);
+    assert!(
+        out.iter()
+            .any(|t| t.name == "ribbon_stretch" && t.reason.contains("0.59 %")),
+        "{out:?}"
+    );
+    // Gravity on the steel ribbon (R/l_g = 0.53): in; a microgravity of 1e-6 g: left out.
+    assert!(names(&config(&["model.gravity=[0, 0, -9.81]"])).contains(&"gravity".to_string()));
+    let micro = config(&["model.gravity=[0, 0, -9.81e-6]"]);
+    assert!(micro.gravity.norm() == 0.0 && !names(&micro).contains(&"gravity".to_string()));
+    // Left-out gravity changes nothing measurable: the same linear response as without.
+    let a = common::run_sweep(&micro, 5.0);
+    let b = common::run_sweep(&config(&[]), 5.0);
+    assert_eq!(a.y0_slope, b.y0_slope);
+}
