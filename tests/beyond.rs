@@ -210,3 +210,36 @@ fn each_scene_reports_its_terms_and_why() {
     let b = common::run_sweep(&config(&[]), 5.0);
     assert_eq!(a.y0_slope, b.y0_slope);
 }
+
+#[test]
+fn gravity_acts_in_any_direction_and_its_direction_matters() {
+    // The bending plane horizontal (gravity along y, the arch's out-of-plane direction), at
+    // R/l_g = 0.8: for phi > 0 the midpoint first moves to -y. With gravity along -y it moves
+    // downwards and gravity impedes the flip (phi* up); twisted the other way round (gravity
+    // along +y) gravity assists it (phi* down) — the paper's text before Fig. 4. The no-gravity
+    // phi* lies between; the difference (about 3 deg each way) is far above the 0.01 deg fold
+    // location.
+    let sweep_with = |g: [f64; 3]| {
+        let mut cfg = phase::gravity_config(0.8, &["model.bending_stiffness=rod".into()]).unwrap();
+        let norm = cfg.gravity.norm();
+        cfg.gravity = nalgebra::Vector3::new(g[0], g[1], g[2]) * norm;
+        common::run_sweep(&cfg, 180.0)
+    };
+    let phi = |r: &ribbon_actuator::solver::sweep::SweepResult| r.phi_star.unwrap().to_degrees();
+    let down_first = sweep_with([0.0, -1.0, 0.0]);
+    let none = sweep_with([0.0, 0.0, 0.0]);
+    let up_first = sweep_with([0.0, 1.0, 0.0]);
+    assert!(
+        phi(&down_first) > phi(&none) + 1.0,
+        "{} {}",
+        phi(&down_first),
+        phi(&none)
+    );
+    assert!(phi(&up_first) < phi(&none) - 1.0, "{} {}", phi(&up_first), phi(&none));
+    // The base state sags along gravity: y0 < 0 under -y at phi = 0, > 0 under +y.
+    assert!(down_first.samples[0].obs.y0 < 0.0 && up_first.samples[0].obs.y0 > 0.0);
+    for r in [&down_first, &none, &up_first] {
+        assert_eq!(r.transition, Transition::Flip);
+        assert!(all_finite(r));
+    }
+}

@@ -8,7 +8,7 @@
 //! differences of the energy.
 
 use proptest::prelude::*;
-use ribbon_actuator::params::{RibbonStretchForm, SimConfig};
+use ribbon_actuator::params::{BendingStiffness, RibbonStretchForm, SimConfig};
 use ribbon_actuator::rod::energy::{Evaluation, Level, Terms, evaluate_terms};
 use ribbon_actuator::rod::{RodModel, RodState};
 
@@ -25,8 +25,9 @@ impl Rng {
 
 /// A random, strongly bent and twisted configuration of a short rod, with its reference
 /// frames moved to it (so the reference twist is non-zero).
-fn random_state(seed: u64, form: RibbonStretchForm) -> (RodModel, RodState) {
+fn random_state(seed: u64, form: RibbonStretchForm, bending: BendingStiffness) -> (RodModel, RodState) {
     let mut cfg = SimConfig::default_config();
+    cfg.bending_stiffness = bending;
     cfg.segments = 6;
     cfg.ribbon.width = 2e-3; // A1/A2 = 100: anisotropic, and all terms of similar size
     cfg.ribbon_stretch = form;
@@ -55,7 +56,11 @@ fn energy(model: &RodModel, state: &RodState, q: &[f64], terms: Terms, eval: &mu
 }
 
 fn check_term(seed: u64, form: RibbonStretchForm, terms: Terms) {
-    let (model, state) = random_state(seed, form);
+    check_term_with(seed, form, BendingStiffness::Rod, terms);
+}
+
+fn check_term_with(seed: u64, form: RibbonStretchForm, bending: BendingStiffness, terms: Terms) {
+    let (model, state) = random_state(seed, form, bending);
     let mut eval = Evaluation::new(&model);
     evaluate_terms(&model, &state, &state.q, Level::Hessian, terms, &mut eval);
     let grad = eval.grad.clone();
@@ -163,6 +168,12 @@ proptest! {
     #[test]
     fn gravity_derivatives(seed in any::<u64>()) {
         check_term(seed, RibbonStretchForm::Off, only(|t| t.gravity = true));
+    }
+
+    #[test]
+    fn plate_stiffness_derivatives(seed in any::<u64>()) {
+        // The plate's A2 enters the bending and the saturating in-plane term.
+        check_term_with(seed, RibbonStretchForm::Saturating, BendingStiffness::Plate, Terms::ALL);
     }
 
     #[test]
