@@ -118,3 +118,44 @@ fn fast_stages_switch_to_dynamics_and_back() {
     let y_static = s.observe(&mut st).y0;
     assert!((sim.observe().y0 - y_static).abs() < 1e-3 * cfg.ribbon.arch_radius);
 }
+
+#[test]
+fn a_dynamic_run_does_not_take_the_ramp_for_a_snap() {
+    // A setpoint ramped at 10 deg/s in commands 10 ms apart (as `ribbon-sim run` sends them
+    // over a long ramp) moves the stages in bursts: they cover each 0.1 deg step in 0.6 ms
+    // and then stand still. Near the fold the quasi-static motion itself has a kinetic energy
+    // above 1e-5 of the elastic energy, from about 107 deg on: an onset test that looked at
+    // the stages' speed of the moment saw a snap there, 8 deg before the fold, between two
+    // bursts. The onset must come after the static fold (the departure takes some t_b),
+    // within 2 deg of it (10 deg/s x 0.2 s).
+    let cfg = {
+        let mut c = SimConfig::default_config();
+        c.ribbon.arch_radius = 0.115;
+        c.integrator = "bdf2".into();
+        c.damping.drag = 1.0;
+        c
+    };
+    let static_phi = run_sweep(&cfg, 125.0).phi_star.unwrap().to_degrees();
+    let mut s = solver(&cfg);
+    let mut st = s.model.base_state();
+    s.newton(&mut st).unwrap();
+    Continuation::new(&mut s, &mut st, ContinuationOptions::default())
+        .advance(&mut st, [1.0, 1.0], 100f64.to_radians())
+        .unwrap();
+    let mut sim = Simulation::from_equilibrium(&cfg, st).unwrap();
+    let period = 1e-2;
+    while sim.time() < 3.0 && sim.events.is_empty() {
+        let phi = (100.0 + 10.0 * (sim.time() + period)).min(125.0).to_radians();
+        sim.command([phi, phi]).unwrap();
+        sim.advance(period).unwrap();
+    }
+    while sim.time() < 6.0 && sim.events.is_empty() {
+        sim.advance(period).unwrap();
+    }
+    assert!(!sim.events.is_empty(), "no snap");
+    let onset = sim.events[0].stage_at_onset[0].to_degrees();
+    assert!(
+        onset > static_phi && onset < static_phi + 2.0,
+        "onset {onset}, static fold {static_phi}"
+    );
+}

@@ -18,8 +18,10 @@
 //! `SETTLE_DISTANCE` of it.
 //!
 //! With a purely dynamic integrator (no hybrid), snaps are detected from the kinetic energy:
-//! a snap starts when it exceeds `ONSET_KINETIC` of the elastic energy and a hundred times
-//! the kinetic energy of the ribbon turning rigidly with the stages; it ends when the
+//! a snap starts when it exceeds `ONSET_KINETIC` of the elastic energy and
+//! `RIGID_ONSET_FACTOR` times the kinetic energy of the ribbon turning rigidly with the
+//! stages at their recent speed (its running maximum over `KINETIC_MEMORY` bending times: a
+//! setpoint ramped in small commands moves the stages in bursts); it ends when the
 //! envelope of the kinetic energy falls below `SNAP_END_KINETIC`. This sees the snap some
 //! ten bending times after the fold, when the departure from it has become fast.
 
@@ -45,6 +47,10 @@ pub const SNAP_END_KINETIC: Real = 1e-4;
 /// Kinetic over elastic energy above which a dynamic run counts a snap as started (see
 /// the module doc for the second condition).
 pub const ONSET_KINETIC: Real = 1e-5;
+/// Kinetic energy over that of the ribbon turning rigidly at the stages' speed above which a
+/// dynamic run counts a snap as started: the quasi-static motion itself stays below 10 times
+/// it up to within 0.5 deg of the fold (the narrow ribbon at 10 deg/s).
+pub const RIGID_ONSET_FACTOR: Real = 20.0;
 /// Memory of the kinetic-energy envelope, in bending times.
 pub const KINETIC_MEMORY: Real = 10.0;
 /// Largest distance (relative to R, rad) from the dynamic state to the equilibrium for the
@@ -167,6 +173,10 @@ pub struct Simulation {
     requested_time: Real,
     kinetic: Real,
     kinetic_envelope: Real,
+    /// Running maximum of the stage speed over the same memory (rad/s): a setpoint ramped
+    /// in small commands moves the stages in bursts, and the onset test must not see the
+    /// pauses between them.
+    speed_envelope: Real,
     ringing: bool,
     elastic: Real,
     observed: Option<Observables>,
@@ -208,6 +218,7 @@ impl Simulation {
             requested_time: 0.0,
             kinetic: 0.0,
             kinetic_envelope: 0.0,
+            speed_envelope: 0.0,
             ringing: false,
             elastic,
             observed: None,
@@ -408,15 +419,21 @@ impl Simulation {
         self.elastic = self.solver.eval.energy.elastic();
         let elastic = self.elastic.abs().max(1e-12 * model.energy_scale());
         // Without quasi-static tracking the fold is not seen: a snap starts when
-        // the kinetic energy exceeds both a small share of the elastic energy and a hundred
-        // times that of the ribbon turning rigidly at the stages' speed (so that a fast
-        // ramp's own motion does not count).
+        // the kinetic energy exceeds both a small share of the elastic energy and
+        // RIGID_ONSET_FACTOR times that of the ribbon turning rigidly at the stages' recent
+        // speed (so that a ramp's own motion does not count).
         // (In the hybrid this catches a snap during a fast stage move, when the fold is not
         // tracked either.)
-        let rate = self.drive.speed[0].abs().max(self.drive.speed[1].abs());
+        let decay = (-h / (KINETIC_MEMORY * self.t_b)).exp();
+        self.speed_envelope =
+            (self.drive.speed[0].abs().max(self.drive.speed[1].abs())).max(self.speed_envelope * decay);
+        let rate = self.speed_envelope;
         let mass: Real = self.solver.model.node_mass.iter().sum();
         let rigid = 0.5 * rate * rate * mass * self.solver.model.ribbon.arch_radius.powi(2);
-        if self.pending.is_none() && !self.ringing && self.kinetic > (ONSET_KINETIC * elastic).max(100.0 * rigid) {
+        if self.pending.is_none()
+            && !self.ringing
+            && self.kinetic > (ONSET_KINETIC * elastic).max(RIGID_ONSET_FACTOR * rigid)
+        {
             let obs = self.solver.observe(&mut self.state.rod);
             self.pending = Some(Pending {
                 time: self.state.time,
@@ -450,7 +467,7 @@ impl Simulation {
         // After a snap the ringing must die down before a new onset can count.
         // (With moving stages the ribbon's own quasi-static motion, a few times `rigid`,
         // sets the floor of both tests.)
-        if self.ringing && envelope < 0.1 * (ONSET_KINETIC * elastic).max(100.0 * rigid) {
+        if self.ringing && envelope < 0.1 * (ONSET_KINETIC * elastic).max(RIGID_ONSET_FACTOR * rigid) {
             self.ringing = false;
         }
         let settled =

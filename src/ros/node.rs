@@ -58,6 +58,33 @@ struct Shared {
     params: Option<ParamMap>,
 }
 
+/// [`Shared`] and the simulation thread's wake-up: an idle simulation waits on it for a
+/// command, a reset, new parameters or the stop, at most [`IDLE_SLEEP_MS`].
+#[derive(Debug, Default)]
+struct Link {
+    state: Mutex<Shared>,
+    wake: std::sync::Condvar,
+}
+
+impl Link {
+    fn lock(&self) -> std::sync::LockResult<std::sync::MutexGuard<'_, Shared>> {
+        self.state.lock()
+    }
+
+    /// Wakes the simulation thread if it is waiting.
+    fn wake(&self) {
+        self.wake.notify_all();
+    }
+
+    /// Waits up to `timeout` for news for the simulation thread.
+    fn wait_for_news(&self, timeout: Duration) {
+        let guard = self.state.lock().unwrap();
+        let _ = self.wake.wait_timeout_while(guard, timeout, |s| {
+            s.setpoint.is_none() && s.reset.is_empty() && !s.stop && s.params.is_none()
+        });
+    }
+}
+
 /// One published view of the simulation.
 #[derive(Debug, Clone, PartialEq)]
 struct Snapshot {
@@ -153,7 +180,7 @@ fn active_terms(model: &RodModel) -> Vec<String> {
 
 /// The simulation thread: steps the simulation at the control period, applies the latest
 /// setpoint, resets on request, and leaves snapshots and snap events in `shared`.
-fn simulation_thread(shared: Arc<Mutex<Shared>>, mut params: ParamMap, fast: bool, stream_name: Option<String>) {
+fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream_name: Option<String>) {
     let period: Real = 1e-3;
     // The zero-copy stream: opened here (iceoryx2 ports stay on their thread). If it cannot
     // be opened the node goes on without it, and says why.
@@ -263,7 +290,7 @@ fn simulation_thread(shared: Arc<Mutex<Shared>>, mut params: ParamMap, fast: boo
             publish_step(&mut stream, &step_state, &mut stream_failures);
             // At rest, wake less often: the simulation catches up (cheaply) afterwards.
             if !fast && sim.time() - sim_origin >= wall_origin.elapsed().as_secs_f64() {
-                std::thread::sleep(Duration::from_millis(IDLE_SLEEP_MS));
+                shared.wait_for_news(Duration::from_millis(IDLE_SLEEP_MS));
             }
             pace(&sim, sim_origin, wall_origin, fast);
             continue;
@@ -377,7 +404,8 @@ fn publish_step(stream: &mut Option<StatePublisher>, state: &StepState, log: &mu
     }
 }
 
-/// Extra sleep of an idle realtime loop (ms): commands then wait at most this long.
+/// Longest wait of an idle realtime loop (ms); a command, reset or parameter change ends it
+/// at once.
 const IDLE_SLEEP_MS: u64 = 5;
 
 /// Realtime: sleeps until the wall clock catches up with the simulation; fast: yields.
@@ -483,7 +511,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
 
     let context = super::context(settings.domain, settings.localhost_only).map_err(NodeError::Ros)?;
 
-    let shared = Arc::new(Mutex::new(Shared::default()));
+    let shared = Arc::new(Link::default());
     let params_now = Arc::new(Mutex::new(settings.params.clone()));
     let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(true);
     for (name, value, _) in settings.params.iter() {
@@ -512,6 +540,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         p.set(name, v, "set_parameters").map_err(|e| e.to_string())?;
         if action_started.load(std::sync::atomic::Ordering::SeqCst) {
             action_shared.lock().unwrap().params = Some(p.clone());
+            action_shared.wake();
             eprintln!("ribbon_actuator: parameter {name} set; it applies at the next reset");
         }
         Ok(())
@@ -641,6 +670,8 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
                     let mut sp = base;
                     update(&mut sp);
                     s.setpoint = Some(sp);
+                    drop(s);
+                    shared.wake();
                 }
                 Err(why) => {
                     s.rejected += 1;
@@ -693,6 +724,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
             let Ok((id, _)) = r else { continue };
             let (tx, rx) = std::sync::mpsc::channel();
             reset_shared.lock().unwrap().reset.push(tx);
+            reset_shared.wake();
             let reply = tokio::task::spawn_blocking(move || rx.recv_timeout(Duration::from_secs(10)))
                 .await
                 .ok()
@@ -719,7 +751,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         stamp: stamp(t),
         frame_id: frame_id.clone(),
     };
-    let snapshot = |s: &Arc<Mutex<Shared>>| s.lock().unwrap().snapshot.clone();
+    let snapshot = |s: &Arc<Link>| s.lock().unwrap().snapshot.clone();
     let names = vec!["left_stage".to_string(), "right_stage".to_string()];
     let js_shared = shared.clone();
     let js_task = async {
@@ -846,6 +878,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         _ = shutdown => {}
     }
     shared.lock().unwrap().stop = true;
+    shared.wake();
     let _ = sim_thread.join();
     Ok(())
 }
