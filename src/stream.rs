@@ -238,6 +238,29 @@ impl StatePublisher {
     }
 }
 
+impl StatePublisher {
+    /// Sends a copy of `state` (one copy, straight into the loaned shared memory), numbered
+    /// and stamped. Returns the sequence number sent.
+    pub fn publish_copy(&mut self, state: &StepState) -> Result<u64, StreamError> {
+        let transfer = |what: &'static str, e: &dyn std::fmt::Debug| StreamError::Transfer {
+            name: self.name.clone(),
+            what,
+            reason: format!("{e:?}"),
+        };
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| transfer("loan a sample", &e))?;
+        let mut sample = sample.write_payload(*state);
+        self.sequence += 1;
+        let p = sample.payload_mut();
+        p.sequence = self.sequence;
+        p.sent_wall_ns = wall_ns();
+        sample.send().map_err(|e| transfer("send", &e))?;
+        Ok(self.sequence)
+    }
+}
+
 /// Nanoseconds since the Unix epoch (the clock shared by all processes of the machine).
 pub fn wall_ns() -> u64 {
     std::time::SystemTime::now()
