@@ -28,6 +28,12 @@ int32 negative_eigenvalues
 float64 lowest_eigenvalue
 # Predicted stage travel to the next snap along the current direction (rad); -1 if unknown.
 float64 distance_to_snap
+# Closest approach of the centerline to itself (parts more than 3 w apart along it), over w;
+# and whether two cross-sections are closer than h: self-contact, which the model does not
+# resolve (the ribbon would pass through itself). Updated every 10 ms of sim time; -1 and
+# false until first computed.
+float64 min_distance_over_w
+bool self_contact
 # "quasi-static" or "dynamic".
 string mode
 # The energy terms in use.

@@ -94,6 +94,8 @@ fn ribbon_state_matches_cyclone_dds() {
             negative_eigenvalues: -1,
             lowest_eigenvalue: 1.2e4,
             distance_to_snap: -1.0,
+            min_distance_over_w: 1.25,
+            self_contact: true,
             mode: "dynamic".into(),
             active_terms: vec!["stretch".into(), "bend".into(), "twist".into()],
             sim_time: 12.5,

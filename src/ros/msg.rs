@@ -339,6 +339,10 @@ pub struct RibbonState {
     pub lowest_eigenvalue: f64,
     /// Predicted stage travel to the next snap (rad); -1 if unknown.
     pub distance_to_snap: f64,
+    /// Closest approach of the centerline to itself, over `w`.
+    pub min_distance_over_w: f64,
+    /// Two cross-sections closer than `h`.
+    pub self_contact: bool,
     /// "quasi-static" or "dynamic".
     pub mode: String,
     /// Energy terms in use.
@@ -419,6 +423,8 @@ mod tests {
             negative_eigenvalues: 0,
             lowest_eigenvalue: 0.0,
             distance_to_snap: -1.0,
+            min_distance_over_w: 4.0,
+            self_contact: false,
             mode: "quasi-static".into(),
             active_terms: vec!["bend".into()],
             sim_time: 0.0,

@@ -101,6 +101,7 @@ struct Snapshot {
     negative: i32,
     lowest: Real,
     distance_to_snap: Real,
+    shape: Option<crate::observe::Shape>,
     mode: Mode,
     active_terms: Vec<String>,
     rtf: Real,
@@ -213,6 +214,9 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
     let mut lambda_history: Option<(Real, Real)> = None;
     let mut distance_to_snap = -1.0;
     let mut has_snapshot = false;
+    let mut last_shape = -1.0f64;
+    let mut shape: Option<crate::observe::Shape> = None;
+    let mut in_contact = false;
     loop {
         let (setpoint, resets, stop, new_params) = {
             let mut s = shared.lock().unwrap();
@@ -237,6 +241,8 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
                     wall_origin = Instant::now();
                     sim_origin = sim.time();
                     lambda_history = None;
+                    last_shape = -1.0;
+                    in_contact = false;
                     msg::TriggerResponse {
                         success: true,
                         message: "reset to the base state; the current parameters apply".into(),
@@ -295,6 +301,23 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
             pace(&sim, sim_origin, wall_origin, fast);
             continue;
         }
+        // The shape (self-distance, self-contact) every 10 ms of sim time: 1300 pairs of
+        // cross-sections. Contact is reported, once per episode, not resolved.
+        if sim.time() - last_shape >= 1e-2 {
+            last_shape = sim.time();
+            let s = sim.solver.shape(&mut sim.state.rod);
+            let touching = s.surface_gap_over_h < 1.0;
+            if touching && !in_contact {
+                eprintln!(
+                    "ribbon_actuator: self-contact at phi = ({:.2}, {:.2}) deg (cross-sections {:.2} h apart); the model does not resolve contact",
+                    sim.state.rod.stage[0].to_degrees(),
+                    sim.state.rod.stage[1].to_degrees(),
+                    s.surface_gap_over_h
+                );
+            }
+            in_contact = touching;
+            shape = Some(s);
+        }
         // Stability at most every 10 ms (inverse iteration costs a few solves).
         if sim.mode == Mode::QuasiStatic && sim.time() - last_stability >= 1e-2 {
             let neg = sim.solver.stability(&mut sim.state.rod) as i32;
@@ -352,6 +375,7 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
             negative: stability.0,
             lowest: stability.1,
             distance_to_snap,
+            shape,
             mode: sim.mode,
             active_terms: active_terms(&sim.solver.model),
             rtf: if wall > 0.0 { sim.time() / wall } else { 0.0 },
@@ -819,6 +843,8 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
                 negative_eigenvalues: s.negative,
                 lowest_eigenvalue: finite_or(s.lowest, 0.0),
                 distance_to_snap: finite_or(s.distance_to_snap, -1.0),
+                min_distance_over_w: s.shape.map_or(-1.0, |x| finite_or(x.min_distance_over_w, -1.0)),
+                self_contact: s.shape.is_some_and(|x| x.surface_gap_over_h < 1.0),
                 mode: match s.mode {
                     Mode::QuasiStatic => "quasi-static".into(),
                     Mode::Dynamic => "dynamic".into(),

@@ -232,6 +232,10 @@ def test_reset_service(start_node, peer):
         30,
         "the stages back at 0 after the reset",
     )
+    # The fields from msg/RibbonState.msg beyond the ROS basics: the narrow arch at rest is
+    # far from touching itself (its closest non-neighbouring parts are > 3 w apart).
+    peer.spin_until(lambda: state.last.min_distance_over_w > 3.0, 30, "the self-distance")
+    assert state.last.self_contact is False
 
 
 def sweep_phi_star(*args):
