@@ -2,9 +2,10 @@
 //! E = 20 MPa, rho = 1100 kg/m³, nu = 0.5, the bending plane vertical (gravity -z), with the
 //! rod or the plate bending stiffness.
 //!
-//! `cargo run --release --example elastomer_flip -- [rod|plate]` (default plate)
+//! `cargo run --release --example elastomer_flip -- [rod|plate] [DRAG]` (default plate and
+//! the config's drag, 0.1 N s/m²)
 //!
-//! Ramps both stages at 5 deg/s from 0 with the hybrid simulation (drag 0.1 N s/m²), records
+//! Ramps both stages at 5 deg/s from 0 with the hybrid simulation, records
 //! `y0(t)` every 0.1 ms from the onset of the flip, and prints it against `t / t_b` with the
 //! times of its first extrema: the paper finds the first period of `y0(t)` complete at
 //! `t ≈ t_b`.
@@ -86,5 +87,20 @@ fn main() {
     }
     for (t, y) in &extrema {
         println!("extremum at t/t_b = {t:.3}: y0/R = {y:+.4}");
+    }
+    // The swing itself, from the departure (y0 off its onset value by 5 % of the swing) to
+    // the first extremum past it: the departure from a fold is slow, so the time from the
+    // onset depends on where the onset is put.
+    let y_start = flip[0].1;
+    if let Some(&(t_far, y_far)) = extrema.iter().find(|(_, y)| (y - y_start).abs() > 0.2) {
+        if let Some(&(t_dep, _)) = flip
+            .iter()
+            .find(|(_, y)| (y - y_start).abs() > 0.05 * (y_far - y_start).abs())
+        {
+            println!(
+                "swing: from t/t_b = {t_dep:.2} (5 % of the way) to the extremum at {t_far:.2}: {:.2} t_b",
+                t_far - t_dep
+            );
+        }
     }
 }
