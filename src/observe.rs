@@ -39,8 +39,10 @@ pub struct Observables {
     pub energy: TermEnergies,
     /// `d2(s = 0) · y`: +1 in the base state, -1 for the arch turned inside out.
     pub flip_indicator: Real,
-    /// Fraction of the total `|twist|` in the outer fifth of the arch at each end.
+    /// Fraction of the total `|twist|` in the outer fifths of the arch, both ends together.
     pub end_twist_fraction: Real,
+    /// The same for each end alone: the left (`s < -0.3 L`) and the right (`s > 0.3 L`).
+    pub end_twist_fractions: [Real; 2],
 }
 
 /// Computes the observables of `state`, given an evaluation at `state.q` of level
@@ -72,15 +74,18 @@ pub fn observe(model: &RodModel, state: &RodState, eval: &Evaluation) -> Observa
         (state.node(k)[1], (kin.d2[k - 1] + kin.d2[k]).normalize())
     };
     // Vertex i (1..=N) sits at s = -L_d/2 + (i - 1/2) l; the outer fifths are |s| > 0.3 L_d.
-    let (mut outer, mut all) = (0.0, 0.0);
+    let (mut ends, mut all) = ([0.0; 2], 0.0);
     for v in 0..n {
         let m = (eval.kin.ref_twist[v] + state.q[4 * (v + 1) + 3] - state.q[4 * v + 3]).abs();
         let s = (v as Real + 0.5) / n as Real - 0.5;
         all += m;
-        if s.abs() > 0.3 {
-            outer += m;
+        if s < -0.3 {
+            ends[0] += m;
+        } else if s > 0.3 {
+            ends[1] += m;
         }
     }
+    let share = |x: Real| if all > 0.0 { x / all } else { 0.0 };
     Observables {
         stage: state.stage,
         y0,
@@ -91,7 +96,8 @@ pub fn observe(model: &RodModel, state: &RodState, eval: &Evaluation) -> Observa
         ],
         energy: eval.energy,
         flip_indicator: mid_d2[1],
-        end_twist_fraction: if all > 0.0 { outer / all } else { 0.0 },
+        end_twist_fraction: share(ends[0] + ends[1]),
+        end_twist_fractions: [share(ends[0]), share(ends[1])],
     }
 }
 

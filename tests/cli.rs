@@ -259,6 +259,19 @@ fn json_sweep_reports_snaps_shape_and_terms() {
     assert_eq!(v["snaps"].as_array().map(Vec::len), Some(0));
     assert!(v["min_distance_over_w"].as_f64().unwrap() < 2.0);
     assert!(v["end_twist_fraction"].as_f64().unwrap() > 0.9);
+    // Each end carries its half: the protocol is mirror-symmetric (to 1e-12 R, tests/snap.rs),
+    // so the two ends agree to round-off; 1e-6 leaves room for the solver tolerance.
+    let ends: Vec<f64> = v["end_twist_fractions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let total = v["end_twist_fraction"].as_f64().unwrap();
+    assert!(
+        (ends[0] - ends[1]).abs() < 1e-6 && (ends[0] + ends[1] - total).abs() < 1e-12,
+        "{ends:?}"
+    );
     assert_eq!(v["m_shape"], false);
     assert!(v["contact"].is_null());
     let terms: Vec<&str> = v["active_terms"]

@@ -365,6 +365,7 @@ fn sweep_json(res: &SweepResult, cfg: &SimConfig, r: f64, th: theory::LinearResp
                 "negative_eigenvalues": s.negative_eigenvalues,
                 "lowest_eigenvalue": s.lowest_eigenvalue,
                 "end_twist_fraction": s.obs.end_twist_fraction,
+                "end_twist_fractions": s.obs.end_twist_fractions,
                 "min_distance_over_w": s.shape.min_distance_over_w,
                 "surface_gap_over_h": s.shape.surface_gap_over_h,
                 "middle_dip_over_r": s.shape.middle_dip_over_r,
@@ -403,6 +404,7 @@ fn sweep_json(res: &SweepResult, cfg: &SimConfig, r: f64, th: theory::LinearResp
         "snaps": snaps,
         "min_distance_over_w": res.min_distance_over_w,
         "end_twist_fraction": last.obs.end_twist_fraction,
+        "end_twist_fractions": last.obs.end_twist_fractions,
         "m_shape": res.m_shape,
         "contact": res.contact.map(|c| json!({
             "phi_deg": c.phi.to_degrees(),
