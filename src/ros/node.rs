@@ -428,6 +428,10 @@ fn publish_step(stream: &mut Option<StatePublisher>, state: &StepState, log: &mu
     }
 }
 
+/// How often a publishing task with no subscriber looks again (a new subscriber's first
+/// message comes at most this late; discovery itself takes 0.15-0.25 s here).
+const UNHEARD_TOPIC_CHECK: Duration = Duration::from_millis(100);
+
 /// Longest wait of an idle realtime loop (ms); a command, reset or parameter change ends it
 /// at once.
 const IDLE_SLEEP_MS: u64 = 5;
@@ -780,8 +784,17 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
     let js_shared = shared.clone();
     let js_task = async {
         let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / rate_js));
+        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
         loop {
             tick.tick().await;
+            // Nothing is serialized for a topic nobody subscribes to (the spinner keeps the
+            // counts; a new subscriber gets the next message).
+            let js_live = pub_js.get_subscription_count(&node) > 0;
+            let clock_live = fast && pub_clock.get_subscription_count(&node) > 0;
+            if !(js_live || clock_live) {
+                tokio::time::sleep(UNHEARD_TOPIC_CHECK).await;
+                continue;
+            }
             if let Some(s) = snapshot(&js_shared) {
                 let m = msg::JointState {
                     header: header(s.time),
@@ -790,8 +803,10 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
                     velocity: s.speed.iter().map(|x| finite_or(*x, 0.0)).collect(),
                     effort: s.torque.iter().map(|x| finite_or(*x, 0.0)).collect(),
                 };
-                let _ = pub_js.async_publish(m).await;
-                if fast {
+                if js_live {
+                    let _ = pub_js.async_publish(m).await;
+                }
+                if clock_live {
                     let _ = pub_clock.async_publish(msg::Clock { clock: stamp(s.time) }).await;
                 }
             }
@@ -800,11 +815,26 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
     let state_shared = shared.clone();
     let state_task = async {
         let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / rate_state));
+        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
         loop {
             tick.tick().await;
+            // Snap events always (transient local: late joiners get them); the rest only
+            // for topics someone subscribes to.
+            let state_live = pub_state.get_subscription_count(&node) > 0;
+            let wrench_live = [&pub_wl, &pub_wr].map(|p| p.get_subscription_count(&node) > 0);
+            let snaps_live = pub_snaps.get_subscription_count(&node) > 0;
+            if !(state_live || snaps_live || wrench_live.contains(&true))
+                && state_shared.lock().unwrap().events.is_empty()
+            {
+                tokio::time::sleep(UNHEARD_TOPIC_CHECK).await;
+                continue;
+            }
             let (snap, rejected, events) = {
                 let mut s = state_shared.lock().unwrap();
-                (s.snapshot.clone(), s.rejected, std::mem::take(&mut s.events))
+                let snap = (state_live || wrench_live.contains(&true))
+                    .then(|| s.snapshot.clone())
+                    .flatten();
+                (snap, s.rejected, std::mem::take(&mut s.events))
             };
             for mut e in events {
                 // The simulation stamps in simulated time; the node's clock may differ.
@@ -819,8 +849,15 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
                     torque: v3(s.wrench[k].torque),
                 },
             };
-            let _ = pub_wl.async_publish(w(0)).await;
-            let _ = pub_wr.async_publish(w(1)).await;
+            if wrench_live[0] {
+                let _ = pub_wl.async_publish(w(0)).await;
+            }
+            if wrench_live[1] {
+                let _ = pub_wr.async_publish(w(1)).await;
+            }
+            if !state_live {
+                continue;
+            }
             let e = &s.energy;
             let m = msg::RibbonState {
                 stamp: stamp(s.time),
@@ -861,8 +898,15 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
     let center_shared = shared.clone();
     let center_task = async {
         let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / rate_center));
+        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
         loop {
             tick.tick().await;
+            let markers_live = pub_markers.get_subscription_count(&node) > 0;
+            let center_live = pub_center.get_subscription_count(&node) > 0;
+            if !(markers_live || center_live) {
+                tokio::time::sleep(UNHEARD_TOPIC_CHECK).await;
+                continue;
+            }
             if let Some(s) = snapshot(&center_shared) {
                 let poses: Vec<msg::Pose> = s
                     .poses
@@ -880,14 +924,18 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
                     })
                     .copied()
                     .collect();
-                let marker = ribbon_marker(header(s.time), &poses, half_width);
-                let _ = pub_markers.async_publish(marker).await;
-                let _ = pub_center
-                    .async_publish(msg::PoseArray {
-                        header: header(s.time),
-                        poses,
-                    })
-                    .await;
+                if markers_live {
+                    let marker = ribbon_marker(header(s.time), &poses, half_width);
+                    let _ = pub_markers.async_publish(marker).await;
+                }
+                if center_live {
+                    let _ = pub_center
+                        .async_publish(msg::PoseArray {
+                            header: header(s.time),
+                            poses,
+                        })
+                        .await;
+                }
             }
         }
     };
