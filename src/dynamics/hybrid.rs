@@ -391,14 +391,14 @@ impl Simulation {
             }
         }
         if let Some(stage) = onset {
-            let obs = self.solver.observe(&mut self.state.rod);
+            let (obs, shape) = self.solver.observe_with_shape(&mut self.state.rod);
             self.pending = Some(Pending {
                 time: self.state.time,
                 stage,
                 y0: obs.y0,
                 elastic: obs.energy.elastic(),
                 flip_indicator: obs.flip_indicator,
-                shape: self.solver.shape(&mut self.state.rod),
+                shape,
                 peak_kinetic: 0.0,
                 transit: None,
             });
@@ -434,14 +434,14 @@ impl Simulation {
             && !self.ringing
             && self.kinetic > (ONSET_KINETIC * elastic).max(RIGID_ONSET_FACTOR * rigid)
         {
-            let obs = self.solver.observe(&mut self.state.rod);
+            let (obs, shape) = self.solver.observe_with_shape(&mut self.state.rod);
             self.pending = Some(Pending {
                 time: self.state.time,
                 stage: self.state.rod.stage,
                 y0: obs.y0,
                 elastic: obs.energy.elastic(),
                 flip_indicator: obs.flip_indicator,
-                shape: self.solver.shape(&mut self.state.rod),
+                shape,
                 peak_kinetic: self.kinetic,
                 transit: None,
             });
@@ -494,8 +494,7 @@ impl Simulation {
     fn finish_snap(&mut self) {
         let Some(p) = self.pending.take() else { return };
         self.ringing = true;
-        let obs = self.solver.observe(&mut self.state.rod);
-        let shape = self.solver.shape(&mut self.state.rod);
+        let (obs, shape) = self.solver.observe_with_shape(&mut self.state.rod);
         let duration = self.state.time - p.time;
         self.events.push(SnapEvent {
             time: p.time,

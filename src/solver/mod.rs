@@ -287,6 +287,15 @@ impl Solver {
         crate::observe::shape(&self.model, state, &self.eval)
     }
 
+    /// [`Solver::observe`] and [`Solver::shape`] from one evaluation.
+    pub fn observe_with_shape(&mut self, state: &mut RodState) -> (Observables, crate::observe::Shape) {
+        self.evaluate(state, Level::Gradient);
+        (
+            observe(&self.model, state, &self.eval),
+            crate::observe::shape(&self.model, state, &self.eval),
+        )
+    }
+
     /// Largest component of a free-DOF step: positions relative to `R`, twists in rad.
     fn step_size(&self, dq: &[Real]) -> Real {
         let r = self.model.ribbon.arch_radius;

@@ -181,8 +181,7 @@ pub fn sweep(
     let mut samples = Vec::new();
     let mut jumps = Vec::new();
     let mut sample_here = |cont: &mut Continuation<'_>, state: &mut RodState, phi: Real| {
-        let obs = cont.solver.observe(state);
-        let shape = cont.solver.shape(state);
+        let (obs, shape) = cont.solver.observe_with_shape(state);
         let neg = cont.solver.stability(state);
         let s = Sample {
             phi,
