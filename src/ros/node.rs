@@ -164,21 +164,6 @@ fn poses(sim: &Simulation) -> Vec<msg::Pose> {
         .collect()
 }
 
-/// The names of the energy terms in use ([`crate::scene::terms`] says why).
-fn active_terms(model: &RodModel) -> Vec<String> {
-    let mut t = vec!["stretch".to_string(), "bend".into(), "twist".into()];
-    if model.ribbon_stretch != crate::params::RibbonStretchForm::Off {
-        t.push(format!("ribbon_stretch:{}", model.ribbon_stretch.name()));
-    }
-    if model.bending_stiffness == crate::params::BendingStiffness::Plate {
-        t.push("bending:plate".into());
-    }
-    if model.gravity != nalgebra::Vector3::zeros() {
-        t.push("gravity".into());
-    }
-    t
-}
-
 /// The simulation thread: steps the simulation at the control period, applies the latest
 /// setpoint, resets on request, and leaves snapshots and snap events in `shared`.
 fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream_name: Option<String>) {
@@ -194,11 +179,13 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
     });
     let mut stream_failures = Warner::default();
     let mut step_state = Box::<StepState>::default();
-    let build = |p: &ParamMap| -> Option<Simulation> {
+    // The simulation and the names of its energy terms (they change only with a reset).
+    let build = |p: &ParamMap| -> Option<(Simulation, Vec<String>)> {
         let cfg = SimConfig::from_params(p).ok()?;
-        Simulation::new(&cfg).ok()
+        let terms = crate::scene::terms(&cfg).0.into_iter().map(|t| t.name).collect();
+        Some((Simulation::new(&cfg).ok()?, terms))
     };
-    let Some(mut sim) = build(&params) else {
+    let Some((mut sim, mut terms)) = build(&params) else {
         eprintln!("ribbon_actuator: the configuration cannot be simulated");
         shared.lock().unwrap().stop = true;
         return;
@@ -231,7 +218,8 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
         let reset_done = !resets.is_empty();
         if reset_done {
             let reply = match build(&params) {
-                Some(mut s) => {
+                Some((mut s, new_terms)) => {
+                    terms = new_terms;
                     // The clock goes on: stamps stay monotonic across a reset.
                     s.shift_clock(sim.state.time);
                     sim = s;
@@ -280,7 +268,7 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
             eprintln!("ribbon_actuator: {e}; restarting from the equilibrium at the current stage angles");
             let stage = sim.state.rod.stage;
             let time = sim.time();
-            if let Some(mut s) = build(&params) {
+            if let Some((mut s, _)) = build(&params) {
                 s.shift_clock(time);
                 let _ = s.command(stage);
                 sim = s;
@@ -377,7 +365,7 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
             distance_to_snap,
             shape,
             mode: sim.mode,
-            active_terms: active_terms(&sim.solver.model),
+            active_terms: terms.clone(),
             rtf: if wall > 0.0 { sim.time() / wall } else { 0.0 },
             retries: sim.counters.retries as u64,
         };

@@ -236,6 +236,9 @@ def test_reset_service(start_node, peer):
     # far from touching itself (its closest non-neighbouring parts are > 3 w apart).
     peer.spin_until(lambda: state.last.min_distance_over_w > 3.0, 30, "the self-distance")
     assert state.last.self_contact is False
+    # The terms in use, as `ribbon-sim sweep` names them for the default ribbon (the
+    # in-plane share is 9.5 % > 1 %; rod stiffness; no gravity).
+    assert list(state.last.active_terms) == ["stretch", "bend", "twist", "ribbon_stretch:saturating"]
 
 
 def sweep_phi_star(*args):
