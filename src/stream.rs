@@ -219,29 +219,9 @@ impl StatePublisher {
         &self.name
     }
 
-    /// Loans a sample in shared memory, lets `fill` write it in place, numbers, stamps and
-    /// sends it. Returns the sequence number sent.
-    pub fn publish(&mut self, fill: impl FnOnce(&mut StepState)) -> Result<u64, StreamError> {
-        let transfer = |what: &'static str, e: &dyn std::fmt::Debug| StreamError::Transfer {
-            name: self.name.clone(),
-            what,
-            reason: format!("{e:?}"),
-        };
-        let mut sample = self.publisher.loan().map_err(|e| transfer("loan a sample", &e))?;
-        let p = sample.payload_mut();
-        fill(p);
-        self.sequence += 1;
-        p.sequence = self.sequence;
-        p.sent_wall_ns = wall_ns();
-        sample.send().map_err(|e| transfer("send", &e))?;
-        Ok(self.sequence)
-    }
-}
-
-impl StatePublisher {
     /// Sends a copy of `state` (one copy, straight into the loaned shared memory), numbered
     /// and stamped. Returns the sequence number sent.
-    pub fn publish_copy(&mut self, state: &StepState) -> Result<u64, StreamError> {
+    pub fn publish(&mut self, state: &StepState) -> Result<u64, StreamError> {
         let transfer = |what: &'static str, e: &dyn std::fmt::Debug| StreamError::Transfer {
             name: self.name.clone(),
             what,

@@ -410,7 +410,7 @@ fn fill_step_state(out: &mut StepState, snap: &Snapshot, segments: usize, snaps:
 /// Sends one step on the stream; a failure is logged (rate limited) and the step goes on.
 fn publish_step(stream: &mut Option<StatePublisher>, state: &StepState, log: &mut Warner) {
     if let Some(p) = stream.as_mut()
-        && let Err(e) = p.publish_copy(state)
+        && let Err(e) = p.publish(state)
     {
         log.warn(&e.to_string());
     }
