@@ -3,6 +3,9 @@
 //! external controller would. Every receive has a timeout; no wall-clock maximum is
 //! asserted.
 
+mod common;
+
+use common::NodeProcess;
 use futures::StreamExt;
 use ribbon_actuator::ros::msg;
 use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
@@ -29,33 +32,6 @@ fn topic(
 /// rclpy's default profile.
 fn qos() -> QosProfile {
     ribbon_actuator::ros::default_qos()
-}
-
-/// The node binary on `domain`, loopback only; killed when dropped (also on a panic).
-struct NodeProcess(std::process::Child);
-
-impl NodeProcess {
-    fn start(domain: u16, params: &[&str]) -> Self {
-        let mut args = vec!["--ros-args".to_string()];
-        for p in params {
-            args.push("-p".into());
-            args.push(p.to_string());
-        }
-        let child = std::process::Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
-            .args(&args)
-            .env("ROS_DOMAIN_ID", domain.to_string())
-            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-            .spawn()
-            .expect("the node starts");
-        NodeProcess(child)
-    }
-}
-
-impl Drop for NodeProcess {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
 }
 
 /// A controller participant on `domain`, loopback only.

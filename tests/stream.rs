@@ -3,38 +3,13 @@
 //! domain and under its own node name (so its own iceoryx2 service), read by a subscriber in
 //! this process. Every wait has a deadline; no wall-clock maximum is asserted.
 
+mod common;
+
+use common::NodeProcess;
 use ribbon_actuator::ros::msg;
 use ribbon_actuator::stream::{MODE_QUASI_STATIC, StateSubscriber, StepState, service_name};
 use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions};
 use std::time::{Duration, Instant};
-
-/// The node binary on `domain` named `name`, loopback only; killed (SIGKILL) when dropped.
-struct NodeProcess(std::process::Child);
-
-impl NodeProcess {
-    fn start(domain: u16, name: &str) -> Self {
-        let child = std::process::Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
-            .args(["--ros-args", "-r", &format!("__node:={name}")])
-            .env("ROS_DOMAIN_ID", domain.to_string())
-            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-            .spawn()
-            .expect("the node starts");
-        NodeProcess(child)
-    }
-
-    /// SIGKILL: the node leaves its iceoryx2 resources behind, as a crash would.
-    fn crash(mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-impl Drop for NodeProcess {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
 
 /// A unique node name per run (tests of parallel runs must not share a service).
 fn unique(name: &str) -> String {
@@ -90,7 +65,7 @@ fn assert_every_step(samples: &[StepState]) {
 fn every_step_arrives_in_order_and_follows_a_command() {
     let domain = 67;
     let name = unique("stream_test");
-    let _node = NodeProcess::start(domain, &name);
+    let _node = NodeProcess::named(domain, &name);
     let sub = StateSubscriber::open(&service_name("/", &name)).expect("subscriber");
     // Two seconds of steps at rest.
     let rest = collect(&sub, Duration::from_secs(60), |s| s.len() >= 2000);
@@ -157,7 +132,7 @@ fn a_crashed_node_does_not_break_the_next_start() {
     let domain = 68;
     let name = unique("stream_crash");
     let service = service_name("/", &name);
-    let first = NodeProcess::start(domain, &name);
+    let first = NodeProcess::named(domain, &name);
     {
         let sub = StateSubscriber::open(&service).expect("subscriber");
         collect(&sub, Duration::from_secs(60), |s| s.len() >= 10);
@@ -165,7 +140,7 @@ fn a_crashed_node_does_not_break_the_next_start() {
     first.crash();
     // The next node of the same name opens the same service over the dead one's resources;
     // a new subscriber gets its steps, numbered from the start again.
-    let _second = NodeProcess::start(domain, &name);
+    let _second = NodeProcess::named(domain, &name);
     let sub = StateSubscriber::open(&service).expect("subscriber after the crash");
     let samples = collect(&sub, Duration::from_secs(60), |s| {
         s.iter().any(|x| x.sequence < 100) && s.len() >= 200

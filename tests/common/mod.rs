@@ -28,3 +28,45 @@ pub fn run_sweep(cfg: &SimConfig, to_deg: f64) -> SweepResult {
     };
     sweep(&mut s, opts, |_| {}).expect("sweep succeeds")
 }
+
+/// The node binary on ROS `domain` with the ROS arguments `ros_args` (after `--ros-args`),
+/// loopback only; killed (SIGKILL) when dropped, also on a panic.
+pub struct NodeProcess(std::process::Child);
+
+impl NodeProcess {
+    /// Starts the node with `ros_args`.
+    pub fn spawn(domain: u16, ros_args: &[String]) -> Self {
+        let child = std::process::Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
+            .arg("--ros-args")
+            .args(ros_args)
+            .env("ROS_DOMAIN_ID", domain.to_string())
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+            .spawn()
+            .expect("the node starts");
+        NodeProcess(child)
+    }
+
+    /// Starts the node with parameters `name:=value`.
+    pub fn start(domain: u16, params: &[&str]) -> Self {
+        let args: Vec<String> = params.iter().flat_map(|p| ["-p".to_string(), p.to_string()]).collect();
+        Self::spawn(domain, &args)
+    }
+
+    /// Starts the node under the name `name`.
+    pub fn named(domain: u16, name: &str) -> Self {
+        Self::spawn(domain, &["-r".into(), format!("__node:={name}")])
+    }
+
+    /// SIGKILL: the node leaves its resources behind, as a crash would.
+    pub fn crash(mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl Drop for NodeProcess {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
