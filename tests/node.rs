@@ -35,6 +35,15 @@ fn qos() -> QosProfile {
 }
 
 /// A controller participant on `domain`, loopback only.
+/// The test's own tokio runtime (two workers).
+fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap()
+}
+
 fn controller(domain: u16) -> ros2_client::Node {
     let ctx = ribbon_actuator::ros::context(domain, true).unwrap();
     ctx.new_node(NodeName::new("/", "test_controller").unwrap(), NodeOptions::new())
@@ -69,12 +78,7 @@ where
 #[test]
 fn stage_commands_move_the_stages_seen_in_joint_states() {
     let domain = 61;
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
-    rt.block_on(async {
+    runtime().block_on(async {
         let _node = NodeProcess::start(domain, &["clock.mode:=fast", "model.ribbon_stretch:=off"]);
         let mut c = controller(domain);
         let t_js = topic(&c, "/", "joint_states", "sensor_msgs", "JointState", &qos());
@@ -153,12 +157,7 @@ fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
         domain,
         &["clock.mode:=fast", "stage.max_speed:=0.5", "damping.drag:=2.0"],
     );
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
-    rt.block_on(async {
+    runtime().block_on(async {
         let mut c = controller(domain);
         let latched = latched();
         let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &qos());
@@ -305,12 +304,7 @@ fn parameters_are_checked_and_reset_applies_them() {
     use ros2_client::{Parameter, ParameterValue};
     let domain = 63;
     let _node = NodeProcess::start(domain, &["clock.mode:=fast", "model.ribbon_stretch:=off"]);
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
-    rt.block_on(async {
+    runtime().block_on(async {
         let mut c = controller(domain);
         let spinner = c.spinner().unwrap();
         tokio::spawn(spinner.spin());
@@ -417,12 +411,7 @@ fn turning_through_three_half_turns_snaps_three_times_evenly() {
             "damping.drag:=2.0",
         ],
     );
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
-    rt.block_on(async {
+    runtime().block_on(async {
         let mut c = controller(domain);
         let latched = latched();
         let t_snaps = topic(&c, "/", "snap_events", "ribbon_actuator", "SnapEvent", &latched);
@@ -469,12 +458,7 @@ fn centerline_and_markers_describe_the_arch() {
     // triangle strip (6 points per segment) a ribbon's width wide.
     let domain = 65;
     let _node = NodeProcess::start(domain, &["clock.mode:=fast", "model.ribbon_stretch:=off"]);
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
-    rt.block_on(async {
+    runtime().block_on(async {
         let c = controller(domain);
         let t_c = topic(&c, "/", "centerline", "geometry_msgs", "PoseArray", &qos());
         let t_m = topic(&c, "/", "markers", "visualization_msgs", "Marker", &qos());
@@ -512,12 +496,7 @@ fn a_small_slow_ramp_follows_the_linear_theory() {
     let cfg = ribbon_actuator::params::SimConfig::default_config();
     let (r, c) = (cfg.ribbon.arch_radius, cfg.ribbon.twist_stiffness());
     let theory = ribbon_actuator::theory::ribbon_response(&cfg.ribbon);
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
-    rt.block_on(async {
+    runtime().block_on(async {
         let mut c_node = controller(domain);
         let t_state = topic(&c_node, "/", "state", "ribbon_actuator", "RibbonState", &qos());
         let t_js = topic(&c_node, "/", "joint_states", "sensor_msgs", "JointState", &qos());
