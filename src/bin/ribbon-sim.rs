@@ -759,6 +759,29 @@ fn print_phase(kind: ribbon_actuator::phase::PhaseKind, points: &[ribbon_actuato
     let _ = kind;
 }
 
+/// A legend key for a line series: a 20 px stroke in `style`.
+fn line_key(
+    style: impl Into<plotters::style::ShapeStyle>,
+) -> impl Fn((i32, i32)) -> plotters::element::PathElement<(i32, i32)> {
+    let style = style.into();
+    move |(x, y)| plotters::element::PathElement::new(vec![(x, y), (x + 20, y)], style)
+}
+
+/// The phase charts' legend box at `position`.
+fn draw_legend<'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut plotters::chart::ChartContext<'a, plotters::prelude::SVGBackend<'a>, CT>,
+    position: plotters::chart::SeriesLabelPosition,
+) -> Result<()> {
+    use plotters::prelude::*;
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
+}
+
 fn draw_flip_fold(
     out: &std::path::Path,
     points: &[ribbon_actuator::phase::Point],
@@ -805,7 +828,7 @@ fn draw_flip_fold(
     chart
         .draw_series(LineSeries::new(line(2.3), BLACK.stroke_width(2)))?
         .label("paper: w*/R = 2.3 sqrt(h/R)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+        .legend(line_key(BLACK.stroke_width(2)));
     if let Some(c) = widths
         .iter()
         .find(|w| w["form"] == "saturating")
@@ -814,14 +837,9 @@ fn draw_flip_fold(
         chart
             .draw_series(LineSeries::new(line(c), GREEN.stroke_width(2)))?
             .label(format!("bracketed at R = 115 mm: {c:.2} sqrt(h/R)"))
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], GREEN.stroke_width(2)));
+            .legend(line_key(GREEN.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
+    draw_legend(&mut chart, SeriesLabelPosition::LowerRight)?;
     root.present()?;
     Ok(())
 }
@@ -854,7 +872,7 @@ fn draw_phi_eps(out: &std::path::Path, points: &[ribbon_actuator::phase::Point])
     chart
         .draw_series(LineSeries::new(eps.clone(), BLUE.stroke_width(2)))?
         .label("this model (default: in-plane stretching auto)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
+        .legend(line_key(BLUE.stroke_width(2)));
     chart.draw_series(eps.iter().map(|p| Circle::new(*p, 3, BLUE.filled())))?;
     for (v, label) in [
         (90.0, "paper: 90 deg (eps -> 0)"),
@@ -866,14 +884,9 @@ fn draw_phi_eps(out: &std::path::Path, points: &[ribbon_actuator::phase::Point])
                 BLACK.mix(0.6).stroke_width(1),
             ))?
             .label(label)
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.6)));
+            .legend(line_key(BLACK.mix(0.6)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
+    draw_legend(&mut chart, SeriesLabelPosition::LowerRight)?;
     root.present()?;
     Ok(())
 }
@@ -904,7 +917,7 @@ fn draw_gravity(out: &std::path::Path, points: &[ribbon_actuator::phase::Point])
                 BLACK.mix(0.5).stroke_width(1),
             ))?
             .label(label)
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5)));
+            .legend(line_key(BLACK.mix(0.5)));
     }
     let via_m = |p: &&ribbon_actuator::phase::Point| p.snaps.iter().any(|s| s.1 == SnapKind::MShape);
     let direct: Vec<(f64, f64)> = points
@@ -947,12 +960,7 @@ fn draw_gravity(out: &std::path::Path, points: &[ribbon_actuator::phase::Point])
         .draw_series(stuck.iter().map(|p| TriangleMarker::new(*p, 5, RED.filled())))?
         .label("no flip by 180 deg")
         .legend(|(x, y)| TriangleMarker::new((x + 10, y), 5, RED.filled()));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
+    draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
     root.present()?;
     Ok(())
 }
