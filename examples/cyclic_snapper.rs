@@ -15,7 +15,7 @@
 use futures::StreamExt;
 use ribbon_actuator::ros::args::{domain_id, localhost_only};
 use ribbon_actuator::ros::msg;
-use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions};
+use ros2_client::{NodeName, NodeOptions};
 use std::time::Duration;
 
 fn main() {
@@ -29,27 +29,12 @@ fn main() {
         .expect("node");
     let reliable = ribbon_actuator::ros::default_qos();
     let latched = ribbon_actuator::ros::latched_qos();
-    let t_cmd = node
-        .create_topic(
-            &Name::new("/", "commands").unwrap(),
-            MessageTypeName::new("std_msgs", "Float64MultiArray"),
-            &reliable,
-        )
-        .unwrap();
-    let t_state = node
-        .create_topic(
-            &Name::new("/", "state").unwrap(),
-            MessageTypeName::new("ribbon_actuator", "RibbonState"),
-            &reliable,
-        )
-        .unwrap();
-    let t_snaps = node
-        .create_topic(
-            &Name::new("/", "snap_events").unwrap(),
-            MessageTypeName::new("ribbon_actuator", "SnapEvent"),
-            &latched,
-        )
-        .unwrap();
+    let t_cmd =
+        ribbon_actuator::ros::topic(&node, "/", "commands", "std_msgs", "Float64MultiArray", &reliable).unwrap();
+    let t_state =
+        ribbon_actuator::ros::topic(&node, "/", "state", "ribbon_actuator", "RibbonState", &reliable).unwrap();
+    let t_snaps =
+        ribbon_actuator::ros::topic(&node, "/", "snap_events", "ribbon_actuator", "SnapEvent", &latched).unwrap();
     let cmd = node.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();
     let state = node.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
     let snaps = node.create_subscription::<msg::SnapEvent>(&t_snaps, None).unwrap();

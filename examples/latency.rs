@@ -7,9 +7,11 @@
 //! time until a `state` message carries it (`setpoint_left`). Prints the median and p99,
 //! and the node's CPU use while idle and while the stages move. Loopback only.
 
+mod common;
+
 use futures::StreamExt;
 use ribbon_actuator::ros::msg;
-use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions};
+use ros2_client::{NodeName, NodeOptions};
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
@@ -24,46 +26,15 @@ fn cpu_seconds(pid: u32) -> f64 {
 
 fn main() {
     let domain = 71u16;
-    let exe = std::env::current_exe()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .join("ribbon_actuator");
-    let mut node = std::process::Command::new(&exe)
-        .args([
-            "--ros-args",
-            "-p",
-            "rate.state:=1000.0",
-            "-p",
-            "rate.joint_states:=1000.0",
-        ])
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap_or_else(|e| panic!("{}: {e} (build it first: cargo build --release)", exe.display()));
+    let mut node = common::spawn_node(domain, &["-p", "rate.state:=1000.0", "-p", "rate.joint_states:=1000.0"]);
     let pid = node.id();
     let ctx = ribbon_actuator::ros::context(domain, true).unwrap();
     let mut n = ctx
         .new_node(NodeName::new("/", "latency_probe").unwrap(), NodeOptions::new())
         .unwrap();
     let qos = ribbon_actuator::ros::default_qos();
-    let t_state = n
-        .create_topic(
-            &Name::new("/", "state").unwrap(),
-            MessageTypeName::new("ribbon_actuator", "RibbonState"),
-            &qos,
-        )
-        .unwrap();
-    let t_left = n
-        .create_topic(
-            &Name::new("/left_stage", "command").unwrap(),
-            MessageTypeName::new("std_msgs", "Float64"),
-            &qos,
-        )
-        .unwrap();
+    let t_state = ribbon_actuator::ros::topic(&n, "/", "state", "ribbon_actuator", "RibbonState", &qos).unwrap();
+    let t_left = ribbon_actuator::ros::topic(&n, "/left_stage", "command", "std_msgs", "Float64", &qos).unwrap();
     let state = n.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
     let left = n.create_publisher::<msg::Float64>(&t_left, None).unwrap();
     let rt = tokio::runtime::Builder::new_multi_thread()

@@ -13,10 +13,12 @@
 //! the largest rate each path delivers. Prints a Markdown table. With `POLL_US=n` the
 //! iceoryx2 reader sleeps n us between empty polls instead of yielding.
 
+mod common;
+
 use futures::StreamExt;
 use ribbon_actuator::ros::msg;
 use ribbon_actuator::stream::{StateSubscriber, service_name, wall_ns};
-use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions};
+use ros2_client::{NodeName, NodeOptions};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -45,30 +47,21 @@ fn quantile(v: &mut [f64], q: f64) -> f64 {
 
 fn run(domain: u16, clock: &str, seconds: f64) -> RunResult {
     let name = format!("latency_{clock}_{}", std::process::id());
-    let exe = std::env::current_exe()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .join("ribbon_actuator");
-    let mut node = std::process::Command::new(&exe)
-        .args([
-            "--ros-args",
+    let node_arg = format!("__node:={name}");
+    let clock_arg = format!("clock.mode:={clock}");
+    let mut node = common::spawn_node(
+        domain,
+        &[
             "-r",
-            &format!("__node:={name}"),
+            &node_arg,
             "-p",
-            &format!("clock.mode:={clock}"),
+            &clock_arg,
             "-p",
             "rate.state:=1000.0",
             "-p",
             "stage.max_speed:=0.5",
-        ])
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap_or_else(|e| panic!("{}: {e} (build it first: cargo build --release)", exe.display()));
+        ],
+    );
 
     // The iceoryx2 reader: polls without sleeping, yielding the core between polls (with 2
     // cores, a pure spin would starve the node's DDS threads and inflate the other path).
@@ -112,20 +105,8 @@ fn run(domain: u16, clock: &str, seconds: f64) -> RunResult {
         .new_node(NodeName::new("/", "latency_probe").unwrap(), NodeOptions::new())
         .unwrap();
     let qos = ribbon_actuator::ros::default_qos();
-    let t_state = n
-        .create_topic(
-            &Name::new("/", "state").unwrap(),
-            MessageTypeName::new("ribbon_actuator", "RibbonState"),
-            &qos,
-        )
-        .unwrap();
-    let t_cmd = n
-        .create_topic(
-            &Name::new("/", "commands").unwrap(),
-            MessageTypeName::new("std_msgs", "Float64MultiArray"),
-            &qos,
-        )
-        .unwrap();
+    let t_state = ribbon_actuator::ros::topic(&n, "/", "state", "ribbon_actuator", "RibbonState", &qos).unwrap();
+    let t_cmd = ribbon_actuator::ros::topic(&n, "/", "commands", "std_msgs", "Float64MultiArray", &qos).unwrap();
     let state = n.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
     let cmd = n.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();
     let rt = tokio::runtime::Builder::new_multi_thread()

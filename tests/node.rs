@@ -8,7 +8,7 @@ mod common;
 use common::NodeProcess;
 use futures::StreamExt;
 use ribbon_actuator::ros::msg;
-use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
+use ros2_client::{Name, NodeName, NodeOptions, QosProfile};
 use std::time::Duration;
 
 /// snap_events' profile.
@@ -25,8 +25,7 @@ fn topic(
     ty: &str,
     q: &QosProfile,
 ) -> ros2_client::dds::rustdds::Topic {
-    c.create_topic(&Name::new(ns, name).unwrap(), MessageTypeName::new(pkg, ty), q)
-        .unwrap()
+    ribbon_actuator::ros::topic(c, ns, name, pkg, ty, q).unwrap()
 }
 
 /// rclpy's default profile.

@@ -8,7 +8,7 @@ mod common;
 use common::NodeProcess;
 use ribbon_actuator::ros::msg;
 use ribbon_actuator::stream::{MODE_QUASI_STATIC, StateSubscriber, StepState, service_name};
-use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions};
+use ros2_client::{NodeName, NodeOptions};
 use std::time::{Duration, Instant};
 
 /// A unique node name per run (tests of parallel runs must not share a service).
@@ -89,13 +89,15 @@ fn every_step_arrives_in_order_and_follows_a_command() {
     let mut c = ctx
         .new_node(NodeName::new("/", "stream_controller").unwrap(), NodeOptions::new())
         .unwrap();
-    let t = c
-        .create_topic(
-            &Name::new("/", "commands").unwrap(),
-            MessageTypeName::new("std_msgs", "Float64MultiArray"),
-            &ribbon_actuator::ros::default_qos(),
-        )
-        .unwrap();
+    let t = ribbon_actuator::ros::topic(
+        &c,
+        "/",
+        "commands",
+        "std_msgs",
+        "Float64MultiArray",
+        &ribbon_actuator::ros::default_qos(),
+    )
+    .unwrap();
     let cmd = c.create_publisher::<msg::Float64MultiArray>(&t, None).unwrap();
     let target = 0.1;
     let mut last_sent = Instant::now() - Duration::from_secs(1);

@@ -35,3 +35,19 @@ pub fn context(domain: u16, localhost_only: bool) -> Result<Context, String> {
     let participant = builder.build().map_err(|e| format!("{e:?}"))?;
     Context::from_domain_participant(participant).map_err(|e| format!("{e:?}"))
 }
+
+/// The topic `ns`/`name` (absolute: ros2-client turns a relative name in the root namespace
+/// into "rt//name") of type `pkg`/msg/`ty` on `node`: what a client of the node (a test, an
+/// example, a controller) subscribes or publishes to.
+pub fn topic(
+    node: &ros2_client::Node,
+    ns: &str,
+    name: &str,
+    pkg: &str,
+    ty: &str,
+    qos: &QosProfile,
+) -> Result<ros2_client::dds::rustdds::Topic, String> {
+    let name = ros2_client::Name::new(ns, name).map_err(|e| format!("{ns}/{name}: {e:?}"))?;
+    node.create_topic(&name, ros2_client::MessageTypeName::new(pkg, ty), qos)
+        .map_err(|e| format!("{e:?}"))
+}
