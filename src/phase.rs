@@ -59,30 +59,32 @@ pub struct Point {
     pub error: Option<String>,
 }
 
-/// The steel of the experiments with the default model, for geometry `(h, w, R)`.
-fn steel(h: Real, w: Real, r: Real, extra: &[String]) -> Result<SimConfig, String> {
+/// The default parameters with `settings` (`KEY=VALUE`) and then `extra` applied.
+fn config_with(settings: &[String], extra: &[String]) -> Result<SimConfig, String> {
     let mut p = ParamMap::defaults();
-    for a in [
-        format!("ribbon.thickness={h}"),
-        format!("ribbon.width={w}"),
-        format!("ribbon.arch_radius={r}"),
-    ]
-    .iter()
-    .chain(extra)
-    {
+    for a in settings.iter().chain(extra) {
         p.set_from_str(a, "phase").map_err(|e| e.to_string())?;
     }
     SimConfig::from_params(&p).map_err(|e| e.to_string())
 }
 
+/// The steel of the experiments with the default model, for geometry `(h, w, R)`.
+fn steel(h: Real, w: Real, r: Real, extra: &[String]) -> Result<SimConfig, String> {
+    let geometry = [
+        format!("ribbon.thickness={h}"),
+        format!("ribbon.width={w}"),
+        format!("ribbon.arch_radius={r}"),
+    ];
+    config_with(&geometry, extra)
+}
+
 /// The gravity study's ribbon at `R/l_g = x` (gravity along -z).
 pub fn gravity_config(x: Real, extra: &[String]) -> Result<SimConfig, String> {
-    let mut p = ParamMap::defaults();
     let r = 0.240 / std::f64::consts::PI;
     let (h, e, rho) = (1e-3, 20e6, 1100.0);
     // l_g = (E h² / (12 rho g))^(1/3) = R / x.
     let g = e * h * h / (12.0 * rho * (r / x).powi(3));
-    for a in [
+    let settings = [
         "ribbon.thickness=0.001".to_string(),
         "ribbon.width=0.004".into(),
         format!("ribbon.arch_radius={r}"),
@@ -90,13 +92,8 @@ pub fn gravity_config(x: Real, extra: &[String]) -> Result<SimConfig, String> {
         "ribbon.poisson_ratio=0.5".into(),
         format!("ribbon.density={rho}"),
         format!("model.gravity=[0, 0, {}]", -g),
-    ]
-    .iter()
-    .chain(extra)
-    {
-        p.set_from_str(a, "phase").map_err(|e| e.to_string())?;
-    }
-    SimConfig::from_params(&p).map_err(|e| e.to_string())
+    ];
+    config_with(&settings, extra)
 }
 
 /// Runs the paper's protocol on `cfg` (0 to 180 deg, 0.5 deg samples).
