@@ -1,22 +1,33 @@
 //! Following the stable equilibrium along a stage path, locating the snap, and landing on
 //! the post-snap equilibrium.
 //!
-//! A path is `phi(t) = phi_0 + t dphi` for both stages. Each step is a tangent predictor
-//! (`dq/dt = -H⁻¹ dg/dt` from the factorization of the last equilibrium) and a plain
-//! Newton corrector that must stay positive definite and contract. A failed step is
-//! halved; when a step of at most `locate_tol` fails, the followed equilibrium has been
-//! lost between the last stable angle and that one: a fold of the branch (the lowest
-//! eigenvalue goes to zero like the square root of the distance to it). The snap angle is
-//! the midpoint of that interval, so it is known to `locate_tol / 2`. The post-snap state is
-//! the stable minimum reached by a descent from the last stable state, nudged along its
-//! softest mode in the direction in which the energy decreases, at the first angle past the
-//! fold.
+//! A path is `phi(t) = phi_0 + t dphi` in the plane of the two stage angles. Each step is a
+//! tangent predictor (`dq/dt = -H⁻¹ dg/dt` from the factorization of the last equilibrium,
+//! with a quadratic term from the previous point) and a shifted Newton corrector bounded in
+//! distance and iterations. A failed step is halved; when a step of at most `locate_tol`
+//! fails, the followed equilibrium has been lost between the last stable angle and that
+//! one: a fold of the branch. The snap angle is the midpoint of that interval, so it is
+//! known to `locate_tol / 2`. The post-snap state is the stable minimum reached by a
+//! descent from the last stable state, nudged along its softest mode in the direction in
+//! which the energy decreases, at the first angle past the fold.
 //!
-//! A loss of the branch must be a fold: the lowest eigenvalue just before it must have
-//! fallen well below its value on the way; otherwise the step failed for another reason
-//! and that is reported as an error, not as a snap.
+//! A natural-parameter continuation can also step over a fold without failing, onto
+//! another stable branch; [`Continuation`] says how that is prevented (the fold's normal
+//! form for the step, and a reversibility test of branch identity). Whether a landing is a
+//! jump is decided by the same test, not by its size: near the cusp a jump can be
+//! arbitrarily small.
+//!
+//! A lost branch whose descent fails must be a fold to count as one: the lowest
+//! eigenvalue just before it must have fallen well below its value on the way; otherwise
+//! the step failed for another reason and that is reported as an error.
+//!
+//! ## References
+//! - H. B. Keller, "Numerical solution of bifurcation and nonlinear eigenvalue problems",
+//!   1977 (continuation, folds as saddle-nodes).
+//! - W. J. F. Govaerts, "Numerical Methods for Bifurcations of Dynamical Equilibria", 2000
+//!   (test functions and step control near folds).
 
-use super::{SolveError, Solver};
+use super::{SolveError, Solver, TrackReport};
 use crate::Real;
 use crate::observe::Observables;
 use crate::rod::RodState;
@@ -95,52 +106,171 @@ pub enum ContinuationError {
 /// is typically 1e-2.
 pub const FOLD_EIGENVALUE_RATIO: Real = 0.1;
 
-/// Largest node displacement (relative to R) of a landing that still counts as the same
-/// branch. Close to a fold the corrector's basin shrinks like the lowest eigenvalue, so it
-/// can fail a little before the fold; the descent then lands on the same branch, within a
-/// few 1e-2 R. A flip moves the nodes by about 0.2 R.
-pub const MIN_JUMP: Real = 0.05;
-
 /// Most Newton iterations of a corrector.
 pub const CORRECTOR_ITERATIONS: usize = 12;
 
+/// Largest distance (relative to R, rad) between an equilibrium and the one reached by
+/// tracking a neighbour on the same branch back to its stage angles. Both solve the same
+/// equations to the Newton tolerance (1e-9), so on one branch they agree to about that;
+/// two branches at one stage angle differ by at least the smallest jump of a fold near the
+/// cusp (about 1e-3 R at w/h = 1.5).
+pub const SAME_BRANCH_DISTANCE: Real = 1e-6;
+
+/// What a continuation remembers of its branch between calls: the lowest eigenvalue and its
+/// history (for the fold's normal form), the step, and the previous point (for the
+/// quadratic predictor).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Branch {
+    lambda_max: Real,
+    lambda: Real,
+    step: Real,
+    /// The unit direction (max-norm 1) of the last step.
+    dir: [Real; 2],
+    /// The previous equilibrium on the branch (free DOFs), its lowest eigenvalue, and the
+    /// stage travel from it (rad, along `dir`).
+    previous: Option<(Vec<Real>, Real, Real)>,
+    /// How fast the state moved in the last step, per unit of stage travel.
+    speed: Real,
+}
+
+impl Branch {
+    /// The lowest eigenvalue (1/s²) at the last point.
+    pub fn lowest_eigenvalue(&self) -> Real {
+        self.lambda
+    }
+
+    /// The stage travel (rad, along the last direction) to the fold predicted by the fold's
+    /// normal form from the last two points: `lambda²` falls linearly to zero at a fold of
+    /// the branch. `None` when the eigenvalue is not falling.
+    pub fn predicted_fold_distance(&self) -> Option<Real> {
+        let (_, lp, travel) = self.previous.as_ref()?;
+        let (l0, l1) = (lp * lp, self.lambda * self.lambda);
+        (self.lambda < *lp && *lp > 0.0 && self.lambda > 0.0).then(|| l1 * travel / (l0 - l1))
+    }
+}
+
 /// Follows the stable equilibrium of `state` (already solved) along a straight path of the
 /// stage angles.
+///
+/// ## Never across a fold unseen
+/// A natural-parameter continuation can step over a fold and converge on another stable
+/// branch (near the cusp the branches lie close together, within the corrector's reach).
+/// Two guards keep it on its branch:
+/// - Step control by the fold's normal form: along a path that crosses a fold
+///   transversally `lambda² ~ (t* - t)`, so the last two points predict the fold, and no
+///   step goes beyond half the predicted distance (but at least the locating resolution).
+///   The steps shrink geometrically toward the fold until the corrector fails at the
+///   resolution, which locates it.
+/// - A reversibility test: a step whose lowest eigenvalue rises after falling (the
+///   signature of a landing on a branch past the fold, or of a smooth minimum of `lambda`),
+///   and every landing after a failed corrector, is tracked back to where it came from. On
+///   one branch that returns to the start within [`SAME_BRANCH_DISTANCE`]; from another
+///   branch it cannot. A step that fails the test is a failed step, halved like one.
 #[derive(Debug)]
 pub struct Continuation<'a> {
     /// The solver, whose last factorization belongs to `state`.
     pub solver: &'a mut Solver,
     /// Settings.
     pub options: ContinuationOptions,
-    lambda_max: Real,
-    lambda: Real,
-    step: Real,
-    /// The previous equilibrium on the branch (free DOFs) and the path distance to it.
-    previous: Option<(Vec<Real>, Real)>,
+    branch: Branch,
 }
 
 impl<'a> Continuation<'a> {
     /// Starts at `state`, which must be a stable equilibrium.
     pub fn new(solver: &'a mut Solver, state: &mut RodState, options: ContinuationOptions) -> Self {
         let (lambda, _) = solver.lowest_mode(state);
-        Self {
-            solver,
-            options,
+        let branch = Branch {
             lambda_max: lambda,
             lambda,
             step: options.max_step,
-            previous: None,
+            ..Branch::default()
+        };
+        Self {
+            solver,
+            options,
+            branch,
         }
+    }
+
+    /// Continues a branch left by [`Continuation::into_branch`]; `solver` must be the one
+    /// used then (its factorization belongs to the branch's last point).
+    pub fn resume(solver: &'a mut Solver, branch: Branch, options: ContinuationOptions) -> Self {
+        Self {
+            solver,
+            options,
+            branch,
+        }
+    }
+
+    /// What the continuation knows of its branch, to resume it later.
+    pub fn into_branch(self) -> Branch {
+        self.branch
+    }
+
+    /// The branch memory.
+    pub fn branch(&self) -> &Branch {
+        &self.branch
     }
 
     /// Lowest eigenvalue (1/s²) at the current state.
     pub fn lowest_eigenvalue(&self) -> Real {
-        self.lambda
+        self.branch.lambda
     }
 
-    fn try_step(&mut self, state: &mut RodState, dir: [Real; 2], t: Real) -> Result<RodState, SolveError> {
-        let previous = self.previous.as_ref().map(|(q, tp)| (q.as_slice(), *tp));
-        self.solver.track(state, dir, t, previous)
+    fn try_step(
+        &mut self,
+        state: &mut RodState,
+        dir: [Real; 2],
+        t: Real,
+    ) -> Result<(RodState, TrackReport), SolveError> {
+        let previous = self.branch.previous.as_ref().map(|(q, _, tp)| (q.as_slice(), *tp));
+        self.solver.track_with_report(state, dir, t, previous)
+    }
+
+    /// Whether an accepted step of `h` shows a sign of a landing on another branch, so
+    /// that it must pass the reversibility test: the lowest eigenvalue rises after falling;
+    /// the corrector's correction exceeded a tenth of the whole move (a predictor within
+    /// `O(h²)` of the branch needs a few per cent); or the state moved more than twice as
+    /// fast per unit of stage travel as in the previous step (a fold steepens the branch
+    /// like `1/sqrt(distance)`, which doubles the rate only within a quarter of the
+    /// previous distance, where the step control has already made the steps short). On
+    /// the default sweep 3 of 380 steps are tested; the cusp's jumps show the first or the
+    /// last sign (`tests/cusp.rs`).
+    fn suspicious(&self, lambda: Real, report: &TrackReport, h: Real) -> bool {
+        let falling = self
+            .branch
+            .previous
+            .as_ref()
+            .is_none_or(|(_, lp, _)| self.branch.lambda < *lp);
+        let faster = self.branch.previous.is_some() && report.movement > 2.0 * self.branch.speed * h;
+        (lambda > self.branch.lambda && falling) || report.correction > 0.1 * report.movement || faster
+    }
+
+    /// Whether the equilibrium `other`, at `h` along `dir` from the equilibrium `state`,
+    /// lies on the branch of `state`: tracked back by `-h` it returns to `state`. Right at a
+    /// fold the branch is too steep for the tracking's predictor; then a descent from `other`
+    /// at the stage angles of `state` decides (it finds `state` if `other` lies in its basin,
+    /// the other branch's equilibrium there if not).
+    fn same_branch(&mut self, state: &RodState, other: &RodState, dir: [Real; 2], h: Real) -> bool {
+        let mut from = other.clone();
+        let back = match self.solver.track(&mut from, dir, -h, None) {
+            Ok(back) => back,
+            Err(_) => {
+                let mut back = other.clone();
+                back.set_stage(&self.solver.model, state.stage);
+                if self.solver.descend(&mut back).is_err() {
+                    return false;
+                }
+                back
+            }
+        };
+        let free = self.solver.model.free_range();
+        let diff: Vec<Real> = back.q[free.clone()]
+            .iter()
+            .zip(&state.q[free])
+            .map(|(a, b)| a - b)
+            .collect();
+        self.solver.size_of(&diff) <= SAME_BRANCH_DISTANCE
     }
 
     /// Moves `state` along `dir` (rad per unit of `t`) by `t_total`, following the stable
@@ -156,37 +286,64 @@ impl<'a> Continuation<'a> {
         if dir_norm == 0.0 || t_total <= 0.0 {
             return Ok(jumps);
         }
-        let max_dt = self.options.max_step / dir_norm;
-        let tol_dt = self.options.locate_tol / dir_norm;
+        // Work in stage travel along a unit direction, so that the branch's memory means
+        // the same from one call to the next; a new direction forgets the previous point.
+        let unit = [dir[0] / dir_norm, dir[1] / dir_norm];
+        let t_total = t_total * dir_norm;
+        if unit != self.branch.dir {
+            self.branch.previous = None;
+            self.branch.dir = unit;
+        }
+        let max_dt = self.options.max_step;
+        let tol_dt = self.options.locate_tol;
         let mut done = 0.0;
-        let mut dt = self.step.min(max_dt);
+        let mut dt = self.branch.step.clamp(tol_dt, max_dt);
         while t_total - done > 1e-9 * max_dt {
             let remaining = t_total - done;
             // Do not leave a sliver of the path for a step of its own.
-            let h = if remaining <= 1.05 * dt { remaining } else { dt };
-            match self.try_step(state, dir, h) {
-                Ok(next) => {
+            let mut h = if remaining <= 1.05 * dt { remaining } else { dt };
+            if let Some(d) = self.branch.predicted_fold_distance() {
+                h = h.min((0.5 * d).max(tol_dt));
+            }
+            let stepped = match self.try_step(state, unit, h) {
+                Ok((mut next, report)) => {
+                    let (lambda, _) = self.solver.lowest_mode(&mut next);
+                    if self.suspicious(lambda, &report, h) && !self.same_branch(state, &next, unit, h) {
+                        // Landed past a fold on another branch: refused, like a failed step.
+                        Err(SolveError::LeftBranch {
+                            iteration: report.iterations,
+                            travel: report.movement,
+                        })
+                    } else {
+                        Ok((next, lambda, report.movement / h))
+                    }
+                }
+                Err(e) => Err(e),
+            };
+            match stepped {
+                Ok((next, lambda, speed)) => {
+                    self.branch.speed = speed;
                     let free = self.solver.model.free_range();
-                    self.previous = Some((state.q[free].to_vec(), h));
+                    self.branch.previous = Some((state.q[free].to_vec(), self.branch.lambda, h));
                     *state = next;
                     done += h;
-                    let (lambda, _) = self.solver.lowest_mode(state);
-                    self.lambda = lambda;
-                    self.lambda_max = self.lambda_max.max(lambda);
+                    self.branch.lambda = lambda;
+                    self.branch.lambda_max = self.branch.lambda_max.max(lambda);
                     // Grow again after successes, up to the largest step.
-                    dt = (2.0 * dt).min(max_dt);
+                    dt = (2.0 * h).min(max_dt);
                 }
-                Err(_) if h > tol_dt => {
-                    dt = 0.5 * h;
+                Err(_) if h > tol_dt * (1.0 + 1e-9) => {
+                    dt = (0.5 * h).max(tol_dt);
                 }
                 Err(err) => {
                     // The corrector fails at the smallest step: a fold (the lowest eigenvalue
                     // has dropped), or, far from one, a branch that bends too sharply for the
                     // predictor (near the flip/fold boundary, where two folds meet). Either
-                    // way descend from here: a landing next to the old state continues the
-                    // branch; only a failed descent far from a fold stops the path.
-                    let ratio = self.lambda / self.lambda_max;
-                    let jump = match self.jump(state, dir, h) {
+                    // way descend from here: a landing on the same branch continues it; only
+                    // a failed descent far from a fold stops the path.
+                    let ratio = self.branch.lambda / self.branch.lambda_max;
+                    let start = state.clone();
+                    let jump = match self.jump(state, unit, h) {
                         Ok(j) => j,
                         Err(_) if ratio > FOLD_EIGENVALUE_RATIO => {
                             return Err(ContinuationError::StepFailed {
@@ -198,21 +355,22 @@ impl<'a> Continuation<'a> {
                         Err(e) => return Err(e),
                     };
                     done += h;
-                    self.previous = None;
-                    if jump.displacement > MIN_JUMP {
-                        jumps.push(jump);
-                        self.lambda_max = self.lambda;
-                        dt = max_dt.min(t_total - done).max(tol_dt);
-                    } else {
-                        // A stable equilibrium next to the old one: the corrector's basin
-                        // had only shrunk near the fold. Go on along the same branch.
-                        self.lambda_max = self.lambda_max.max(self.lambda);
+                    self.branch.previous = None;
+                    let landed = jump.state_after.clone();
+                    if self.same_branch(&start, &landed, unit, h) {
+                        // A stable equilibrium of the same branch: the corrector's basin
+                        // had only shrunk near the fold. Go on along it.
+                        self.branch.lambda_max = self.branch.lambda_max.max(self.branch.lambda);
                         dt = tol_dt;
+                    } else {
+                        jumps.push(jump);
+                        self.branch.lambda_max = self.branch.lambda;
+                        dt = max_dt.min(t_total - done).max(tol_dt);
                     }
                 }
             }
         }
-        self.step = dt * dir_norm;
+        self.branch.step = dt;
         Ok(jumps)
     }
 
@@ -224,7 +382,7 @@ impl<'a> Continuation<'a> {
         let before_state = state.clone();
         let stage_before = state.stage;
         let (_, mode) = self.solver.lowest_mode(state);
-        let lambda_before = self.lambda;
+        let lambda_before = self.branch.lambda;
         let stage_after = [stage_before[0] + h * dir[0], stage_before[1] + h * dir[1]];
         let mut next = state.clone();
         next.set_stage(&model, stage_after);
@@ -256,7 +414,7 @@ impl<'a> Continuation<'a> {
             .map(|k| (next.node(k) - state.node(k)).norm() / r)
             .fold(0.0, Real::max);
         let (lambda, _) = self.solver.lowest_mode(&mut next);
-        self.lambda = lambda;
+        self.branch.lambda = lambda;
         *state = next;
         Ok(Jump {
             state_after: state.clone(),

@@ -80,6 +80,17 @@ pub struct SolveReport {
     pub negative_eigenvalues: usize,
 }
 
+/// What the corrector of one continuation step did ([`Solver::track_with_report`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackReport {
+    /// Newton iterations of the corrector.
+    pub iterations: usize,
+    /// Size of the correction from the predicted state (relative to R, rad).
+    pub correction: Real,
+    /// Size of the whole move from the start (relative to R, rad).
+    pub movement: Real,
+}
+
 /// A quadratic added to the energy for implicit time steps (the incremental potential):
 /// `Q(q) = ½ (q - a)ᵀ W (q - a) + ½ (q - c)ᵀ (G + B) (q - c) - bᵀ q` over the free DOFs,
 /// with `W` and `G` diagonal (inertia, drag) and `B` banded (Kelvin–Voigt viscosity).
@@ -623,8 +634,28 @@ impl Solver {
                 sigma *= 4.0;
             }
         }
+        // A start with a component along every mode. The warm start from the last call
+        // alone will not do: along a mirror-symmetric stage path the Hessian commutes with
+        // the mirror, its modes are even or odd, and inverse iteration keeps the parity of
+        // its start, so a mode of the other parity that becomes the softest (the fold near
+        // the cusp) would never be found. A seed of both parities, at 1e-2 of the warm
+        // start, grows by the eigenvalue ratio per iteration once it is the softest, and its
+        // share changes the Rayleigh quotient by 1e-4 relative, well above the stopping test.
+        let seed = |k: usize| 1.0 + 0.1 * (k as Real * 0.7).sin();
         if self.eigvec.len() != nf {
-            self.eigvec = (0..nf).map(|k| 1.0 + 0.1 * (k as Real * 0.7).sin()).collect();
+            self.eigvec = (0..nf).map(seed).collect();
+        } else {
+            let norm = |v: &[Real]| {
+                v.iter()
+                    .zip(&self.mass_free)
+                    .map(|(x, m)| x * x * m)
+                    .sum::<Real>()
+                    .sqrt()
+            };
+            let scale = 1e-2 * norm(&self.eigvec) / norm(&(0..nf).map(seed).collect::<Vec<_>>());
+            for (k, x) in self.eigvec.iter_mut().enumerate() {
+                *x += scale * seed(k);
+            }
         }
         let mut v = std::mem::take(&mut self.eigvec);
         let mut lambda = 0.0;
@@ -730,6 +761,17 @@ impl Solver {
         t: Real,
         previous: Option<(&[Real], Real)>,
     ) -> Result<RodState, SolveError> {
+        self.track_with_report(state, dir, t, previous).map(|(s, _)| s)
+    }
+
+    /// [`Solver::track`], with what the corrector did.
+    pub fn track_with_report(
+        &mut self,
+        state: &mut RodState,
+        dir: [Real; 2],
+        t: Real,
+        previous: Option<(&[Real], Real)>,
+    ) -> Result<(RodState, TrackReport), SolveError> {
         let tangent = self.predictor_tangent(state, dir);
         let mut trial = state.clone();
         self.advance(&mut trial, &tangent, t);
@@ -753,8 +795,24 @@ impl Solver {
         // in a few Newton steps; sliding along a valley for more means the followed
         // equilibrium is gone.
         let max_travel = (4.0 * self.size_of(&tangent) * t).max(1e-2);
-        self.descend_within(&mut trial, max_travel, continuation::CORRECTOR_ITERATIONS)?;
-        Ok(trial)
+        let predicted = trial.q[free.clone()].to_vec();
+        let report = self.descend_within(&mut trial, max_travel, continuation::CORRECTOR_ITERATIONS)?;
+        let correction: Vec<Real> = trial.q[free.clone()]
+            .iter()
+            .zip(&predicted)
+            .map(|(a, b)| a - b)
+            .collect();
+        let movement: Vec<Real> = trial.q[free.clone()]
+            .iter()
+            .zip(&state.q[free])
+            .map(|(a, b)| a - b)
+            .collect();
+        let report = TrackReport {
+            iterations: report.iterations,
+            correction: self.size_of(&correction),
+            movement: self.size_of(&movement),
+        };
+        Ok((trial, report))
     }
 
     /// Moves the free DOFs of `state` by `t * dq`.
