@@ -7,7 +7,7 @@ mod common;
 
 use common::{kirchhoff, solver};
 use ribbon_actuator::params::SimConfig;
-use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
+use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions, SAME_BRANCH_DISTANCE};
 use ribbon_actuator::solver::sweep::{SnapKind, SweepOptions, SweepResult, Transition, sweep};
 
 fn sweep_with(cfg: &SimConfig, to_deg: f64, step_deg: f64) -> SweepResult {
@@ -28,7 +28,7 @@ fn ribbon(w_over_h: f64, segments: usize) -> SimConfig {
 }
 
 /// The one flip of a sweep and its fold (deg).
-fn the_flip(res: &SweepResult) -> f64 {
+fn the_flip(cfg: &SimConfig, res: &SweepResult) -> f64 {
     assert_eq!(res.transition, Transition::Flip);
     assert_eq!(
         res.snaps.len(),
@@ -41,6 +41,17 @@ fn the_flip(res: &SweepResult) -> f64 {
     // A jump, not a continuous passage: energy is released at one stage angle.
     let released = snap.jump.before.energy.elastic() - snap.jump.after.energy.elastic();
     assert!(released > 0.0, "released {released}");
+    // Clearly another branch for the reversibility test: the states differ by far more
+    // than its same-branch allowance (measured: 0.33 at w/h = 1.6, about 2 beyond).
+    let s = solver(cfg);
+    let free = s.model.free_range();
+    let diff: Vec<f64> = snap.jump.state_after.q[free.clone()]
+        .iter()
+        .zip(&snap.jump.state_before.q[free])
+        .map(|(a, b)| a - b)
+        .collect();
+    let size = s.size_of(&diff);
+    assert!(size > 1e3 * SAME_BRANCH_DISTANCE, "jump size {size}");
     snap.jump.stage_at_fold[0].to_degrees()
 }
 
@@ -65,12 +76,12 @@ fn w_over_h_2_at_n_100_snaps_where_the_coarse_sweep_once_stepped_over_the_fold()
     // discontinuously and the sweep said "continuous".
     let cfg = ribbon(2.0, 100);
     let coarse = sweep_with(&cfg, 120.0, 0.5);
-    let phi = the_flip(&coarse);
+    let phi = the_flip(&cfg, &coarse);
     assert!((101.5..102.0).contains(&phi), "fold at {phi} deg");
     // The same fold from a sweep with a tenth of the step: both locate it to 0.005 deg
     // (half the 0.01 deg interval), so they agree within 0.01 deg.
     let fine = sweep_with(&cfg, 103.0, 0.05);
-    let phi_fine = the_flip(&fine);
+    let phi_fine = the_flip(&cfg, &fine);
     assert!((phi - phi_fine).abs() <= 0.01, "coarse {phi} vs fine {phi_fine}");
     // The torque is continuous on either side of the fold and changes sign in the jump.
     let snap = &coarse.snaps[0].jump;
@@ -97,7 +108,7 @@ fn across_the_cusp_each_ribbon_flips_continuously_or_snaps_and_phi_star_is_smoot
                 None
             }
             Transition::Flip => {
-                let phi = the_flip(&res);
+                let phi = the_flip(&ribbon(wh, 50), &res);
                 let back = inverted_fold(&ribbon(wh, 50), &res);
                 assert!(
                     (back - (180.0 - phi)).abs() <= 0.01,

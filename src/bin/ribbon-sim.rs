@@ -242,6 +242,8 @@ fn run_dynamic(cfg: &SimConfig, to_deg: f64, rate_deg: f64, json: bool) -> Resul
             break;
         }
     }
+    // A snap still under way is reported, as unfinished.
+    sim.finish();
     if progress {
         eprint!("\r{:50}\r", "");
     }
@@ -254,6 +256,7 @@ fn run_dynamic(cfg: &SimConfig, to_deg: f64, rate_deg: f64, json: bool) -> Resul
             json!({
                 "time": e.time,
                 "phi_deg": e.stage_at_onset[0].to_degrees(),
+                "stage_deg": [e.stage_at_onset[0].to_degrees(), e.stage_at_onset[1].to_degrees()],
                 "y0_before_over_r": e.y0_before / r,
                 "y0_after_over_r": e.y0_after / r,
                 "energy_released": e.energy_released,
@@ -262,6 +265,7 @@ fn run_dynamic(cfg: &SimConfig, to_deg: f64, rate_deg: f64, json: bool) -> Resul
                 "duration_over_tb": e.duration_over_tb,
                 "transit_time": e.transit_time,
                 "kind": e.kind,
+                "end": e.end,
             })
         })
         .collect();

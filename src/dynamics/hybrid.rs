@@ -1,37 +1,55 @@
 //! One simulation that uses as little model as the scene needs: quasi-static equilibrium
 //! tracking while the stages move slowly and the equilibrium is stable, dynamics through a
 //! snap or while the stages move fast, and back once the motion has settled. Snap events
-//! are detected and reported.
+//! are detected and reported the same way whatever the integrator and the stage speed.
 //!
 //! ## Modes
-//! - Quasi-static: every step is a continuation step of the stable equilibrium
-//!   ([`crate::solver::Solver::track`]) to the stages' new angles. Used while
-//!   `|stage speed| t_b < FAST_STAGE` (the stages move little during one bending time).
+//! - Quasi-static: every step is a continuation step of the stable equilibrium to the
+//!   stages' new angles. Used while `|stage speed| t_b < FAST_STAGE` (the stages move
+//!   little during one bending time).
 //! - Dynamic: the implicit integrator of [`crate::dynamics::Dynamics`].
 //!
-//! Quasi-static to dynamic: when tracking fails for a stage move below the fold-location
-//! step (the followed equilibrium is gone: a snap starts), or when the stages become fast.
-//! The dynamic state starts from the last equilibrium with the branch's velocity
-//! `dq/dphi · phi_dot`, so the state does not jump. Dynamic to quasi-static: when the
-//! kinetic energy is below `SETTLED_KINETIC` of the elastic energy, the stages are slow,
-//! and the equilibrium reached from the dynamic state is stable and within
-//! `SETTLE_DISTANCE` of it.
+//! Quasi-static to dynamic: at a fold of the followed equilibrium (a snap starts; the motion
+//! starts from the last stable state at the moment the stages pass the fold), or when the
+//! stages become fast (the state starts with the branch's velocity `dq/dphi · phi_dot`, so
+//! it does not jump). Dynamic to quasi-static: when no snap is under way, the kinetic
+//! energy is below `SETTLED_KINETIC` of the elastic energy, the stages are slow, and the
+//! equilibrium reached from the dynamic state is stable and within `SETTLE_DISTANCE` of it.
 //!
-//! With a purely dynamic integrator (no hybrid), snaps are detected from the kinetic energy:
-//! a snap starts when it exceeds `ONSET_KINETIC` of the elastic energy and
-//! `RIGID_ONSET_FACTOR` times the kinetic energy of the ribbon turning rigidly with the
-//! stages at their recent speed (its running maximum over `KINETIC_MEMORY` bending times: a
-//! setpoint ramped in small commands moves the stages in bursts); it ends when the
-//! envelope of the kinetic energy falls below `SNAP_END_KINETIC`. This sees the snap some
-//! ten bending times after the fold, when the departure from it has become fast.
+//! ## Snaps
+//! A snap is the crossing of a fold of the followed equilibrium: a property of the
+//! equilibria alone. So the simulation follows the quasi-static equilibrium at the stages'
+//! angles alongside the dynamics ([`Tracker`], with a solver of its own), at least every
+//! [`TRACK_PERIOD`] of simulated time and at every reversal of a stage, straight along the
+//! stages' path between those points. Its continuation locates a fold to 0.01 deg and
+//! lands on the equilibrium past it:
+//! - the onset is the fold (stage angles; the time at which the stages passed it);
+//!   `y0_before` and the energy before are the equilibrium's there;
+//! - `y0_after` and the energy released are those of the equilibrium the snap lands on, at
+//!   the onset: what the ribbon snaps to, whatever the stages do during the transit;
+//! - the snap is under way ([`Simulation::snap_in_progress`]) from the onset until its end:
+//!   the kinetic energy's envelope has fallen below `SNAP_END_KINETIC` of the elastic
+//!   energy and `1e-3` of its peak (settled), or the next fold is crossed, or the run ends
+//!   ([`Simulation::finish`]: unfinished);
+//! - at a settled end the dynamic state must be near the predicted landing (within
+//!   [`LANDED_FRACTION`] of the jump); if it is not, the equilibrium it settled on is found
+//!   by descent and the tracker follows that one;
+//! - if the stages come back across the fold before the ribbon has left the lost branch
+//!   (the lost branch exists again, and the state is nearer to it than to the landing and
+//!   within [`LANDED_FRACTION`] of the jump), the event is [`SnapKind::Returned`]: no snap,
+//!   and the tracker follows the old branch again.
+//!
+//! Neither the integrator nor the stage speed enter the onset: a purely dynamic integrator
+//! reports its snaps at the same stage angles as the hybrid and the statics.
 
 use super::stage::StageDrive;
 use super::{DynState, Dynamics, DynamicsError, Integrator};
 use crate::Real;
-use crate::observe::Observables;
+use crate::observe::{Observables, Shape};
 use crate::params::SimConfig;
 use crate::ribbon::RangeError;
-use crate::rod::RodModel;
+use crate::rod::{RodModel, RodState};
+use crate::solver::continuation::{ContinuationOptions, Jump, Tracker};
 use crate::solver::{SolveError, Solver};
 use thiserror::Error;
 
@@ -44,22 +62,26 @@ pub const SETTLED_KINETIC: Real = 1e-6;
 /// ribbon then rings about its new equilibrium with amplitudes of about 1 % of its
 /// deformation.
 pub const SNAP_END_KINETIC: Real = 1e-4;
-/// Kinetic over elastic energy above which a dynamic run counts a snap as started (see
-/// the module doc for the second condition).
-pub const ONSET_KINETIC: Real = 1e-5;
-/// Kinetic energy over that of the ribbon turning rigidly at the stages' speed above which a
-/// dynamic run counts a snap as started: the quasi-static motion itself stays below 10 times
-/// it up to within 0.5 deg of the fold (the narrow ribbon at 10 deg/s).
-pub const RIGID_ONSET_FACTOR: Real = 20.0;
 /// Memory of the kinetic-energy envelope, in bending times.
 pub const KINETIC_MEMORY: Real = 10.0;
 /// Largest distance (relative to R, rad) from the dynamic state to the equilibrium for the
 /// switch back to quasi-static tracking.
 pub const SETTLE_DISTANCE: Real = 1e-3;
-/// Largest stage move (rad) of one quasi-static step; a larger move is split.
+/// Largest stage move (rad) of one continuation step of the followed equilibrium.
 pub const MAX_QS_STEP: Real = 0.5 * std::f64::consts::PI / 180.0;
-/// A tracking failure for a move below this (rad) is a lost equilibrium.
+/// Resolution (rad) to which a fold is located: 0.01 deg.
 pub const FOLD_STEP: Real = 0.01 * std::f64::consts::PI / 180.0;
+/// Longest simulated time (s) between two updates of the followed equilibrium during
+/// dynamics: the node's control period, so that a controller learns of a snap within one.
+pub const TRACK_PERIOD: Real = 1e-3;
+/// Share of a jump's size (the distance between the equilibria before and after it) within
+/// which the dynamic state counts as at one of them.
+pub const LANDED_FRACTION: Real = 0.5;
+/// Share of a jump's size within which a ribbon counts as still on the lost branch.
+pub const RETURN_BAND: Real = 0.1;
+/// Bending times a ribbon must stay near the lost branch to count as returned (the arch's
+/// slowest mode has a period of about 4.5 t_b).
+pub const RETURN_DWELL: Real = 6.0;
 
 /// What the simulation is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -71,34 +93,48 @@ pub enum Mode {
     Dynamic,
 }
 
-/// The kind of a snap.
-/// What a snap did: the sweep's classification ([`crate::solver::sweep::classify_shapes`]).
+/// What a snap did: the sweep's classification ([`crate::solver::sweep::classify_shapes`]),
+/// or [`SnapKind::Returned`].
 pub use crate::solver::sweep::SnapKind;
+
+/// How a snap's record ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SnapEnd {
+    /// The motion settled after it.
+    Settled,
+    /// The next fold was crossed first (the stages turned back before the ringing died).
+    NextSnap,
+    /// Still under way when the run ended.
+    Unfinished,
+}
 
 /// A snap: the loss of a stable equilibrium and the motion to the next one.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SnapEvent {
-    /// Time of the onset (s).
+    /// Time of the onset: when the stages passed the fold (s).
     pub time: Real,
-    /// Stage angles at the onset (rad).
+    /// Stage angles at the onset: the fold (rad).
     pub stage_at_onset: [Real; 2],
-    /// `y0` before (m).
+    /// `y0` of the equilibrium at the fold (m).
     pub y0_before: Real,
-    /// `y0` after, at settling (m).
+    /// `y0` of the equilibrium landed on, at the onset (m).
     pub y0_after: Real,
     /// Elastic energy released, before minus after (J).
     pub energy_released: Real,
     /// Peak kinetic energy during the snap (J).
     pub peak_kinetic_energy: Real,
-    /// Onset to settling (s).
+    /// Onset to end (s).
     pub duration: Real,
     /// `duration / t_b`.
     pub duration_over_tb: Real,
     /// Time from the onset to the first passage of the midpoint's width direction through
     /// the ribbon's plane (`d2(0) · y = 0`), if it passed (s).
     pub transit_time: Option<Real>,
-    /// Flip or fold.
+    /// Flip, fold, M-shape, other, or returned.
     pub kind: SnapKind,
+    /// How the record ended.
+    pub end: SnapEnd,
 }
 
 /// Work counters.
@@ -114,6 +150,11 @@ pub struct SimCounters {
     pub retries: usize,
     /// Switches between the modes.
     pub mode_switches: usize,
+    /// Updates of the followed equilibrium during dynamics.
+    pub tracking_updates: usize,
+    /// Times the followed equilibrium was lost without a fold and found again by descent
+    /// from the dynamic state.
+    pub tracking_failures: usize,
 }
 
 /// Why the simulation stopped.
@@ -138,18 +179,28 @@ pub enum SimError {
 struct Pending {
     time: Real,
     stage: [Real; 2],
-    y0: Real,
-    elastic: Real,
-    flip_indicator: Real,
-    shape: crate::observe::Shape,
+    /// The unit direction (max-norm 1) in which the stages crossed the fold.
+    crossing: [Real; 2],
+    before: Observables,
+    before_shape: Shape,
+    after: Observables,
+    after_shape: Shape,
+    /// The last stable state of the lost branch.
+    lost: RodState,
+    /// The distance between the equilibria before and after the jump.
+    size: Real,
     peak_kinetic: Real,
     transit: Option<Real>,
+    /// Whether the ribbon has come nearer to the landing than to the lost branch.
+    committed: bool,
+    /// Since when it has been near the lost branch with the stages back across the fold.
+    near_old_since: Option<Real>,
 }
 
 /// The simulation: rod, stages, integrator, mode, events.
 #[derive(Debug)]
 pub struct Simulation {
-    /// The static solver (owns the model).
+    /// The solver of the dynamics (owns the model).
     pub solver: Solver,
     /// The time integrator.
     pub dynamics: Dynamics,
@@ -165,19 +216,21 @@ pub struct Simulation {
     pub dt: Real,
     /// Bending time `t_b` (s).
     pub t_b: Real,
-    /// Snaps so far.
+    /// Snaps so far (the caller drains them).
     pub events: Vec<SnapEvent>,
     /// Work counters.
     pub counters: SimCounters,
+    /// The quasi-static equilibrium at the stages' angles (as of the last update).
+    tracker: Tracker,
+    /// The lost branch followed while the stages are back across its fold during a snap.
+    lost: Option<Tracker>,
+    /// Times and stage angles of the dynamic steps since the last update of the tracker,
+    /// from the tracker's point on.
+    trace: Vec<(Real, [Real; 2])>,
     pending: Option<Pending>,
     requested_time: Real,
     kinetic: Real,
     kinetic_envelope: Real,
-    /// Running maximum of the stage speed over the same memory (rad/s): a setpoint ramped
-    /// in small commands moves the stages in bursts, and the onset test must not see the
-    /// pauses between them.
-    speed_envelope: Real,
-    ringing: bool,
     elastic: Real,
     observed: Option<Observables>,
 }
@@ -193,7 +246,7 @@ impl Simulation {
 
     /// A simulation of `cfg` starting at rest from the equilibrium reached from `rod`
     /// (solved again here), with the stages at rest at `rod.stage`.
-    pub fn from_equilibrium(cfg: &SimConfig, mut rod: crate::rod::RodState) -> Result<Self, SimError> {
+    pub fn from_equilibrium(cfg: &SimConfig, mut rod: RodState) -> Result<Self, SimError> {
         let model = RodModel::new(cfg)?;
         let t_b = model.ribbon.bending_time();
         let mut solver = Solver::new(model, cfg.solver);
@@ -204,6 +257,11 @@ impl Simulation {
             None => (Integrator::Bdf2, true),
         };
         let elastic = solver.eval.energy.elastic();
+        let options = ContinuationOptions {
+            max_step: MAX_QS_STEP,
+            locate_tol: FOLD_STEP,
+        };
+        let tracker = Tracker::new(solver.clone(), rod.clone(), options);
         Ok(Self {
             dynamics: Dynamics::new(integrator, cfg.damping),
             state: DynState::at_rest(rod.clone(), 0.0),
@@ -214,12 +272,13 @@ impl Simulation {
             t_b,
             events: Vec::new(),
             counters: SimCounters::default(),
+            tracker,
+            lost: None,
+            trace: vec![(0.0, stage)],
             pending: None,
             requested_time: 0.0,
             kinetic: 0.0,
             kinetic_envelope: 0.0,
-            speed_envelope: 0.0,
-            ringing: false,
             elastic,
             observed: None,
             solver,
@@ -241,6 +300,9 @@ impl Simulation {
     pub fn shift_clock(&mut self, time: Real) {
         self.state.time = time;
         self.requested_time = time;
+        for p in &mut self.trace {
+            p.0 = time;
+        }
     }
 
     /// Simulation time (s).
@@ -258,6 +320,11 @@ impl Simulation {
     /// The onset (stage angles, time) of a snap in progress, if any.
     pub fn snap_in_progress(&self) -> Option<([Real; 2], Real)> {
         self.pending.as_ref().map(|p| (p.stage, p.time))
+    }
+
+    /// The followed quasi-static equilibrium (at the stages' angles as of its last update).
+    pub fn tracker(&self) -> &Tracker {
+        &self.tracker
     }
 
     /// Kinetic energy at the last step (J).
@@ -278,7 +345,8 @@ impl Simulation {
     /// Advances the simulation by `duration` (s). Quasi-static updates take any length;
     /// dynamic steps are always `dt` (a varying step costs BDF2 its order and can make the
     /// explicit integrator unstable near its limit), so the simulation clock stays within
-    /// one `dt` behind the requested time and catches up at the next call.
+    /// one `dt` behind the requested time and catches up at the next call. The followed
+    /// equilibrium is brought up to date at the end.
     pub fn advance(&mut self, duration: Real) -> Result<(), SimError> {
         self.requested_time += duration;
         loop {
@@ -290,7 +358,14 @@ impl Simulation {
             };
             self.step(h)?;
         }
+        self.update_tracker();
         Ok(())
+    }
+
+    /// Reports a snap still under way as unfinished (at the end of a run).
+    pub fn finish(&mut self) {
+        self.update_tracker();
+        self.close_snap(SnapEnd::Unfinished);
     }
 
     fn stages_fast(&self) -> bool {
@@ -301,19 +376,47 @@ impl Simulation {
     fn step(&mut self, h: Real) -> Result<(), SimError> {
         self.observed = None;
         self.counters.steps += 1;
+        let t0 = self.state.time;
+        let start = self.state.rod.stage;
+        let speed_before = self.drive.speed;
         let end = self.drive.advance(h);
         if self.mode == Mode::QuasiStatic && self.stages_fast() {
-            self.switch_to_dynamic(None);
+            self.switch_to_dynamic();
         }
         if self.mode == Mode::QuasiStatic {
-            match self.quasi_static(end, h) {
-                Ok(()) => return Ok(()),
-                Err(onset_stage) => self.switch_to_dynamic(Some(onset_stage)),
-            }
+            self.counters.quasi_static_updates += 1;
+            self.trace.push((t0 + h, end));
+            let Some((t_on, fold)) = self.update_tracker() else {
+                // Still on the branch: the state is the followed equilibrium.
+                self.state.rod.clone_from(&self.tracker.state);
+                self.set_quasi_static_rates(t0 + h);
+                return Ok(());
+            };
+            // A fold within this step: the motion starts from the last stable state when
+            // the stages pass it.
+            let lost = self.pending.as_ref().map(|p| p.lost.clone()).expect("a snap began");
+            self.state = DynState::at_rest(lost, t_on);
+            self.mode = Mode::Dynamic;
+            self.counters.mode_switches += 1;
+            self.dynamics.reset_budget();
+            self.kinetic_envelope = 0.0;
+            return self.dynamic_steps(fold, end, t0 + h - t_on);
         }
-        // Dynamic sub-steps of equal length, at most dt, over h, the stages moving linearly.
+        self.dynamic_steps(start, end, h)?;
+        // A stage that reversed or stopped: bring the followed equilibrium to the turning
+        // point, so that it follows the stages' path, not its chord.
+        let v = self.drive.speed;
+        let reversed = (0..2).any(|i| speed_before[i] * v[i] < 0.0 || (speed_before[i] != 0.0 && v[i] == 0.0));
+        if reversed || self.state.time - self.trace[0].0 >= TRACK_PERIOD * (1.0 - 1e-9) {
+            self.update_tracker();
+        }
+        Ok(())
+    }
+
+    /// Dynamic sub-steps of equal length, at most `dt`, over `h`, the stages moving
+    /// linearly from `start` to `end`.
+    fn dynamic_steps(&mut self, start: [Real; 2], end: [Real; 2], h: Real) -> Result<(), SimError> {
         let t_start = self.state.time;
-        let start = self.state.rod.stage;
         let count = (h / self.dt * (1.0 - 1e-9)).ceil().max(1.0) as usize;
         let sub = h / count as Real;
         for k in 1..=count {
@@ -322,12 +425,19 @@ impl Simulation {
             let stats = self.dynamics.step(&mut self.solver, &mut self.state, stage, sub)?;
             self.counters.newton_iterations += stats.newton_iterations;
             self.counters.retries += stats.retries;
-            self.after_dynamic_step()?;
+            if self.trace.last().is_some_and(|p| p.1 != stage) {
+                self.trace.push((self.state.time, stage));
+            }
+            self.after_dynamic_step();
             if self.mode == Mode::QuasiStatic {
                 // Settled within this step: track the rest quasi-statically.
                 let rest = t_start + h - self.state.time;
                 if rest > 1e-9 * self.dt {
-                    let _ = self.quasi_static(end, rest);
+                    self.trace.push((t_start + h, end));
+                    if self.update_tracker().is_none() {
+                        self.state.rod.clone_from(&self.tracker.state);
+                        self.set_quasi_static_rates(t_start + h);
+                    }
                 }
                 break;
             }
@@ -335,77 +445,250 @@ impl Simulation {
         Ok(())
     }
 
-    /// Tracks the equilibrium to `end`; on a lost equilibrium returns the stage angles at
-    /// the onset, with the state left at the last equilibrium.
-    fn quasi_static(&mut self, end: [Real; 2], h: Real) -> Result<(), [Real; 2]> {
-        self.counters.quasi_static_updates += 1;
-        let model = self.solver.model.clone();
-        let t0 = self.state.time;
-        loop {
-            let from = self.state.rod.stage;
-            let d = [end[0] - from[0], end[1] - from[1]];
-            let dist = d[0].abs().max(d[1].abs());
-            if dist == 0.0 {
-                break;
-            }
-            let mut t = (MAX_QS_STEP / dist).min(1.0);
-            let done = loop {
-                match self.solver.track(&mut self.state.rod, d, t, None) {
-                    Ok(next) => {
-                        self.state.rod = next;
-                        break t;
-                    }
-                    Err(_) if t * dist > FOLD_STEP => t *= 0.5,
-                    Err(_) => return Err(from),
-                }
-            };
-            if done >= 1.0 {
-                break;
-            }
-        }
-        // Quasi-static velocities: the stage rate along the branch (for the energy report).
+    /// Velocities of the quasi-static motion (the stage rate along the branch, for the
+    /// energy report), at time `time`.
+    fn set_quasi_static_rates(&mut self, time: Real) {
+        let [il, ir] = self.solver.model.clamp_theta_indices();
         self.state.v.iter_mut().for_each(|v| *v = 0.0);
         self.state.a.iter_mut().for_each(|a| *a = 0.0);
-        let [il, ir] = model.clamp_theta_indices();
         self.state.v[il] = -self.drive.speed[0];
         self.state.v[ir] = -self.drive.speed[1];
-        self.state.time = t0 + h;
+        self.state.time = time;
+        self.state.previous = None;
         self.kinetic = 0.0;
-        self.elastic = self.solver.eval.energy.elastic();
-        Ok(())
     }
 
-    /// Switches to dynamics from the current equilibrium. `onset` is the stage angle of a
-    /// lost equilibrium (a snap starting), `None` for fast stages.
-    fn switch_to_dynamic(&mut self, onset: Option<[Real; 2]>) {
+    /// Brings the followed equilibrium along the stages' path since its last update (a
+    /// straight line: the path is cut at every reversal) to their current angles. Each
+    /// fold crossed on the way begins a snap; returns the time and stage angles of the
+    /// last onset, if any.
+    fn update_tracker(&mut self) -> Option<(Real, [Real; 2])> {
+        let &(_, to) = self.trace.last().expect("the trace holds the tracker's point");
+        let from = self.tracker.state.stage;
+        let mut onset = None;
+        if to != from {
+            if self.mode == Mode::Dynamic {
+                self.counters.tracking_updates += 1;
+            }
+            match self.tracker.follow(to) {
+                Ok(jumps) => {
+                    for jump in jumps {
+                        if self.not_on_folded_branch(&jump) {
+                            // The stages crossed back over both folds before the ribbon
+                            // left the first branch (the bistable strip near the cusp is
+                            // narrow): the snap under way returned, and this fold is of a
+                            // branch the ribbon never reached.
+                            let mut eq = jump.state_after.clone();
+                            let obs = self.solver.observe(&mut eq);
+                            self.emit(SnapKind::Returned, &obs, SnapEnd::Settled);
+                            continue;
+                        }
+                        let t_on = self.time_at(from, to, jump.stage_at_fold);
+                        self.begin_snap(&jump, t_on, [to[0] - from[0], to[1] - from[1]]);
+                        onset = Some((t_on, jump.stage_at_fold));
+                    }
+                }
+                Err(_) => {
+                    // Lost without a fold (a failed corrector far from one): find the
+                    // equilibrium nearest to the motion and follow it.
+                    self.counters.tracking_failures += 1;
+                    let mut eq = self.state.rod.clone();
+                    eq.set_stage(&self.solver.model, to);
+                    if self.solver.descend(&mut eq).is_ok() {
+                        self.tracker.reseat(eq);
+                    }
+                }
+            }
+        }
+        let last = *self.trace.last().expect("non-empty");
+        self.trace.clear();
+        self.trace.push(last);
+        if self.pending.is_some() && self.mode == Mode::Dynamic {
+            self.check_return();
+        }
+        onset
+    }
+
+    /// Whether a fold of the followed branch, crossed while a snap is under way that the
+    /// ribbon has not yet committed to, is of a branch the ribbon is not on: it is nearer
+    /// to where the jump lands than to where it starts.
+    fn not_on_folded_branch(&self, jump: &Jump) -> bool {
+        if self.pending.as_ref().is_none_or(|p| p.committed) {
+            return false;
+        }
+        let rod = &self.state.rod;
+        self.tracker.distance(rod, &jump.state_after) < self.tracker.distance(rod, &jump.state_before)
+    }
+
+    /// When the stages passed `stage` on the way from `from` to `to` (by the trace).
+    fn time_at(&self, from: [Real; 2], to: [Real; 2], stage: [Real; 2]) -> Real {
+        // The axis that moved most measures the progress along the path.
+        let i = if (to[0] - from[0]).abs() >= (to[1] - from[1]).abs() {
+            0
+        } else {
+            1
+        };
+        let target = stage[i];
+        for w in self.trace.windows(2) {
+            let ((ta, sa), (tb, sb)) = (w[0], w[1]);
+            if (sa[i] - target) * (sb[i] - target) <= 0.0 && sa[i] != sb[i] {
+                return ta + (target - sa[i]) / (sb[i] - sa[i]) * (tb - ta);
+            }
+        }
+        self.trace.last().map_or(self.state.time, |p| p.0)
+    }
+
+    /// Begins a snap at the fold of `jump`, passed at time `time` going along `dir`.
+    fn begin_snap(&mut self, jump: &Jump, time: Real, dir: [Real; 2]) {
+        self.close_snap(SnapEnd::NextSnap);
+        let solver = &mut self.tracker.solver;
+        let mut before = jump.state_before.clone();
+        let before_shape = solver.shape(&mut before);
+        let mut after = jump.state_after.clone();
+        let after_shape = solver.shape(&mut after);
+        let size = self.tracker.distance(&jump.state_before, &jump.state_after);
+        let n = dir[0].abs().max(dir[1].abs()).max(Real::MIN_POSITIVE);
+        self.lost = None;
+        self.pending = Some(Pending {
+            time,
+            stage: jump.stage_at_fold,
+            crossing: [dir[0] / n, dir[1] / n],
+            before: jump.before.clone(),
+            before_shape,
+            after: jump.after.clone(),
+            after_shape,
+            lost: jump.state_before.clone(),
+            size,
+            peak_kinetic: 0.0,
+            transit: None,
+            committed: false,
+            near_old_since: None,
+        });
+    }
+
+    /// During a snap, at each update of the followed equilibrium: whether the ribbon has
+    /// left the lost branch (it came nearer to the landing than to the lost branch: from
+    /// then on it is committed), and, with the stages back across the fold, whether it has
+    /// stayed on the lost branch, which then exists again: within [`RETURN_BAND`] of the
+    /// jump from it for [`RETURN_DWELL`] bending times, longer than the slowest mode's
+    /// period (a departure from a fold runs away monotonically along its critical mode; a
+    /// ribbon that rings about the old equilibrium for a whole period stays). Then the snap
+    /// ends as [`SnapKind::Returned`].
+    fn check_return(&mut self) {
+        let Some(p) = &self.pending else { return };
+        let stage = self.tracker.state.stage;
+        let back = (stage[0] - p.stage[0]) * p.crossing[0] + (stage[1] - p.stage[1]) * p.crossing[1] < 0.0;
+        let d_new = self.tracker.distance(&self.state.rod, &self.tracker.state);
+        let (lost_state, size) = (p.lost.clone(), p.size);
+        let mut d_old = self.tracker.distance(&self.state.rod, &lost_state);
+        if back {
+            let options = self.tracker.options;
+            let lost = self
+                .lost
+                .get_or_insert_with(|| Tracker::new(self.tracker.solver.clone(), lost_state, options));
+            match lost.follow(stage) {
+                Ok(jumps) if jumps.is_empty() => d_old = lost.distance(&self.state.rod, &lost.state),
+                _ => self.lost = None,
+            }
+        } else {
+            self.lost = None;
+        }
+        let now = self.state.time;
+        let t_b = self.t_b;
+        let p = self.pending.as_mut().expect("checked above");
+        if d_new < d_old {
+            p.committed = true;
+        }
+        let near_old = !p.committed && self.lost.is_some() && d_old < RETURN_BAND * size;
+        if !near_old {
+            p.near_old_since = None;
+            return;
+        }
+        let since = *p.near_old_since.get_or_insert(now);
+        if now - since >= RETURN_DWELL * t_b {
+            let lost = self.lost.take().expect("followed above");
+            let mut eq = lost.state.clone();
+            let obs = self.solver.observe(&mut eq);
+            self.tracker = lost;
+            self.emit(SnapKind::Returned, &obs, SnapEnd::Settled);
+        }
+    }
+
+    /// Ends the snap under way, if any.
+    fn close_snap(&mut self, end: SnapEnd) {
+        let Some(p) = &self.pending else { return };
+        if end != SnapEnd::Settled {
+            let kind = crate::solver::sweep::classify_shapes(&p.before_shape, &p.after_shape, &p.after);
+            let after = p.after.clone();
+            self.emit(kind, &after, end);
+            return;
+        }
+        // Settled: where the ribbon is, against where the snap was predicted to land.
+        let d_new = self.tracker.distance(&self.state.rod, &self.tracker.state);
+        if d_new <= LANDED_FRACTION * p.size {
+            let kind = crate::solver::sweep::classify_shapes(&p.before_shape, &p.after_shape, &p.after);
+            let after = p.after.clone();
+            self.emit(kind, &after, end);
+            return;
+        }
+        let mut eq = self.state.rod.clone();
+        if self.solver.descend(&mut eq).is_err() {
+            let kind = crate::solver::sweep::classify_shapes(&p.before_shape, &p.after_shape, &p.after);
+            let after = p.after.clone();
+            self.emit(kind, &after, end);
+            return;
+        }
+        let returned = self
+            .lost
+            .as_ref()
+            .is_some_and(|l| l.distance(&eq, &l.state) <= LANDED_FRACTION * p.size);
+        let (obs, shape) = self.solver.observe_with_shape(&mut eq);
+        let kind = if returned {
+            SnapKind::Returned
+        } else {
+            crate::solver::sweep::classify_shapes(&p.before_shape, &shape, &obs)
+        };
+        self.tracker.reseat(eq);
+        self.emit(kind, &obs, end);
+    }
+
+    /// Records the snap under way as an event landing on `after`, and clears it.
+    fn emit(&mut self, kind: SnapKind, after: &Observables, end: SnapEnd) {
+        let Some(p) = self.pending.take() else { return };
+        self.lost = None;
+        let duration = self.state.time - p.time;
+        self.events.push(SnapEvent {
+            time: p.time,
+            stage_at_onset: p.stage,
+            y0_before: p.before.y0,
+            y0_after: after.y0,
+            energy_released: p.before.energy.elastic() - after.energy.elastic(),
+            peak_kinetic_energy: p.peak_kinetic,
+            duration,
+            duration_over_tb: duration / self.t_b,
+            transit_time: p.transit,
+            kind,
+            end,
+        });
+    }
+
+    /// Switches to dynamics from the current equilibrium because the stages are fast.
+    fn switch_to_dynamic(&mut self) {
         self.counters.mode_switches += 1;
         self.mode = Mode::Dynamic;
         self.dynamics.reset_budget();
         let model = self.solver.model.clone();
         // The branch's velocity, so that the state does not jump.
         let rate = self.drive.speed;
-        if rate != [0.0, 0.0] && onset.is_none() {
+        if rate != [0.0, 0.0] {
             let dq = self.solver.tangent(&mut self.state.rod, rate);
             for (k, f) in model.free_range().enumerate() {
                 self.state.v[f] = dq[k];
             }
         }
-        if let Some(stage) = onset {
-            let (obs, shape) = self.solver.observe_with_shape(&mut self.state.rod);
-            self.pending = Some(Pending {
-                time: self.state.time,
-                stage,
-                y0: obs.y0,
-                elastic: obs.energy.elastic(),
-                flip_indicator: obs.flip_indicator,
-                shape,
-                peak_kinetic: 0.0,
-                transit: None,
-            });
-        }
     }
 
-    fn after_dynamic_step(&mut self) -> Result<(), SimError> {
+    fn after_dynamic_step(&mut self) {
         let model = &self.solver.model;
         self.kinetic = self.state.kinetic_energy_with(model, self.solver.mass());
         // The kinetic energy swings between zero and its peak twice a period: decide on its
@@ -418,39 +701,16 @@ impl Simulation {
         let envelope = self.kinetic_envelope;
         self.elastic = self.solver.eval.energy.elastic();
         let elastic = self.elastic.abs().max(1e-12 * model.energy_scale());
-        // Without quasi-static tracking the fold is not seen: a snap starts when
-        // the kinetic energy exceeds both a small share of the elastic energy and
-        // RIGID_ONSET_FACTOR times that of the ribbon turning rigidly at the stages' recent
-        // speed (so that a ramp's own motion does not count).
-        // (In the hybrid this catches a snap during a fast stage move, when the fold is not
-        // tracked either.)
-        let decay = (-h / (KINETIC_MEMORY * self.t_b)).exp();
-        self.speed_envelope =
-            (self.drive.speed[0].abs().max(self.drive.speed[1].abs())).max(self.speed_envelope * decay);
-        let rate = self.speed_envelope;
-        let mass: Real = self.solver.model.node_mass.iter().sum();
-        let rigid = 0.5 * rate * rate * mass * self.solver.model.ribbon.arch_radius.powi(2);
-        if self.pending.is_none()
-            && !self.ringing
-            && self.kinetic > (ONSET_KINETIC * elastic).max(RIGID_ONSET_FACTOR * rigid)
-        {
-            let (obs, shape) = self.solver.observe_with_shape(&mut self.state.rod);
-            self.pending = Some(Pending {
-                time: self.state.time,
-                stage: self.state.rod.stage,
-                y0: obs.y0,
-                elastic: obs.energy.elastic(),
-                flip_indicator: obs.flip_indicator,
-                shape,
-                peak_kinetic: self.kinetic,
-                transit: None,
-            });
-        }
+        let mass: Real = model.node_mass.iter().sum();
+        let rate = self.drive.speed[0].abs().max(self.drive.speed[1].abs());
+        // The kinetic energy of the ribbon turning rigidly with the stages: the floor of the
+        // quasi-static motion's own.
+        let rigid = 0.5 * rate * rate * mass * model.ribbon.arch_radius.powi(2);
         if let Some(p) = &mut self.pending {
             p.peak_kinetic = p.peak_kinetic.max(self.kinetic);
             if p.transit.is_none() {
                 let mid = mid_flip_indicator(&self.solver);
-                if mid * p.flip_indicator <= 0.0 {
+                if mid * p.before.flip_indicator <= 0.0 {
                     p.transit = Some(self.state.time - p.time);
                 }
             }
@@ -461,22 +721,22 @@ impl Simulation {
             .pending
             .as_ref()
             .is_some_and(|p| envelope < 1e-3 * p.peak_kinetic && envelope < SNAP_END_KINETIC * elastic);
-        if snap_over {
-            self.finish_snap();
-        }
-        // After a snap the ringing must die down before a new onset can count.
-        // (With moving stages the ribbon's own quasi-static motion, a few times `rigid`,
-        // sets the floor of both tests.)
-        if self.ringing && envelope < 0.1 * (ONSET_KINETIC * elastic).max(RIGID_ONSET_FACTOR * rigid) {
-            self.ringing = false;
+        // (The followed equilibrium is first brought to the stages: a fold crossed since its
+        // last update begins the next snap instead.)
+        if snap_over && self.update_tracker().is_none() {
+            self.close_snap(SnapEnd::Settled);
         }
         let settled =
             self.pending.is_none() && envelope < SETTLED_KINETIC * elastic + 4.0 * rigid && !self.stages_fast();
         if settled && self.hybrid {
             let mut eq = self.state.rod.clone();
-            let ok =
-                self.solver.descend_within(&mut eq, SETTLE_DISTANCE, 50).is_ok() && self.solver.stability(&mut eq) == 0;
+            let ok = self.solver.descend_within(&mut eq, SETTLE_DISTANCE, 50).is_ok()
+                && self.solver.stability(&mut eq) == 0
+                && self.update_tracker().is_none();
             if ok {
+                if self.tracker.distance(&eq, &self.tracker.state) > SETTLE_DISTANCE {
+                    self.tracker.reseat(eq.clone());
+                }
                 self.state.rod = eq;
                 self.state.v.iter_mut().for_each(|v| *v = 0.0);
                 self.state.a.iter_mut().for_each(|a| *a = 0.0);
@@ -485,29 +745,8 @@ impl Simulation {
                 self.counters.mode_switches += 1;
                 self.kinetic = 0.0;
                 self.kinetic_envelope = 0.0;
-                self.ringing = false;
             }
         }
-        Ok(())
-    }
-
-    fn finish_snap(&mut self) {
-        let Some(p) = self.pending.take() else { return };
-        self.ringing = true;
-        let (obs, shape) = self.solver.observe_with_shape(&mut self.state.rod);
-        let duration = self.state.time - p.time;
-        self.events.push(SnapEvent {
-            time: p.time,
-            stage_at_onset: p.stage,
-            y0_before: p.y0,
-            y0_after: obs.y0,
-            energy_released: p.elastic - obs.energy.elastic(),
-            peak_kinetic_energy: p.peak_kinetic,
-            duration,
-            duration_over_tb: duration / self.t_b,
-            transit_time: p.transit,
-            kind: crate::solver::sweep::classify_shapes(&p.shape, &shape, &obs),
-        });
     }
 }
 

@@ -111,10 +111,11 @@ pub const CORRECTOR_ITERATIONS: usize = 12;
 
 /// Largest distance (relative to R, rad) between an equilibrium and the one reached by
 /// tracking a neighbour on the same branch back to its stage angles. Both solve the same
-/// equations to the Newton tolerance (1e-9), so on one branch they agree to about that;
-/// two branches at one stage angle differ by at least the smallest jump of a fold near the
-/// cusp (about 1e-3 R at w/h = 1.5).
-pub const SAME_BRANCH_DISTANCE: Real = 1e-6;
+/// equations to the Newton tolerance (1e-9 in the step), but within 0.01 deg of a fold the
+/// branch is so soft that they differ by up to 1.4e-6 (measured on the default ribbon's
+/// folds); two branches at one stage angle differ by far more, even near the cusp where the
+/// jump of `y0` vanishes: 0.33 at w/h = 1.6, about 2 beyond (`tests/cusp.rs`).
+pub const SAME_BRANCH_DISTANCE: Real = 1e-4;
 
 /// What a continuation remembers of its branch between calls: the lowest eigenvalue and its
 /// history (for the fold's normal form), the step, and the previous point (for the
@@ -427,5 +428,64 @@ impl<'a> Continuation<'a> {
             displacement,
             state_before: before_state,
         })
+    }
+}
+
+/// A stable equilibrium followed along any stage path, one piece at a time: the branch of
+/// the quasi-static problem that a moving ribbon is on, with a solver of its own (its
+/// factorization stays that of the followed point between calls) and the continuation's
+/// memory of the branch.
+#[derive(Debug, Clone)]
+pub struct Tracker {
+    /// The solver of the followed branch.
+    pub solver: Solver,
+    /// The followed equilibrium, at the stage angles it was last brought to.
+    pub state: RodState,
+    /// Settings.
+    pub options: ContinuationOptions,
+    branch: Branch,
+}
+
+impl Tracker {
+    /// Follows the branch of `state`, a stable equilibrium of `solver`'s model.
+    pub fn new(mut solver: Solver, mut state: RodState, options: ContinuationOptions) -> Self {
+        let branch = Continuation::new(&mut solver, &mut state, options).into_branch();
+        Self {
+            solver,
+            state,
+            options,
+            branch,
+        }
+    }
+
+    /// Brings the followed equilibrium to the stage angles `to` along the straight line from
+    /// where it is, and returns the folds crossed on the way (the state is then on the
+    /// branch each one lands on).
+    pub fn follow(&mut self, to: [Real; 2]) -> Result<Vec<Jump>, ContinuationError> {
+        let from = self.state.stage;
+        let d = [to[0] - from[0], to[1] - from[1]];
+        let mut cont = Continuation::resume(&mut self.solver, std::mem::take(&mut self.branch), self.options);
+        let result = cont.advance(&mut self.state, d, 1.0);
+        self.branch = cont.into_branch();
+        result
+    }
+
+    /// Follows another equilibrium from now on (the dynamics settled somewhere else than
+    /// the followed branch predicted).
+    pub fn reseat(&mut self, state: RodState) {
+        *self = Self::new(self.solver.clone(), state, self.options);
+    }
+
+    /// The branch memory (lowest eigenvalue, the fold predicted by its normal form).
+    pub fn branch(&self) -> &Branch {
+        &self.branch
+    }
+
+    /// Distance (relative to R, rad: [`Solver::size_of`]) between the free DOFs of two
+    /// states of this model.
+    pub fn distance(&self, a: &RodState, b: &RodState) -> Real {
+        let free = self.solver.model.free_range();
+        let diff: Vec<Real> = a.q[free.clone()].iter().zip(&b.q[free]).map(|(x, y)| x - y).collect();
+        self.solver.size_of(&diff)
     }
 }

@@ -48,6 +48,9 @@ pub enum SnapKind {
     Fold,
     /// Anything else.
     Other,
+    /// The stages came back across the fold before the ribbon had left the lost branch: it
+    /// stayed where it was, no snap (dynamic runs only).
+    Returned,
 }
 
 impl SnapKind {
@@ -58,6 +61,7 @@ impl SnapKind {
             SnapKind::MShape => "m-shape",
             SnapKind::Fold => "fold",
             SnapKind::Other => "other",
+            SnapKind::Returned => "returned",
         }
     }
 }
