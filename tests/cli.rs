@@ -192,6 +192,18 @@ fn run_rejects_bad_arguments() {
             vec!["--to-deg", "90", "--rate", "10", "--set", "damping.drag=-1"],
             "damping.drag",
         ),
+        (
+            vec!["--to-deg", "90", "--rate", "10", "--direction", "0,0"],
+            "--direction",
+        ),
+        (
+            vec!["--to-deg", "90", "--rate", "10", "--direction", "1,nan"],
+            "--direction",
+        ),
+        (
+            vec!["--to-deg", "90", "--rate", "10", "--direction", "1"],
+            "--direction",
+        ),
     ] {
         let mut full = vec!["run", "--json"];
         full.extend(args.iter());
@@ -337,4 +349,63 @@ fn phase_prints_json_points_and_draws_the_chart() {
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.starts_with("<svg") && text.contains("phi*"));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn one_sided_sweep_and_run_report_both_stage_angles_of_the_onset() {
+    // The left stage alone: the fold at about 209.65 deg with the right stage at 0; the run
+    // (hybrid, setpoints ramped at 30 deg/s) puts its onset on the same fold (both locate it
+    // to 0.005 deg).
+    let out = sim(&["sweep", "--json", "--direction", "1,0", "--to-deg", "230"]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["direction"], serde_json::json!([1.0, 0.0]));
+    let snap = &v["snaps"][0];
+    let stage = snap["stage_deg"].as_array().unwrap();
+    let fold = stage[0].as_f64().unwrap();
+    assert_eq!(stage[1].as_f64(), Some(0.0));
+    assert_eq!(snap["phi_deg"].as_f64(), Some(fold));
+    let out = sim(&["run", "--json", "--direction", "1,0", "--to-deg", "215", "--rate", "30"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let snaps = v["snaps"].as_array().unwrap();
+    assert_eq!(snaps.len(), 1, "{snaps:?}");
+    let onset = snaps[0]["stage_deg"].as_array().unwrap();
+    assert!((onset[0].as_f64().unwrap() - fold).abs() <= 0.01, "{onset:?} vs {fold}");
+    assert_eq!(onset[1].as_f64(), Some(0.0));
+    assert_eq!(snaps[0]["kind"], "flip");
+}
+
+#[test]
+fn map_prints_json_rays_and_draws_the_chart() {
+    let dir = std::env::temp_dir().join(format!("ribbon-map-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("map.svg");
+    let out = sim(&[
+        "map",
+        "--json",
+        "--rays",
+        "8",
+        "--horizon-deg",
+        "360",
+        "--out",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let base = v["base"].as_array().unwrap();
+    assert_eq!(base.len(), 8);
+    assert_eq!(v["inverted"].as_array().unwrap().len(), 8);
+    // The diagonal ray (45 deg): the paper's snap, as a flip at equal stage angles.
+    let diag = &base[1];
+    assert!((diag["angle_deg"].as_f64().unwrap() - 45.0).abs() < 1e-9);
+    assert_eq!(diag["kind"], "flip");
+    let f = diag["fold_deg"].as_array().unwrap();
+    assert_eq!(f[0], f[1]);
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+    for bad in [vec!["map", "--rays", "2"], vec!["map", "--horizon-deg", "0"]] {
+        let out = sim(&bad);
+        assert_eq!(out.status.code(), Some(2), "{bad:?}");
+    }
+    let _ = std::fs::remove_dir_all(dir);
 }

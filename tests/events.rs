@@ -331,3 +331,71 @@ fn the_wide_ribbon_folds_without_an_event_and_the_elastomer_snaps_twice_in_order
     }
     run_cells(cells);
 }
+
+#[test]
+fn one_stage_alone_snaps_where_the_sweep_and_the_map_put_the_fold() {
+    // The left stage alone (what `left_stage/command` does): the statics along (1, 0), the
+    // map's ray at 0 deg, and dynamic runs at 10 and 180 deg/s agree on the onset.
+    let cfg = config(None, &[]);
+    let mut s = solver(&cfg);
+    let opts = SweepOptions {
+        to: 260f64.to_radians(),
+        direction: [1.0, 0.0],
+        ..SweepOptions::default()
+    };
+    let res = sweep(&mut s, opts, |_| {}).unwrap();
+    assert_eq!(
+        res.snaps.len(),
+        1,
+        "{:?}",
+        res.snaps.iter().map(|s| s.kind).collect::<Vec<_>>()
+    );
+    let fold = res.snaps[0].jump.stage_at_fold;
+    assert_eq!(fold[1], 0.0);
+    let fold_deg = fold[0].to_degrees();
+    // Measured 209.65 deg: the one-sided snap needs about 1.8 times the diagonal's angle.
+    assert!((200.0..220.0).contains(&fold_deg), "one-sided fold at {fold_deg}");
+    let mut base = s.model.base_state();
+    s.newton(&mut base).unwrap();
+    let ray = ribbon_actuator::solver::map::fold_along(&mut s, &base, [1.0, 0.0], 2.0 * std::f64::consts::PI).unwrap();
+    let ray_deg = ray.fold.unwrap()[0].to_degrees();
+    assert!((ray_deg - fold_deg).abs() <= 0.01, "map {ray_deg} vs sweep {fold_deg}");
+    let mut cells: Vec<Box<dyn Fn() -> Vec<String> + Send + Sync>> = Vec::new();
+    for rate in [10.0f64, 180.0] {
+        for integrator in INTEGRATORS {
+            let cfg = cfg.clone();
+            cells.push(Box::new(move || {
+                let label = format!("left alone, {rate} deg/s, {integrator}");
+                let mut c = cfg.clone();
+                c.integrator = integrator.into();
+                c.stage.max_speed = rate.to_radians();
+                let t_b = c.ribbon.bending_time();
+                c.dt = t_b / 25.0;
+                let mut s = solver(&c);
+                let mut st = s.model.base_state();
+                s.newton(&mut st).unwrap();
+                Continuation::new(&mut s, &mut st, ContinuationOptions::default())
+                    .advance(&mut st, [1.0, 0.0], (fold_deg - 3.0).to_radians())
+                    .unwrap();
+                let mut sim = Simulation::from_equilibrium(&c, st).unwrap();
+                sim.command([(fold_deg + 3.0).to_radians(), 0.0]).unwrap();
+                let mut t = 0.0;
+                while (!sim.drive.settled() || sim.snap_in_progress().is_some() || t < 20.0 * t_b) && t < 400.0 * t_b {
+                    sim.advance(1e-3).unwrap();
+                    t += 1e-3;
+                }
+                sim.finish();
+                let e = &sim.events;
+                if e.len() != 1 {
+                    return vec![format!("{label}: {e:?}")];
+                }
+                let onset = e[0].stage_at_onset.map(f64::to_degrees);
+                if (onset[0] - fold_deg).abs() > ONSET_TOL || onset[1] != 0.0 {
+                    return vec![format!("{label}: onset {onset:?}, fold {fold_deg}")];
+                }
+                vec![]
+            }));
+        }
+    }
+    run_cells(cells);
+}

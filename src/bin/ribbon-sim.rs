@@ -42,7 +42,33 @@ enum Command {
         /// Sampling step (deg).
         #[arg(long, default_value_t = 0.5)]
         step_deg: f64,
+        /// The stage path's direction DL,DR: phi_left = DL s, phi_right = DR s for s from 0
+        /// to --to-deg, scaled so that the faster stage turns by s (1,0: the left stage alone).
+        #[arg(long, default_value = "1,1", value_name = "DL,DR")]
+        direction: String,
         /// Print one JSON object on stdout instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The snap map: the fold curves of the base and the inverted branch in the plane of the
+    /// two stage angles, by continuation along rays, and the bistable region between them.
+    Map {
+        /// ROS 2 parameter file.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Override a parameter (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Rays per branch, evenly spaced in angle.
+        #[arg(long, default_value_t = 72)]
+        rays: usize,
+        /// Longest stage travel along a ray (deg; one stage alone snaps at about 210 deg).
+        #[arg(long, default_value_t = 360.0)]
+        horizon_deg: f64,
+        /// The chart (SVG).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print the map as one JSON object on stdout.
         #[arg(long)]
         json: bool,
     },
@@ -81,6 +107,9 @@ enum Command {
         /// Ramp rate of the stage setpoints (deg/s); the stages' own limits apply.
         #[arg(long)]
         rate: f64,
+        /// The stage path's direction DL,DR (as for sweep): the setpoints ramp along it.
+        #[arg(long, default_value = "1,1", value_name = "DL,DR")]
+        direction: String,
         /// implicit-euler | bdf2 | newmark | symplectic | hybrid (default: dynamics.integrator).
         #[arg(long)]
         integrator: Option<String>,
@@ -107,8 +136,25 @@ fn config_of(config: &Option<PathBuf>, set: &[String]) -> Result<SimConfig, Inpu
     SimConfig::from_params(&params).map_err(|e| InputError(e.to_string()))
 }
 
-/// The configuration, or `None` after printing why the input is invalid.
-fn valid(checked: Result<SimConfig, InputError>) -> Option<SimConfig> {
+/// `--direction DL,DR`: two finite numbers, not both zero, scaled to max-norm 1.
+fn parse_direction(text: &str) -> Result<[f64; 2], InputError> {
+    let bad = || {
+        InputError(format!(
+            "--direction = {text}: must be DL,DR, two finite numbers not both 0"
+        ))
+    };
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let [l, r] = parts.as_slice() else { return Err(bad()) };
+    let (l, r): (f64, f64) = (l.parse().map_err(|_| bad())?, r.parse().map_err(|_| bad())?);
+    let n = l.abs().max(r.abs());
+    if !(l.is_finite() && r.is_finite() && n > 0.0) {
+        return Err(bad());
+    }
+    Ok([l / n, r / n])
+}
+
+/// The value, or `None` after printing why the input is invalid.
+fn valid<T>(checked: Result<T, InputError>) -> Option<T> {
     match checked {
         Ok(cfg) => Some(cfg),
         Err(InputError(msg)) => {
@@ -136,9 +182,11 @@ fn run(cli: Cli) -> Result<ExitCode> {
             set,
             to_deg,
             step_deg,
+            direction,
             json,
         } => {
             let checked = config_of(&config, &set).and_then(|cfg| {
+                let dir = parse_direction(&direction)?;
                 if !(to_deg.is_finite() && (0.0..=3600.0).contains(&to_deg)) {
                     return Err(InputError(format!(
                         "--to-deg = {to_deg}: must be finite and in [0, 3600]"
@@ -149,12 +197,36 @@ fn run(cli: Cli) -> Result<ExitCode> {
                         "--step-deg = {step_deg}: must be finite and in (0, 10]"
                     )));
                 }
+                Ok((cfg, dir))
+            });
+            let Some((cfg, dir)) = valid(checked) else {
+                return Ok(ExitCode::from(2));
+            };
+            run_sweep(&cfg, to_deg, step_deg, dir, json)
+        }
+        Command::Map {
+            config,
+            set,
+            rays,
+            horizon_deg,
+            out,
+            json,
+        } => {
+            let checked = config_of(&config, &set).and_then(|cfg| {
+                if !(4..=3600).contains(&rays) {
+                    return Err(InputError(format!("--rays = {rays}: must be in [4, 3600]")));
+                }
+                if !(horizon_deg.is_finite() && horizon_deg > 0.0 && horizon_deg <= 720.0) {
+                    return Err(InputError(format!(
+                        "--horizon-deg = {horizon_deg}: must be finite and in (0, 720]"
+                    )));
+                }
                 Ok(cfg)
             });
             let Some(cfg) = valid(checked) else {
                 return Ok(ExitCode::from(2));
             };
-            run_sweep(&cfg, to_deg, step_deg, json)
+            run_map(&cfg, rays, horizon_deg, out.as_deref(), json)
         }
         Command::Pareto { out } => run_pareto(&out),
         Command::Phase { kind, out, json } => run_phase(kind, out.as_deref(), json),
@@ -163,11 +235,13 @@ fn run(cli: Cli) -> Result<ExitCode> {
             set,
             to_deg,
             rate,
+            direction,
             integrator,
             dt,
             json,
         } => {
             let checked = config_of(&config, &set).and_then(|mut cfg| {
+                let dir = parse_direction(&direction)?;
                 if !(to_deg.is_finite() && to_deg.abs() <= 3600.0) {
                     return Err(InputError(format!(
                         "--to-deg = {to_deg}: must be finite and in [-3600, 3600]"
@@ -196,17 +270,17 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     }
                     None => {}
                 }
-                Ok(cfg)
+                Ok((cfg, dir))
             });
-            let Some(cfg) = valid(checked) else {
+            let Some((cfg, dir)) = valid(checked) else {
                 return Ok(ExitCode::from(2));
             };
-            run_dynamic(&cfg, to_deg, rate, json)
+            run_dynamic(&cfg, to_deg, rate, dir, json)
         }
     }
 }
 
-fn run_dynamic(cfg: &SimConfig, to_deg: f64, rate_deg: f64, json: bool) -> Result<ExitCode> {
+fn run_dynamic(cfg: &SimConfig, to_deg: f64, rate_deg: f64, dir: [f64; 2], json: bool) -> Result<ExitCode> {
     use ribbon_actuator::dynamics::hybrid::Simulation;
     let mut sim = Simulation::new(cfg)?;
     let r = cfg.ribbon.arch_radius;
@@ -223,7 +297,7 @@ fn run_dynamic(cfg: &SimConfig, to_deg: f64, rate_deg: f64, json: bool) -> Resul
     loop {
         let t = sim.time() + period;
         let phi = to.signum() * (rate * t).min(to.abs());
-        sim.command([phi, phi])?;
+        sim.command([phi * dir[0], phi * dir[1]])?;
         sim.advance(period)?;
         let o = sim.observe();
         samples.push(json!({
@@ -320,7 +394,7 @@ fn run_dynamic(cfg: &SimConfig, to_deg: f64, rate_deg: f64, json: bool) -> Resul
     Ok(ExitCode::SUCCESS)
 }
 
-fn run_sweep(cfg: &SimConfig, to_deg: f64, step_deg: f64, json: bool) -> Result<ExitCode> {
+fn run_sweep(cfg: &SimConfig, to_deg: f64, step_deg: f64, dir: [f64; 2], json: bool) -> Result<ExitCode> {
     let model = RodModel::new(cfg)?;
     let ribbon = model.ribbon;
     let r = ribbon.arch_radius;
@@ -329,6 +403,7 @@ fn run_sweep(cfg: &SimConfig, to_deg: f64, step_deg: f64, json: bool) -> Result<
     let options = SweepOptions {
         to: to_deg.to_radians(),
         step: step_deg.to_radians(),
+        direction: dir,
         ..SweepOptions::default()
     };
     let start = std::time::Instant::now();
@@ -348,20 +423,28 @@ fn run_sweep(cfg: &SimConfig, to_deg: f64, step_deg: f64, json: bool) -> Result<
     }
     let th = theory::model_response(&solver.model);
     if json {
-        println!("{}", sweep_json(&res, cfg, r, th, wall_ms));
+        println!("{}", sweep_json(&res, cfg, r, th, wall_ms, dir));
     } else {
         print_table(&res, cfg, r, c, th, wall_ms);
     }
     Ok(ExitCode::SUCCESS)
 }
 
-fn sweep_json(res: &SweepResult, cfg: &SimConfig, r: f64, th: theory::LinearResponse, wall_ms: f64) -> String {
+fn sweep_json(
+    res: &SweepResult,
+    cfg: &SimConfig,
+    r: f64,
+    th: theory::LinearResponse,
+    wall_ms: f64,
+    dir: [f64; 2],
+) -> String {
     let samples: Vec<_> = res
         .samples
         .iter()
         .map(|s| {
             json!({
                 "phi_deg": s.phi.to_degrees(),
+                "stage_deg": s.obs.stage.map(f64::to_degrees),
                 "y0_over_r": s.obs.y0 / r,
                 "tau_left": s.obs.stage_torque[0],
                 "tau_right": s.obs.stage_torque[1],
@@ -385,7 +468,8 @@ fn sweep_json(res: &SweepResult, cfg: &SimConfig, r: f64, th: theory::LinearResp
         .map(|s| {
             let j = &s.jump;
             json!({
-                "phi_deg": j.stage_at_fold[0].to_degrees(),
+                "phi_deg": ribbon_actuator::solver::sweep::path_at(j.stage_at_fold, dir).to_degrees(),
+                "stage_deg": j.stage_at_fold.map(f64::to_degrees),
                 "kind": s.kind,
                 "y0_before_over_r": j.before.y0 / r,
                 "y0_after_over_r": j.after.y0 / r,
@@ -397,6 +481,7 @@ fn sweep_json(res: &SweepResult, cfg: &SimConfig, r: f64, th: theory::LinearResp
     let last = res.samples.last().expect("the base sample at least");
     json!({
         "phi_star_deg": res.phi_star.map(f64::to_degrees),
+        "direction": dir,
         "transition": res.transition,
         "y0_slope": res.y0_slope,
         "torque_slope": res.torque_slope,
@@ -964,6 +1049,168 @@ fn draw_gravity(out: &std::path::Path, points: &[ribbon_actuator::phase::Point])
         .draw_series(stuck.iter().map(|p| TriangleMarker::new(*p, 5, RED.filled())))?
         .label("no flip by 180 deg")
         .legend(|(x, y)| TriangleMarker::new((x + 10, y), 5, RED.filled()));
+    draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
+    root.present()?;
+    Ok(())
+}
+
+fn run_map(
+    cfg: &SimConfig,
+    rays: usize,
+    horizon_deg: f64,
+    out: Option<&std::path::Path>,
+    json: bool,
+) -> Result<ExitCode> {
+    use ribbon_actuator::solver::map::fold_map;
+    let solver = Solver::new(RodModel::new(cfg)?, cfg.solver);
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let start = std::time::Instant::now();
+    let map = fold_map(&solver, rays, horizon_deg.to_radians(), threads)?;
+    let wall_s = start.elapsed().as_secs_f64();
+    let ray_json = |rs: &[ribbon_actuator::solver::map::RayFold]| -> Vec<serde_json::Value> {
+        rs.iter()
+            .map(|r| {
+                json!({
+                    "angle_deg": r.angle.to_degrees(),
+                    "direction": r.direction,
+                    "fold_deg": r.fold.map(|f| f.map(f64::to_degrees)),
+                    "travel_deg": r.travel.map(f64::to_degrees),
+                    "kind": r.kind,
+                })
+            })
+            .collect()
+    };
+    if json {
+        println!(
+            "{}",
+            json!({
+                "horizon_deg": horizon_deg,
+                "rays": rays,
+                "base": ray_json(&map.base),
+                "inverted_at_deg": map.inverted_at.map(|s| s.map(f64::to_degrees)),
+                "inverted": ray_json(&map.inverted),
+                "wall_s": wall_s,
+                "threads": threads,
+            })
+        );
+    } else {
+        println!(
+            "fold curves by continuation along {rays} rays per branch, horizon {horizon_deg} deg, {wall_s:.2} s on {threads} threads"
+        );
+        println!(
+            "{:>10} {:>22} {:>22}",
+            "ray[deg]", "base fold (L,R)[deg]", "inverted fold (L,R)[deg]"
+        );
+        for (k, b) in map.base.iter().enumerate() {
+            let f = |r: Option<&ribbon_actuator::solver::map::RayFold>| match r.and_then(|r| r.fold) {
+                Some(f) => format!("({:8.3}, {:8.3})", f[0].to_degrees(), f[1].to_degrees()),
+                None => "none".into(),
+            };
+            println!(
+                "{:10.1} {:>22} {:>22}",
+                b.angle.to_degrees(),
+                f(Some(b)),
+                f(map.inverted.get(k))
+            );
+        }
+    }
+    if let Some(out) = out {
+        draw_map(out, cfg, &map)?;
+        if !json {
+            println!("chart: {}", out.display());
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn draw_map(out: &std::path::Path, cfg: &SimConfig, map: &ribbon_actuator::solver::map::FoldMap) -> Result<()> {
+    use plotters::prelude::*;
+    // Each branch's region: its fold curve, closed, where a ray has a fold; the horizon
+    // where it has none.
+    let curve = |rays: &[ribbon_actuator::solver::map::RayFold], centre: [f64; 2]| -> Vec<(f64, f64)> {
+        rays.iter()
+            .map(|r| {
+                let p = r.fold.unwrap_or([
+                    centre[0] + r.direction[0] * map.horizon,
+                    centre[1] + r.direction[1] * map.horizon,
+                ]);
+                (p[0].to_degrees(), p[1].to_degrees())
+            })
+            .collect()
+    };
+    let base = curve(&map.base, [0.0, 0.0]);
+    let inverted = map.inverted_at.map(|c| curve(&map.inverted, c)).unwrap_or_default();
+    let all: Vec<&(f64, f64)> = base.iter().chain(&inverted).collect();
+    let lo = all.iter().map(|p| p.0.min(p.1)).fold(0.0, f64::min) - 10.0;
+    let hi = all.iter().map(|p| p.0.max(p.1)).fold(0.0, f64::max) + 10.0;
+    let root = SVGBackend::new(out, (720, 720)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let rb = &cfg.ribbon;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "snap map, (h, w, R) = ({:.1}, {:.1}, {:.0}) mm: first fold along rays (overlap: bistable)",
+                rb.thickness * 1e3,
+                rb.width * 1e3,
+                rb.arch_radius * 1e3
+            ),
+            ("sans-serif", 17),
+        )
+        .margin(14)
+        .x_label_area_size(45)
+        .y_label_area_size(55)
+        .build_cartesian_2d(lo..hi, lo..hi)?;
+    chart
+        .configure_mesh()
+        .x_desc("phi_left (deg)")
+        .y_desc("phi_right (deg)")
+        .draw()?;
+    let closed = |c: &[(f64, f64)]| c.iter().chain(c.first()).copied().collect::<Vec<_>>();
+    chart.draw_series(std::iter::once(Polygon::new(base.clone(), BLUE.mix(0.15))))?;
+    chart
+        .draw_series(LineSeries::new(closed(&base), BLUE.stroke_width(2)))?
+        .label("fold of the base branch (it exists inside)")
+        .legend(line_key(BLUE.stroke_width(2)));
+    if !inverted.is_empty() {
+        chart.draw_series(std::iter::once(Polygon::new(inverted.clone(), RED.mix(0.15))))?;
+        chart
+            .draw_series(LineSeries::new(closed(&inverted), RED.stroke_width(2)))?
+            .label("fold of the inverted branch (it exists inside)")
+            .legend(line_key(RED.stroke_width(2)));
+    }
+    let open: Vec<(f64, f64)> = map
+        .base
+        .iter()
+        .zip(&base)
+        .chain(map.inverted.iter().zip(&inverted))
+        .filter(|(r, _)| r.fold.is_none())
+        .map(|(_, p)| *p)
+        .collect();
+    if !open.is_empty() {
+        chart
+            .draw_series(open.iter().map(|p| Cross::new(*p, 4, BLACK.mix(0.5))))?
+            .label("no fold within the horizon")
+            .legend(|(x, y)| Cross::new((x + 10, y), 4, BLACK.mix(0.5)));
+    }
+    chart
+        .draw_series(LineSeries::new(
+            vec![(lo, lo), (hi, hi)],
+            BLACK.mix(0.4).stroke_width(1),
+        ))?
+        .label("phi_left = phi_right, the paper's protocol")
+        .legend(line_key(BLACK.mix(0.4)));
+    let mut marks = vec![((0.0, 0.0), "base state")];
+    if let Some(c) = map.inverted_at {
+        marks.push(((c[0].to_degrees(), c[1].to_degrees()), "inverted arch"));
+    }
+    for (p, label) in marks {
+        chart.draw_series(std::iter::once(Circle::new(p, 4, BLACK.filled())))?;
+        chart.draw_series(std::iter::once(Text::new(
+            label,
+            (p.0 + 3.0, p.1 - 3.0),
+            ("sans-serif", 13),
+        )))?;
+    }
     draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
     root.present()?;
     Ok(())

@@ -282,6 +282,27 @@ impl<'a> Continuation<'a> {
         dir: [Real; 2],
         t_total: Real,
     ) -> Result<Vec<Jump>, ContinuationError> {
+        self.advance_until(state, dir, t_total, false)
+    }
+
+    /// [`Continuation::advance`] up to the first fold only: its jump, with `state` on the
+    /// branch it lands on, or `None` with `state` at the end of the path.
+    pub fn to_fold(
+        &mut self,
+        state: &mut RodState,
+        dir: [Real; 2],
+        t_total: Real,
+    ) -> Result<Option<Jump>, ContinuationError> {
+        Ok(self.advance_until(state, dir, t_total, true)?.pop())
+    }
+
+    fn advance_until(
+        &mut self,
+        state: &mut RodState,
+        dir: [Real; 2],
+        t_total: Real,
+        first_only: bool,
+    ) -> Result<Vec<Jump>, ContinuationError> {
         let mut jumps = Vec::new();
         let dir_norm = dir[0].abs().max(dir[1].abs());
         if dir_norm == 0.0 || t_total <= 0.0 {
@@ -365,6 +386,9 @@ impl<'a> Continuation<'a> {
                         dt = tol_dt;
                     } else {
                         jumps.push(jump);
+                        if first_only {
+                            break;
+                        }
                         self.branch.lambda_max = self.branch.lambda;
                         dt = max_dt.min(t_total - done).max(tol_dt);
                     }

@@ -20,6 +20,7 @@
 //! in DisMech.
 
 pub mod continuation;
+pub mod map;
 pub mod sweep;
 
 use crate::Real;

@@ -1,5 +1,6 @@
-//! The paper's protocol: `phi_left = phi_right = phi` ramped quasi-statically from 0, with
-//! the snap located and the transition classified.
+//! A quasi-static ramp of the stages from the base state along a straight path
+//! `phi = s (d_left, d_right) / max|d|`, by default the paper's protocol
+//! `phi_left = phi_right = phi`, with the snaps located and the transition classified.
 //!
 //! ## Classification
 //! - `flip`: a jump (a fold of the followed branch) takes the ribbon inside out: the
@@ -91,7 +92,8 @@ pub struct Contact {
 /// One sample of the sweep, at a multiple of the step.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Sample {
-    /// Stage angle (rad).
+    /// Path parameter (rad): the travel of the faster stage (the stage angles are in
+    /// `obs.stage`).
     pub phi: Real,
     /// Observables.
     pub obs: Observables,
@@ -112,6 +114,9 @@ pub struct SweepOptions {
     pub step: Real,
     /// Fold location interval (rad; default 0.01 deg).
     pub locate_tol: Real,
+    /// The stage path's direction `(d_left, d_right)`: `phi = s d / max|d|` for `s` from 0
+    /// to `to` (default `(1, 1)`, the paper's protocol; `(1, 0)` turns the left stage alone).
+    pub direction: [Real; 2],
 }
 
 impl Default for SweepOptions {
@@ -120,7 +125,18 @@ impl Default for SweepOptions {
             to: std::f64::consts::PI,
             step: 0.5_f64.to_radians(),
             locate_tol: 0.01_f64.to_radians(),
+            direction: [1.0, 1.0],
         }
+    }
+}
+
+impl SweepOptions {
+    /// The path's direction scaled to max-norm 1 (so that the path parameter is the travel
+    /// of the faster stage), or `None` for a zero direction.
+    pub fn unit_direction(&self) -> Option<[Real; 2]> {
+        let d = self.direction;
+        let n = d[0].abs().max(d[1].abs());
+        (n > 0.0 && n.is_finite()).then(|| [d[0] / n, d[1] / n])
     }
 }
 
@@ -139,11 +155,12 @@ pub struct SweepResult {
     pub m_shape: bool,
     /// Overall outcome.
     pub transition: Transition,
-    /// The flip angle (rad): the fold of a snap or the torque zero of a continuous flip.
+    /// The flip angle (rad of path parameter): the fold of a snap or the torque zero (along
+    /// the path) of a continuous flip.
     pub phi_star: Option<Real>,
-    /// `(dy0/dphi)/R` at `phi = 0` (exact tangent of the discrete model).
+    /// `(dy0/dphi)/R` at `phi = 0` along the path (exact tangent of the discrete model).
     pub y0_slope: Real,
-    /// `(dtau_left/dphi) R / C` at `phi = 0`.
+    /// `(dtau_left/dphi) R / C` at `phi = 0` along the path.
     pub torque_slope: Real,
     /// The state at the end of the path.
     pub final_state: RodState,
@@ -160,22 +177,31 @@ pub enum SweepError {
     Continuation(#[from] ContinuationError),
 }
 
+/// The path parameter of the stage angles `stage` on the path `phi = s dir` (`dir` of
+/// max-norm 1): the faster stage's angle over its share.
+pub fn path_at(stage: [Real; 2], dir: [Real; 2]) -> Real {
+    let i = if dir[0].abs() >= dir[1].abs() { 0 } else { 1 };
+    stage[i] / dir[i]
+}
+
 /// Whether a jump turns the width direction at the middle over (`d2(0) · y` from > 0 to
 /// < 0): inside out when gravity does not move the arch out of its plane.
 pub fn is_flip(jump: &Jump) -> bool {
     jump.before.flip_indicator > 0.0 && jump.after.flip_indicator < 0.0
 }
 
-/// Runs the paper's protocol from the base state. `progress` is called after each sample.
+/// Runs the stage path of `options` (by default the paper's protocol) from the base state.
+/// `progress` is called after each sample.
 pub fn sweep(
     solver: &mut Solver,
     options: SweepOptions,
     mut progress: impl FnMut(&Sample),
 ) -> Result<SweepResult, SweepError> {
     let model = solver.model.clone();
+    let dir = options.unit_direction().unwrap_or([1.0, 1.0]);
     let mut state = model.base_state();
     solver.newton(&mut state)?;
-    let (dy0, dtau) = solver.linear_response(&mut state, [1.0, 1.0]);
+    let (dy0, dtau) = solver.linear_response(&mut state, dir);
     let r = model.ribbon.arch_radius;
     let cont_opts = ContinuationOptions {
         max_step: options.step,
@@ -201,10 +227,11 @@ pub fn sweep(
     let n_steps = (options.to / options.step - 1e-9).ceil().max(0.0) as usize;
     // Keep the state before each sample, to refine a torque zero from it.
     let mut states = vec![state.clone()];
+    let mut at = 0.0;
     for k in 1..=n_steps {
         let target = (k as Real * options.step).min(options.to);
-        let from = state.stage[0];
-        jumps.extend(cont.advance(&mut state, [1.0, 1.0], target - from)?);
+        jumps.extend(cont.advance(&mut state, dir, target - at)?);
+        at = target;
         samples.push(sample_here(&mut cont, &mut state, target));
         states.push(state.clone());
     }
@@ -231,12 +258,12 @@ pub fn sweep(
         samples[k - 1].shape.omega2_r[1] > 0.0 && samples[k].shape.omega2_r[1] <= 0.0 && !samples[k].shape.m_shape
     });
     let continuous = if flip.is_none() {
-        inside_out.and_then(|k| torque_zero(&mut cont, &samples, &states, k))
+        inside_out.and_then(|k| torque_zero(&mut cont, &samples, &states, k, dir))
     } else {
         None
     };
     let (transition, phi_star) = if let Some(j) = flip {
-        (Transition::Flip, Some(j.stage_at_fold[0]))
+        (Transition::Flip, Some(path_at(j.stage_at_fold, dir)))
     } else if let Some(phi) = continuous {
         (Transition::Continuous, Some(phi))
     } else {
@@ -304,16 +331,25 @@ pub fn classify_shapes(before: &Shape, after: &Shape, after_obs: &Observables) -
     }
 }
 
-/// The angle where the left stage torque returns to zero, searched from the sample before
-/// the one where the ribbon was first found inside out, by regula falsi on the branch.
-fn torque_zero(cont: &mut Continuation<'_>, samples: &[Sample], states: &[RodState], k: usize) -> Option<Real> {
+/// The path parameter where the stage torque along the path (`tau · dir`, the work per
+/// unit of path) returns to zero, searched from the sample before the one where the ribbon
+/// was first found inside out, by regula falsi on the branch.
+fn torque_zero(
+    cont: &mut Continuation<'_>,
+    samples: &[Sample],
+    states: &[RodState],
+    k: usize,
+    dir: [Real; 2],
+) -> Option<Real> {
     // Find the bracket: the last sample with tau > 0 at or before k, the first after with tau <= 0.
-    let tau = |s: &Sample| s.obs.stage_torque[0];
+    let along = |t: [Real; 2]| t[0] * dir[0] + t[1] * dir[1];
+    let tau = |s: &Sample| along(s.obs.stage_torque);
     let a = (0..=k).rev().find(|&i| tau(&samples[i]) > 0.0)?;
     let b = (a + 1..samples.len()).find(|&i| tau(&samples[i]) <= 0.0)?;
     let (mut pa, mut ta) = (samples[a].phi, tau(&samples[a]));
     let (mut pb, mut tb) = (samples[b].phi, tau(&samples[b]));
     let start = states[a].clone();
+    let pa0 = pa;
     let mut best = pa - ta * (pb - pa) / (tb - ta);
     for _ in 0..40 {
         if (pb - pa).abs() < 1e-7 {
@@ -321,9 +357,8 @@ fn torque_zero(cont: &mut Continuation<'_>, samples: &[Sample], states: &[RodSta
         }
         let p = pa - ta * (pb - pa) / (tb - ta);
         let mut s = start.clone();
-        let dt = p - s.stage[0];
-        cont.advance(&mut s, [1.0, 1.0], dt).ok()?;
-        let t = cont.solver.observe(&mut s).stage_torque[0];
+        cont.advance(&mut s, dir, p - pa0).ok()?;
+        let t = along(cont.solver.observe(&mut s).stage_torque);
         best = p;
         if t > 0.0 {
             (pa, ta) = (p, t);

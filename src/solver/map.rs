@@ -1,0 +1,181 @@
+//! The snap map: where in the plane of the two stage angles `(phi_left, phi_right)` each
+//! stable branch of the ribbon ceases to exist, and how far the stages can go from a given
+//! equilibrium before it does.
+//!
+//! A branch's fold curve is found along rays: from an equilibrium on it, the continuation
+//! ([`Continuation::to_fold`]) follows the branch along the straight stage path
+//! `phi = phi_0 + t u` (`u` of max-norm 1, so `t` is the travel of the faster stage) until the
+//! first fold, located to 0.01 deg. Rays from the base state at `(0, 0)` give the base
+//! branch's fold curve; rays from the inverted arch at `(pi, pi)` (reached along the
+//! diagonal, the paper's protocol) give the inverted branch's. Where a point of the plane
+//! lies inside both curves, the ribbon is bistable there; the crossing of a curve is a snap,
+//! whatever the path and the speed.
+//!
+//! The same ray search, from the equilibrium at hand, answers a controller's question "how
+//! far can the stages go before the ribbon snaps" ([`margins`]).
+
+use super::Solver;
+use super::continuation::{Continuation, ContinuationError, ContinuationOptions};
+use super::sweep::{SnapKind, classify};
+use crate::Real;
+use crate::rod::RodState;
+use std::f64::consts::PI;
+
+/// Where a ray from an equilibrium meets the fold of its branch.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct RayFold {
+    /// Direction angle of the ray in the stage plane (rad, from the `phi_left` axis).
+    pub angle: Real,
+    /// Its unit direction (max-norm 1).
+    pub direction: [Real; 2],
+    /// The fold: stage angles (rad), if one lies within the horizon.
+    pub fold: Option<[Real; 2]>,
+    /// Stage travel to it (rad, max-norm).
+    pub travel: Option<Real>,
+    /// What the snap there does.
+    pub kind: Option<SnapKind>,
+}
+
+/// The unit direction (max-norm 1) of the ray at `angle` (rad).
+pub fn ray_direction(angle: Real) -> [Real; 2] {
+    let (s, c) = angle.sin_cos();
+    let n = c.abs().max(s.abs());
+    [c / n, s / n]
+}
+
+/// Follows the branch of the stable equilibrium `state` along `direction` (any length) for
+/// at most `horizon` (rad, max-norm travel) and returns where it folds.
+pub fn fold_along(
+    solver: &mut Solver,
+    state: &RodState,
+    direction: [Real; 2],
+    horizon: Real,
+) -> Result<RayFold, ContinuationError> {
+    let n = direction[0].abs().max(direction[1].abs());
+    let u = [direction[0] / n, direction[1] / n];
+    let mut st = state.clone();
+    let mut cont = Continuation::new(solver, &mut st, ContinuationOptions::default());
+    let jump = cont.to_fold(&mut st, u, horizon)?;
+    let kind = jump.as_ref().map(|j| {
+        let mut before = j.state_before.clone();
+        let shape_before = solver.shape(&mut before);
+        let mut after = j.state_after.clone();
+        let shape_after = solver.shape(&mut after);
+        classify(j, &shape_before, &shape_after)
+    });
+    let fold = jump.map(|j| j.stage_at_fold);
+    Ok(RayFold {
+        angle: u[1].atan2(u[0]),
+        direction: u,
+        travel: fold.map(|f| (f[0] - state.stage[0]).abs().max((f[1] - state.stage[1]).abs())),
+        fold,
+        kind,
+    })
+}
+
+/// How far the stages can go from the equilibrium `state` before a fold (rad): along
+/// `direction`, and each stage alone, the other held, in its positive and negative
+/// direction. `None` where no fold lies within `horizon`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct Margins {
+    /// Along the given direction (travel of the faster stage).
+    pub along: Option<Real>,
+    /// The left stage alone: positive, negative direction.
+    pub left: [Option<Real>; 2],
+    /// The right stage alone: positive, negative direction.
+    pub right: [Option<Real>; 2],
+}
+
+/// [`Margins`] of `state` (a stable equilibrium) along `direction` (`None`: only the single
+/// stages), within `horizon` (rad).
+pub fn margins(
+    solver: &mut Solver,
+    state: &RodState,
+    direction: Option<[Real; 2]>,
+    horizon: Real,
+) -> Result<Margins, ContinuationError> {
+    let mut travel = |d: [Real; 2]| fold_along(solver, state, d, horizon).map(|r| r.travel);
+    let along = match direction {
+        Some(d) if d != [0.0, 0.0] => travel(d)?,
+        _ => None,
+    };
+    Ok(Margins {
+        along,
+        left: [travel([1.0, 0.0])?, travel([-1.0, 0.0])?],
+        right: [travel([0.0, 1.0])?, travel([0.0, -1.0])?],
+    })
+}
+
+/// The fold curves of the base and the inverted branch.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct FoldMap {
+    /// Rays from the base state at `(0, 0)`.
+    pub base: Vec<RayFold>,
+    /// The inverted arch's stage angles (rad), if the diagonal reaches it by a flip.
+    pub inverted_at: Option<[Real; 2]>,
+    /// Rays from the inverted arch (empty without it).
+    pub inverted: Vec<RayFold>,
+    /// The horizon of every ray (rad).
+    pub horizon: Real,
+}
+
+/// The map of `solver`'s model with `rays` rays per branch, evenly spaced in angle, each up
+/// to `horizon` (rad), on `threads` threads.
+pub fn fold_map(solver: &Solver, rays: usize, horizon: Real, threads: usize) -> Result<FoldMap, ContinuationError> {
+    let mut s = solver.clone();
+    let mut base = s.model.base_state();
+    s.newton(&mut base).map_err(|source| ContinuationError::StepFailed {
+        phi_deg: 0.0,
+        ratio: 1.0,
+        source,
+    })?;
+    // The inverted arch: the diagonal to half a turn, through the flip.
+    let mut inverted = base.clone();
+    let jumps = Continuation::new(&mut s, &mut inverted, ContinuationOptions::default()).advance(
+        &mut inverted,
+        [1.0, 1.0],
+        PI,
+    )?;
+    let flipped = jumps.iter().any(|j| {
+        let mut a = j.state_before.clone();
+        let sa = s.shape(&mut a);
+        let mut b = j.state_after.clone();
+        let sb = s.shape(&mut b);
+        classify(j, &sa, &sb) == SnapKind::Flip
+    });
+    let angles: Vec<Real> = (0..rays).map(|k| 2.0 * PI * k as Real / rays as Real).collect();
+    let mut jobs: Vec<(usize, &RodState, Real)> = angles.iter().map(|&a| (0, &base, a)).collect();
+    if flipped {
+        jobs.extend(angles.iter().map(|&a| (1, &inverted, a)));
+    }
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..threads.max(1) {
+            scope.spawn(|| {
+                let mut solver = solver.clone();
+                loop {
+                    let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some(&(branch, state, angle)) = jobs.get(k) else {
+                        break;
+                    };
+                    let r = fold_along(&mut solver, state, ray_direction(angle), horizon);
+                    results.lock().expect("no panic holds the lock").push((k, branch, r));
+                }
+            });
+        }
+    });
+    let mut results = results.into_inner().expect("no panic holds the lock");
+    results.sort_by_key(|r| r.0);
+    let mut map = FoldMap {
+        base: Vec::new(),
+        inverted_at: flipped.then_some(inverted.stage),
+        inverted: Vec::new(),
+        horizon,
+    };
+    for (_, branch, r) in results {
+        let r = r?;
+        if branch == 0 { &mut map.base } else { &mut map.inverted }.push(r);
+    }
+    Ok(map)
+}
