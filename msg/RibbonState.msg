@@ -26,8 +26,22 @@ float64 kinetic_energy
 # Hessian and the lowest eigenvalue of H v = lambda M v (1/s^2). In dynamic mode: -1 and 0.
 int32 negative_eigenvalues
 float64 lowest_eigenvalue
-# Predicted stage travel to the next snap along the current direction (rad); -1 if unknown.
+# A snap under way: true from its onset (the stages crossing a fold of the followed
+# equilibrium) until its SnapEvent is published; the stage angles of the onset (rad; 0 when
+# none). The node publishes the state of the control step in which a snap begins at once.
+bool snapping
+float64 snap_onset_left
+float64 snap_onset_right
+# Predicted stage travel (rad) to the next fold of the equilibrium the ribbon is on: along
+# the line from the stage angles to the setpoints (at rest: along the last motion), and for
+# each stage turned alone, the other held, in its positive and its negative direction.
+# Computed by continuation of the equilibrium on a thread of its own, exact to 0.01 deg when
+# it was computed; -1 where no fold lies within half a turn, or not yet known.
 float64 distance_to_snap
+float64 margin_left_positive
+float64 margin_left_negative
+float64 margin_right_positive
+float64 margin_right_negative
 # Closest approach of the centerline to itself (parts more than 3 w apart along it), over w;
 # and whether two cross-sections are closer than h: self-contact, which the model does not
 # resolve (the ribbon would pass through itself). Updated every 10 ms of sim time; -1 and

@@ -337,8 +337,23 @@ pub struct RibbonState {
     pub negative_eigenvalues: i32,
     /// Lowest eigenvalue (1/s²; 0 in dynamic mode).
     pub lowest_eigenvalue: f64,
-    /// Predicted stage travel to the next snap (rad); -1 if unknown.
+    /// A snap under way.
+    pub snapping: bool,
+    /// Left stage angle at the onset of the snap under way (rad; 0 when none).
+    pub snap_onset_left: f64,
+    /// Right stage angle at the onset (rad; 0 when none).
+    pub snap_onset_right: f64,
+    /// Predicted stage travel to the next fold along the line to the setpoints (rad); -1
+    /// if none within half a turn or unknown.
     pub distance_to_snap: f64,
+    /// The left stage alone, in its positive direction (rad; -1 as above).
+    pub margin_left_positive: f64,
+    /// The left stage alone, in its negative direction (rad; -1 as above).
+    pub margin_left_negative: f64,
+    /// The right stage alone, in its positive direction (rad; -1 as above).
+    pub margin_right_positive: f64,
+    /// The right stage alone, in its negative direction (rad; -1 as above).
+    pub margin_right_negative: f64,
     /// Closest approach of the centerline to itself, over `w`.
     pub min_distance_over_w: f64,
     /// Two cross-sections closer than `h`.
@@ -422,7 +437,14 @@ mod tests {
             kinetic_energy: 0.0,
             negative_eigenvalues: 0,
             lowest_eigenvalue: 0.0,
+            snapping: true,
+            snap_onset_left: 2.0,
+            snap_onset_right: 2.01,
             distance_to_snap: -1.0,
+            margin_left_positive: 0.3,
+            margin_left_negative: -1.0,
+            margin_right_positive: 0.4,
+            margin_right_negative: 1.5,
             min_distance_over_w: 4.0,
             self_contact: false,
             mode: "quasi-static".into(),

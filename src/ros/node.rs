@@ -21,6 +21,8 @@ use crate::Real;
 use crate::dynamics::hybrid::{Mode, Simulation};
 use crate::params::{CLOCK_MODES, ParamMap, ParamValue, SimConfig, spec};
 use crate::rod::RodModel;
+use crate::solver::map::{Scout, ScoutRequest};
+use crate::solver::sweep::path_at;
 use crate::stream::{StatePublisher, StepState};
 use futures::StreamExt;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
@@ -52,6 +54,8 @@ struct Shared {
     setpoint: Option<[Real; 2]>,
     reset: Vec<std::sync::mpsc::Sender<msg::TriggerResponse>>,
     snapshot: Option<Snapshot>,
+    /// Snapshots of the control steps in which a snap began, published at once.
+    onsets: Vec<Snapshot>,
     events: Vec<msg::SnapEvent>,
     rejected: u64,
     stop: bool,
@@ -64,6 +68,8 @@ struct Shared {
 struct Link {
     state: Mutex<Shared>,
     wake: std::sync::Condvar,
+    /// Wakes the shell's state publisher when a snap begins.
+    onset: tokio::sync::Notify,
 }
 
 impl Link {
@@ -100,7 +106,11 @@ struct Snapshot {
     poses: Vec<msg::Pose>,
     negative: i32,
     lowest: Real,
-    distance_to_snap: Real,
+    /// Predicted stage travel to the next fold: along the motion, then each stage alone
+    /// (positive, negative), rad, -1 where none or unknown.
+    margins: [Real; 5],
+    /// The onset of a snap under way (stage angles, rad).
+    snapping: Option<[Real; 2]>,
     shape: Option<crate::observe::Shape>,
     mode: Mode,
     active_terms: Vec<String>,
@@ -117,6 +127,51 @@ fn stamp(t: Real) -> Time {
 /// Every number of `x` finite, or `fallback`.
 fn finite_or(x: Real, fallback: Real) -> Real {
     if x.is_finite() { x } else { fallback }
+}
+
+/// The `state` message of a snapshot.
+fn ribbon_state(s: &Snapshot, rejected: u64) -> msg::RibbonState {
+    let e = &s.energy;
+    msg::RibbonState {
+        stamp: stamp(s.time),
+        phi_left: finite_or(s.stage[0], 0.0),
+        phi_right: finite_or(s.stage[1], 0.0),
+        setpoint_left: finite_or(s.setpoint[0], 0.0),
+        setpoint_right: finite_or(s.setpoint[1], 0.0),
+        speed_left: finite_or(s.speed[0], 0.0),
+        speed_right: finite_or(s.speed[1], 0.0),
+        torque_left: finite_or(s.torque[0], 0.0),
+        torque_right: finite_or(s.torque[1], 0.0),
+        y0: finite_or(s.y0, 0.0),
+        elastic_energy: finite_or(e.elastic(), 0.0),
+        stretch_energy: finite_or(e.stretch, 0.0),
+        bend_energy: finite_or(e.bend, 0.0),
+        twist_energy: finite_or(e.twist, 0.0),
+        ribbon_stretch_energy: finite_or(e.ribbon_stretch, 0.0),
+        gravity_energy: finite_or(e.gravity, 0.0),
+        kinetic_energy: finite_or(s.kinetic, 0.0),
+        negative_eigenvalues: s.negative,
+        lowest_eigenvalue: finite_or(s.lowest, 0.0),
+        snapping: s.snapping.is_some(),
+        snap_onset_left: s.snapping.map_or(0.0, |p| finite_or(p[0], 0.0)),
+        snap_onset_right: s.snapping.map_or(0.0, |p| finite_or(p[1], 0.0)),
+        distance_to_snap: finite_or(s.margins[0], -1.0),
+        margin_left_positive: finite_or(s.margins[1], -1.0),
+        margin_left_negative: finite_or(s.margins[2], -1.0),
+        margin_right_positive: finite_or(s.margins[3], -1.0),
+        margin_right_negative: finite_or(s.margins[4], -1.0),
+        min_distance_over_w: s.shape.map_or(-1.0, |x| finite_or(x.min_distance_over_w, -1.0)),
+        self_contact: s.shape.is_some_and(|x| x.surface_gap_over_h < 1.0),
+        mode: match s.mode {
+            Mode::QuasiStatic => "quasi-static".into(),
+            Mode::Dynamic => "dynamic".into(),
+        },
+        active_terms: s.active_terms.clone(),
+        sim_time: finite_or(s.time, 0.0),
+        real_time_factor: finite_or(s.rtf, 0.0),
+        rejected_commands: rejected,
+        solver_retries: s.retries,
+    }
 }
 
 /// Poses of the centerline: the clamp centres and nodes, oriented by the material frames
@@ -164,6 +219,123 @@ fn poses(sim: &Simulation) -> Vec<msg::Pose> {
         .collect()
 }
 
+/// Stage travel to the next fold, kept up to date by a [`Scout`] thread: along the line
+/// from the stage angles to the setpoints (at rest: along the last motion), and for each
+/// stage alone. The fold along a line is a fixed point of the stage plane, so the remaining
+/// travel to it is exact as long as the stages keep to that line and the ribbon to its
+/// branch; a new question is asked when either changes, and when the stages have moved
+/// [`FORESIGHT_REFRESH`] from where the last one was asked (the single-stage margins are
+/// those of that point).
+struct Foresight {
+    scout: Scout,
+    /// The last questions, the latest last.
+    history: std::collections::VecDeque<Question>,
+    next_id: u64,
+    last_direction: Option<[Real; 2]>,
+    snaps: usize,
+    /// The tag of the answer last read.
+    shown: u64,
+}
+
+/// A question put to the scout.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Question {
+    /// Its tag.
+    id: u64,
+    /// The line of motion.
+    direction: Option<[Real; 2]>,
+    /// The branch: snaps so far.
+    snaps: usize,
+    /// Where it was asked (rad).
+    origin: [Real; 2],
+}
+
+/// Stage travel (rad) after which the single-stage margins are asked for again.
+const FORESIGHT_REFRESH: Real = 2.0 * std::f64::consts::PI / 180.0;
+
+/// How far ahead the scout looks (rad): a full turn (one stage alone snaps at about 210 deg).
+const FORESIGHT_HORIZON: Real = 2.0 * std::f64::consts::PI;
+
+impl Foresight {
+    fn new(sim: &Simulation) -> Self {
+        Self {
+            scout: Scout::start(sim.solver.clone(), FORESIGHT_HORIZON),
+            history: std::collections::VecDeque::new(),
+            next_id: 0,
+            last_direction: None,
+            snaps: 0,
+            shown: 0,
+        }
+    }
+
+    /// Whether the scout has answered since the margins were last read.
+    fn has_news(&self) -> bool {
+        self.scout.answer().is_some_and(|a| a.id != self.shown)
+    }
+
+    /// Asks what is needed and returns the margins: along the motion, then left +, left -,
+    /// right +, right - (rad; -1 where none or not yet known).
+    fn update(&mut self, sim: &Simulation) -> [Real; 5] {
+        let stage = sim.drive.angle;
+        let d = [sim.drive.target[0] - stage[0], sim.drive.target[1] - stage[1]];
+        let n = d[0].abs().max(d[1].abs());
+        if n > 1e-9 {
+            self.last_direction = Some([d[0] / n, d[1] / n]);
+        }
+        self.snaps += sim.events.len();
+        let direction = self.last_direction;
+        let tracked = &sim.tracker().state;
+        let stale = self.history.back().is_none_or(|q| {
+            q.direction != direction
+                || q.snaps != self.snaps
+                || (tracked.stage[0] - q.origin[0])
+                    .abs()
+                    .max((tracked.stage[1] - q.origin[1]).abs())
+                    > FORESIGHT_REFRESH
+        });
+        if stale && sim.snap_in_progress().is_none() {
+            self.next_id += 1;
+            if self.history.len() == 16 {
+                self.history.pop_front();
+            }
+            self.history.push_back(Question {
+                id: self.next_id,
+                direction,
+                snaps: self.snaps,
+                origin: tracked.stage,
+            });
+            self.scout.ask(ScoutRequest {
+                id: self.next_id,
+                state: tracked.clone(),
+                direction,
+            });
+        }
+        let mut out = [-1.0; 5];
+        let Some(answer) = self.scout.answer() else { return out };
+        self.shown = answer.id;
+        // An answer to an older question still holds if it was asked on the same branch
+        // (the single-stage margins are those of its origin), and for the fold along the
+        // line if on the same line.
+        let Some(q) = self.history.iter().find(|q| q.id == answer.id) else {
+            return out;
+        };
+        if q.snaps != self.snaps {
+            return out;
+        }
+        if let (Some(f), Some(u), true) = (answer.fold_along, q.direction, q.direction == direction) {
+            let remaining = path_at([f[0] - stage[0], f[1] - stage[1]], u);
+            if remaining >= 0.0 {
+                out[0] = remaining;
+            }
+        }
+        let m = answer.margins;
+        for (k, v) in [m.left[0], m.left[1], m.right[0], m.right[1]].into_iter().enumerate() {
+            out[k + 1] = v.unwrap_or(-1.0);
+        }
+        out
+    }
+}
+
 /// The simulation thread: steps the simulation at the control period, applies the latest
 /// setpoint, resets on request, and leaves snapshots and snap events in `shared`.
 fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream_name: Option<String>) {
@@ -198,8 +370,8 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
     let mut sequence = 0u32;
     let mut last_stability = -1.0f64;
     let mut stability = (-1i32, 0.0f64);
-    let mut lambda_history: Option<(Real, Real)> = None;
-    let mut distance_to_snap = -1.0;
+    let mut foresight = Foresight::new(&sim);
+    let mut last_onset: Option<[Real; 2]> = None;
     let mut has_snapshot = false;
     let mut last_shape = -1.0f64;
     let mut shape: Option<crate::observe::Shape> = None;
@@ -228,7 +400,7 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
                     sequence = 0;
                     wall_origin = Instant::now();
                     sim_origin = sim.time();
-                    lambda_history = None;
+                    foresight = Foresight::new(&sim);
                     last_shape = -1.0;
                     in_contact = false;
                     msg::TriggerResponse {
@@ -247,8 +419,12 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
         }
         // At rest (tracking, stages settled, no new command or reset) nothing changes but
         // the clock: keep the last snapshot and skip the observables.
-        let idle =
-            sim.mode == Mode::QuasiStatic && sim.drive.settled() && setpoint.is_none() && !reset_done && has_snapshot;
+        let idle = sim.mode == Mode::QuasiStatic
+            && sim.drive.settled()
+            && setpoint.is_none()
+            && !reset_done
+            && has_snapshot
+            && !foresight.has_news();
         if let Some(mut sp) = setpoint {
             let mut clamped = false;
             for p in &mut sp {
@@ -312,20 +488,11 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
             let (lambda, _) = sim.solver.lowest_mode(&mut sim.state.rod);
             stability = (neg, lambda);
             last_stability = sim.time();
-            // lambda² falls linearly to zero at a fold: extrapolate along the stage travel.
-            let travel = sim.state.rod.stage[0].abs() + sim.state.rod.stage[1].abs();
-            distance_to_snap = match lambda_history {
-                Some((l0, s0)) if (travel - s0).abs() > 1e-6 && lambda * lambda < l0 * l0 => {
-                    let slope = (lambda * lambda - l0 * l0) / (travel - s0).abs();
-                    0.5 * lambda * lambda / -slope
-                }
-                _ => -1.0,
-            };
-            lambda_history = Some((lambda, travel));
         } else if sim.mode == Mode::Dynamic {
             stability = (-1, 0.0);
-            distance_to_snap = -1.0;
         }
+        let margins = foresight.update(&sim);
+        let snapping = sim.snap_in_progress().map(|(stage, _)| stage);
         let obs = sim.observe();
         let events: Vec<msg::SnapEvent> = sim
             .events
@@ -362,7 +529,8 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
             poses: poses(&sim),
             negative: stability.0,
             lowest: stability.1,
-            distance_to_snap,
+            margins,
+            snapping,
             shape,
             mode: sim.mode,
             active_terms: terms.clone(),
@@ -373,10 +541,19 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
             fill_step_state(&mut step_state, &snapshot, sim.solver.model.segments, sequence);
             publish_step(&mut stream, &step_state, &mut stream_failures);
         }
+        // A new onset (also one that ends the snap before it).
+        let began = snapshot.snapping.is_some() && snapshot.snapping != last_onset;
+        last_onset = snapshot.snapping;
         {
             let mut s = shared.lock().unwrap();
+            if began {
+                s.onsets.push(snapshot.clone());
+            }
             s.snapshot = Some(snapshot);
             s.events.extend(events);
+        }
+        if began {
+            shared.onset.notify_one();
         }
         has_snapshot = true;
         pace(&sim, sim_origin, wall_origin, fast);
@@ -805,7 +982,19 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / rate_state));
         tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
         loop {
-            tick.tick().await;
+            tokio::select! {
+                _ = tick.tick() => {}
+                _ = state_shared.onset.notified() => {}
+            }
+            // The state of the control step in which a snap began, at once: a controller
+            // learns of the snap within a control period of its onset.
+            let onsets = std::mem::take(&mut state_shared.lock().unwrap().onsets);
+            if pub_state.get_subscription_count(&node) > 0 {
+                let rejected = state_shared.lock().unwrap().rejected;
+                for o in &onsets {
+                    let _ = pub_state.async_publish(ribbon_state(o, rejected)).await;
+                }
+            }
             // Snap events always (transient local: late joiners get them); the rest only
             // for topics someone subscribes to.
             let state_live = pub_state.get_subscription_count(&node) > 0;
@@ -846,41 +1035,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
             if !state_live {
                 continue;
             }
-            let e = &s.energy;
-            let m = msg::RibbonState {
-                stamp: stamp(s.time),
-                phi_left: finite_or(s.stage[0], 0.0),
-                phi_right: finite_or(s.stage[1], 0.0),
-                setpoint_left: finite_or(s.setpoint[0], 0.0),
-                setpoint_right: finite_or(s.setpoint[1], 0.0),
-                speed_left: finite_or(s.speed[0], 0.0),
-                speed_right: finite_or(s.speed[1], 0.0),
-                torque_left: finite_or(s.torque[0], 0.0),
-                torque_right: finite_or(s.torque[1], 0.0),
-                y0: finite_or(s.y0, 0.0),
-                elastic_energy: finite_or(e.elastic(), 0.0),
-                stretch_energy: finite_or(e.stretch, 0.0),
-                bend_energy: finite_or(e.bend, 0.0),
-                twist_energy: finite_or(e.twist, 0.0),
-                ribbon_stretch_energy: finite_or(e.ribbon_stretch, 0.0),
-                gravity_energy: finite_or(e.gravity, 0.0),
-                kinetic_energy: finite_or(s.kinetic, 0.0),
-                negative_eigenvalues: s.negative,
-                lowest_eigenvalue: finite_or(s.lowest, 0.0),
-                distance_to_snap: finite_or(s.distance_to_snap, -1.0),
-                min_distance_over_w: s.shape.map_or(-1.0, |x| finite_or(x.min_distance_over_w, -1.0)),
-                self_contact: s.shape.is_some_and(|x| x.surface_gap_over_h < 1.0),
-                mode: match s.mode {
-                    Mode::QuasiStatic => "quasi-static".into(),
-                    Mode::Dynamic => "dynamic".into(),
-                },
-                active_terms: s.active_terms.clone(),
-                sim_time: finite_or(s.time, 0.0),
-                real_time_factor: finite_or(s.rtf, 0.0),
-                rejected_commands: rejected,
-                solver_retries: s.retries,
-            };
-            let _ = pub_state.async_publish(m).await;
+            let _ = pub_state.async_publish(ribbon_state(&s, rejected)).await;
         }
     };
     let center_shared = shared.clone();

@@ -179,3 +179,113 @@ pub fn fold_map(solver: &Solver, rays: usize, horizon: Real, threads: usize) -> 
     }
     Ok(map)
 }
+
+/// A question for a [`Scout`]: the followed equilibrium and the direction of motion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScoutRequest {
+    /// The asker's tag, returned with the answer.
+    pub id: u64,
+    /// A stable equilibrium of the scout's model.
+    pub state: RodState,
+    /// The direction the stages move in, if they move.
+    pub direction: Option<[Real; 2]>,
+}
+
+/// A [`Scout`]'s answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScoutAnswer {
+    /// The request's tag.
+    pub id: u64,
+    /// The stage angles it was computed at (rad).
+    pub origin: [Real; 2],
+    /// The fold along the request's direction (stage angles, rad), if within the horizon.
+    pub fold_along: Option<[Real; 2]>,
+    /// Travel of each stage alone to a fold (rad).
+    pub margins: Margins,
+}
+
+#[derive(Debug, Default)]
+struct ScoutSlot {
+    request: Option<ScoutRequest>,
+    answer: Option<ScoutAnswer>,
+    stop: bool,
+}
+
+/// Answers "how far to the next fold" on a thread of its own, latest request first, so that
+/// a simulation loop never waits for the continuation it takes.
+#[derive(Debug)]
+pub struct Scout {
+    slot: std::sync::Arc<(std::sync::Mutex<ScoutSlot>, std::sync::Condvar)>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Scout {
+    /// Starts the thread for `solver`'s model, looking up to `horizon` (rad) ahead.
+    pub fn start(solver: Solver, horizon: Real) -> Self {
+        let slot = std::sync::Arc::new((std::sync::Mutex::new(ScoutSlot::default()), std::sync::Condvar::new()));
+        let shared = slot.clone();
+        let thread = std::thread::Builder::new()
+            .name("snap-scout".into())
+            .spawn(move || {
+                let mut solver = solver;
+                loop {
+                    let request = {
+                        let (lock, wake) = &*shared;
+                        let mut s = lock.lock().expect("no panic holds the lock");
+                        while s.request.is_none() && !s.stop {
+                            s = wake.wait(s).expect("no panic holds the lock");
+                        }
+                        if s.stop {
+                            return;
+                        }
+                        s.request.take().expect("checked above")
+                    };
+                    let answer = Self::compute(&mut solver, &request, horizon);
+                    if let Some(a) = answer {
+                        shared.0.lock().expect("no panic holds the lock").answer = Some(a);
+                    }
+                }
+            })
+            .expect("a thread starts");
+        Self {
+            slot,
+            thread: Some(thread),
+        }
+    }
+
+    fn compute(solver: &mut Solver, request: &ScoutRequest, horizon: Real) -> Option<ScoutAnswer> {
+        let fold_along = match request.direction {
+            Some(d) => fold_along(solver, &request.state, d, horizon).ok()?.fold,
+            None => None,
+        };
+        let margins = margins(solver, &request.state, None, horizon).ok()?;
+        Some(ScoutAnswer {
+            id: request.id,
+            origin: request.state.stage,
+            fold_along,
+            margins,
+        })
+    }
+
+    /// Asks (replacing a request not yet taken up).
+    pub fn ask(&self, request: ScoutRequest) {
+        let (lock, wake) = &*self.slot;
+        lock.lock().expect("no panic holds the lock").request = Some(request);
+        wake.notify_all();
+    }
+
+    /// The latest answer, if any.
+    pub fn answer(&self) -> Option<ScoutAnswer> {
+        self.slot.0.lock().expect("no panic holds the lock").answer.clone()
+    }
+}
+
+impl Drop for Scout {
+    fn drop(&mut self) {
+        self.slot.0.lock().expect("no panic holds the lock").stop = true;
+        self.slot.1.notify_all();
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
