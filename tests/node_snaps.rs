@@ -77,7 +77,7 @@ fn cycled_at_the_speed_limit_with_no_dwell_every_flip_arrives_at_its_fold() {
     // inverted branch's fold (64.4 deg, 180 deg - phi* by the inside-out symmetry).
     let up = static_fold([1.0, 1.0], 125.0);
     let down = 180.0 - up;
-    let domain = 67;
+    let domain = 91;
     let _node = NodeProcess::start(domain, &["clock.mode:=fast"]);
     runtime().block_on(async {
         let mut c = controller(domain);
@@ -186,7 +186,7 @@ fn the_left_stage_alone_snaps_where_the_statics_say() {
     // What `ros2 topic pub /left_stage/command std_msgs/msg/Float64 "{data: 3.75}"` does:
     // the left stage turns alone to 215 deg and the ribbon snaps at the one-sided fold.
     let fold = static_fold([1.0, 0.0], 230.0);
-    let domain = 68;
+    let domain = 92;
     let _node = NodeProcess::start(domain, &["clock.mode:=fast"]);
     runtime().block_on(async {
         let mut c = controller(domain);
@@ -222,7 +222,7 @@ fn distance_to_snap_predicts_the_remaining_travel_on_both_paths() {
     // alone has the one-sided fold's margin in both directions (mirror symmetry).
     let diag = static_fold([1.0, 1.0], 125.0);
     let one = static_fold([1.0, 0.0], 230.0);
-    let domain = 69;
+    let domain = 93;
     let _node = NodeProcess::start(domain, &["clock.mode:=fast", "stage.max_speed:=0.1"]);
     runtime().block_on(async {
         let mut c = controller(domain);
