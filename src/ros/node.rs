@@ -224,8 +224,8 @@ fn poses(sim: &Simulation) -> Vec<msg::Pose> {
 /// stage alone. The fold along a line is a fixed point of the stage plane, so the remaining
 /// travel to it is exact as long as the stages keep to that line and the ribbon to its
 /// branch; a new question is asked when either changes, and when the stages have moved
-/// [`FORESIGHT_REFRESH`] from where the last one was asked (the single-stage margins are
-/// those of that point).
+/// [`FORESIGHT_REFRESH`] from where the last one was asked and its answer is
+/// [`FORESIGHT_PAUSE`] old (the single-stage margins are those of that point).
 struct Foresight {
     scout: Scout,
     /// The last questions, the latest last.
@@ -233,8 +233,9 @@ struct Foresight {
     next_id: u64,
     last_direction: Option<[Real; 2]>,
     snaps: usize,
-    /// The tag of the answer last read.
+    /// The tag of the answer last read, and when it was first read.
     shown: u64,
+    answered_at: Instant,
 }
 
 /// A question put to the scout.
@@ -253,6 +254,9 @@ struct Question {
 /// Stage travel (rad) after which the single-stage margins are asked for again.
 const FORESIGHT_REFRESH: Real = 2.0 * std::f64::consts::PI / 180.0;
 
+/// Wall time after an answer before the scout is asked again only because the stages moved.
+const FORESIGHT_PAUSE: Duration = Duration::from_secs(1);
+
 /// How far ahead the scout looks (rad): a full turn (one stage alone snaps at about 210 deg).
 const FORESIGHT_HORIZON: Real = 2.0 * std::f64::consts::PI;
 
@@ -265,6 +269,7 @@ impl Foresight {
             last_direction: None,
             snaps: 0,
             shown: 0,
+            answered_at: Instant::now(),
         }
     }
 
@@ -285,13 +290,19 @@ impl Foresight {
         self.snaps += sim.events.len();
         let direction = self.last_direction;
         let tracked = &sim.tracker().state;
+        // A new line or branch: ask at once (the fold along the line must be that line's).
+        // Only moved on: ask when the last answer is in and at least FORESIGHT_PAUSE old, so
+        // that the scout, about 0.4 s of a core per answer at N = 50, takes at most a third
+        // of the other core while the stages keep moving.
+        let answered = self.scout.answer().map(|a| a.id);
         let stale = self.history.back().is_none_or(|q| {
+            let moved = (tracked.stage[0] - q.origin[0])
+                .abs()
+                .max((tracked.stage[1] - q.origin[1]).abs())
+                > FORESIGHT_REFRESH;
             q.direction != direction
                 || q.snaps != self.snaps
-                || (tracked.stage[0] - q.origin[0])
-                    .abs()
-                    .max((tracked.stage[1] - q.origin[1]).abs())
-                    > FORESIGHT_REFRESH
+                || (moved && answered == Some(q.id) && self.answered_at.elapsed() >= FORESIGHT_PAUSE)
         });
         if stale && sim.snap_in_progress().is_none() {
             self.next_id += 1;
@@ -312,6 +323,9 @@ impl Foresight {
         }
         let mut out = [-1.0; 5];
         let Some(answer) = self.scout.answer() else { return out };
+        if answer.id != self.shown {
+            self.answered_at = Instant::now();
+        }
         self.shown = answer.id;
         // An answer to an older question still holds if it was asked on the same branch
         // (the single-stage margins are those of its origin), and for the fold along the
