@@ -34,8 +34,8 @@ fn ramp(cfg: &SimConfig, from: f64, to: f64, rate: f64, t_max: f64) -> Simulatio
 #[test]
 fn hybrid_and_dynamic_ramps_agree_with_the_statics() {
     // Kirchhoff rod, N = 50; drag 1 N s/m² so the ringing settles in ~0.1 s. A ramp of
-    // 1 deg/s through the fold: the dynamic run notices the snap when its kinetic energy
-    // reaches 1e-3 of the elastic energy, some 10 t_b (0.1 s, 0.1 deg) after the fold.
+    // 1 deg/s through the fold: both put the onset at the fold of the equilibrium they
+    // follow alongside the motion, located to 0.005 deg like the static one.
     let static_phi = run_sweep(&kirchhoff(|_| {}), 125.0).phi_star.unwrap().to_degrees();
     let mut results = Vec::new();
     for integrator in ["hybrid", "bdf2"] {
@@ -66,10 +66,9 @@ fn hybrid_and_dynamic_ramps_agree_with_the_statics() {
         "hybrid {phi_h} vs static {static_phi}"
     );
     assert!(
-        (phi_d - static_phi).abs() < 0.3,
+        (phi_d - static_phi).abs() < 0.02,
         "dynamic {phi_d} vs static {static_phi}"
     );
-    assert!((phi_h - phi_d).abs() < 0.2, "hybrid {phi_h} vs dynamic {phi_d}");
     // The same post-snap equilibrium (the dynamic one still rings by ~1e-4 R).
     let r = kirchhoff(|_| {}).ribbon.arch_radius;
     assert!((y_h - y_d).abs() < 1e-3 * r, "y0 {y_h} vs {y_d}");
@@ -126,8 +125,8 @@ fn a_dynamic_run_does_not_take_the_ramp_for_a_snap() {
     // and then stand still. Near the fold the quasi-static motion itself has a kinetic energy
     // above 1e-5 of the elastic energy, from about 107 deg on: an onset test that looked at
     // the stages' speed of the moment saw a snap there, 8 deg before the fold, between two
-    // bursts. The onset must come after the static fold (the departure takes some t_b),
-    // within 2 deg of it (10 deg/s x 0.2 s).
+    // bursts. The onset is now the fold of the equilibrium followed alongside the motion,
+    // whatever the motion: within the two locations' 0.01 deg of the static fold.
     let cfg = {
         let mut c = SimConfig::default_config();
         c.ribbon.arch_radius = 0.115;
@@ -155,7 +154,7 @@ fn a_dynamic_run_does_not_take_the_ramp_for_a_snap() {
     assert!(!sim.events.is_empty(), "no snap");
     let onset = sim.events[0].stage_at_onset[0].to_degrees();
     assert!(
-        onset > static_phi && onset < static_phi + 2.0,
+        (onset - static_phi).abs() <= 0.01,
         "onset {onset}, static fold {static_phi}"
     );
 }
