@@ -149,3 +149,27 @@ fn across_the_cusp_each_ribbon_flips_continuously_or_snaps_and_phi_star_is_smoot
     assert!(first.2 - 90.0 < 0.1, "first snap at {} deg", first.2);
     assert!(first.3 < 1e-3, "the first jump releases {} of the energy", first.3);
 }
+
+#[test]
+fn a_path_just_longer_than_the_locating_step_across_a_fold_ends() {
+    // From the last stable state before the fold, a path of 1.02 locating steps: the first
+    // step (the whole path, no sliver left) fails at the fold, and its retry must be the
+    // halved step, not the whole path again (a loop that once hung the simulation).
+    let cfg = ribbon(40.0, 50);
+    let res = sweep_with(&cfg, 125.0, 0.5);
+    let start = res.snaps[0].jump.state_before.clone();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let mut s = solver(&cfg);
+        let mut st = start;
+        s.newton(&mut st).unwrap();
+        let opts = ContinuationOptions::default();
+        let mut cont = Continuation::new(&mut s, &mut st, opts);
+        let jumps = cont.advance(&mut st, [1.0, 1.0], 1.02 * opts.locate_tol).unwrap();
+        let _ = tx.send(jumps.len());
+    });
+    let jumps = rx
+        .recv_timeout(std::time::Duration::from_secs(120))
+        .expect("the continuation ends");
+    assert_eq!(jumps, 1);
+}

@@ -19,9 +19,9 @@
 //! ## Snaps
 //! A snap is the crossing of a fold of the followed equilibrium: a property of the
 //! equilibria alone. So the simulation follows the quasi-static equilibrium at the stages'
-//! angles alongside the dynamics ([`Tracker`], with a solver of its own), at least every
-//! [`TRACK_PERIOD`] of simulated time and at every reversal of a stage, straight along the
-//! stages' path between those points. Its continuation locates a fold to 0.01 deg and
+//! angles alongside the dynamics ([`Tracker`], with a solver of its own), every
+//! [`TRACK_PERIOD`] of simulated time (or [`TRACK_STEPS`] dynamic steps, if longer) and at
+//! every reversal of a stage, straight along the stages' path between those points. Its continuation locates a fold to 0.01 deg and
 //! lands on the equilibrium past it:
 //! - the onset is the fold (stage angles; the time at which the stages passed it);
 //!   `y0_before` and the energy before are the equilibrium's there;
@@ -74,6 +74,10 @@ pub const FOLD_STEP: Real = 0.01 * std::f64::consts::PI / 180.0;
 /// Longest simulated time (s) between two updates of the followed equilibrium during
 /// dynamics: the node's control period, so that a controller learns of a snap within one.
 pub const TRACK_PERIOD: Real = 1e-3;
+/// With long dynamic steps, the followed equilibrium is updated every this many of them
+/// instead: one update costs about one step (`docs/BENCHMARKS.md`), so this bounds its cost
+/// to a fifth of the dynamics. (At the default `dt = 1e-4` s the period rules: every 10.)
+pub const TRACK_STEPS: Real = 5.0;
 /// Share of a jump's size (the distance between the equilibria before and after it) within
 /// which the dynamic state counts as at one of them.
 pub const LANDED_FRACTION: Real = 0.5;
@@ -346,7 +350,9 @@ impl Simulation {
     /// dynamic steps are always `dt` (a varying step costs BDF2 its order and can make the
     /// explicit integrator unstable near its limit), so the simulation clock stays within
     /// one `dt` behind the requested time and catches up at the next call. The followed
-    /// equilibrium is brought up to date at the end.
+    /// equilibrium is brought up to date at every quasi-static step, and during dynamics
+    /// every [`TRACK_PERIOD`] of simulated time (or [`TRACK_STEPS`] steps) and at each stage
+    /// reversal, however the caller slices the time.
     pub fn advance(&mut self, duration: Real) -> Result<(), SimError> {
         self.requested_time += duration;
         loop {
@@ -358,8 +364,14 @@ impl Simulation {
             };
             self.step(h)?;
         }
-        self.update_tracker();
         Ok(())
+    }
+
+    /// Brings the followed equilibrium to the stages now, so that a fold crossed since its
+    /// last update begins its snap at once: a caller that must learn of a snap within its own
+    /// control period calls this after each [`Simulation::advance`] (the node does).
+    pub fn catch_up(&mut self) {
+        self.update_tracker();
     }
 
     /// Reports a snap still under way as unfinished (at the end of a run).
@@ -407,7 +419,8 @@ impl Simulation {
         // point, so that it follows the stages' path, not its chord.
         let v = self.drive.speed;
         let reversed = (0..2).any(|i| speed_before[i] * v[i] < 0.0 || (speed_before[i] != 0.0 && v[i] == 0.0));
-        if reversed || self.state.time - self.trace[0].0 >= TRACK_PERIOD * (1.0 - 1e-9) {
+        let period = TRACK_PERIOD.max(TRACK_STEPS * self.dt);
+        if reversed || self.state.time - self.trace[0].0 >= period * (1.0 - 1e-9) {
             self.update_tracker();
         }
         Ok(())

@@ -452,7 +452,9 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
             }
             let _ = sim.command(sp);
         }
-        if let Err(e) = sim.advance(period) {
+        // (Then the followed equilibrium is brought to the stages: a snap begun in this
+        // control step is in this step's snapshot.)
+        if let Err(e) = sim.advance(period).map(|()| sim.catch_up()) {
             // Never stop on a failed step: start again from the equilibrium at the current
             // stage angles, and say so.
             eprintln!("ribbon_actuator: {e}; restarting from the equilibrium at the current stage angles");

@@ -320,10 +320,17 @@ impl<'a> Continuation<'a> {
         let tol_dt = self.options.locate_tol;
         let mut done = 0.0;
         let mut dt = self.branch.step.clamp(tol_dt, max_dt);
+        // After a failed step, the next is the halved one: the rule against slivers must
+        // not stretch it back over the failed length.
+        let mut retrying = false;
         while t_total - done > 1e-9 * max_dt {
             let remaining = t_total - done;
             // Do not leave a sliver of the path for a step of its own.
-            let mut h = if remaining <= 1.05 * dt { remaining } else { dt };
+            let mut h = if remaining <= 1.05 * dt && !retrying {
+                remaining
+            } else {
+                dt.min(remaining)
+            };
             if let Some(d) = self.branch.predicted_fold_distance() {
                 h = h.min((0.5 * d).max(tol_dt));
             }
@@ -344,6 +351,7 @@ impl<'a> Continuation<'a> {
             };
             match stepped {
                 Ok((next, lambda, speed)) => {
+                    retrying = false;
                     self.branch.speed = speed;
                     let free = self.solver.model.free_range();
                     self.branch.previous = Some((state.q[free].to_vec(), self.branch.lambda, h));
@@ -356,6 +364,7 @@ impl<'a> Continuation<'a> {
                 }
                 Err(_) if h > tol_dt * (1.0 + 1e-9) => {
                     dt = (0.5 * h).max(tol_dt);
+                    retrying = true;
                 }
                 Err(err) => {
                     // The corrector fails at the smallest step: a fold (the lowest eigenvalue
