@@ -5,10 +5,10 @@
 
 mod common;
 
-use common::NodeProcess;
+use common::{NodeProcess, controller, runtime};
 use futures::StreamExt;
 use ribbon_actuator::ros::msg;
-use ros2_client::{Name, NodeName, NodeOptions, QosProfile};
+use ros2_client::{Name, QosProfile};
 use std::time::Duration;
 
 /// snap_events' profile.
@@ -31,22 +31,6 @@ fn topic(
 /// rclpy's default profile.
 fn qos() -> QosProfile {
     ribbon_actuator::ros::default_qos()
-}
-
-/// A controller participant on `domain`, loopback only.
-/// The test's own tokio runtime (two workers).
-fn runtime() -> tokio::runtime::Runtime {
-    tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap()
-}
-
-fn controller(domain: u16) -> ros2_client::Node {
-    let ctx = ribbon_actuator::ros::context(domain, true).unwrap();
-    ctx.new_node(NodeName::new("/", "test_controller").unwrap(), NodeOptions::new())
-        .unwrap()
 }
 
 /// Reads joint_states until both positions are at `target` (each read within 10 s),

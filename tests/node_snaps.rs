@@ -5,27 +5,12 @@
 
 mod common;
 
-use common::{NodeProcess, solver};
+use common::{NodeProcess, controller, runtime, solver};
 use futures::StreamExt;
 use ribbon_actuator::params::SimConfig;
 use ribbon_actuator::ros::msg;
 use ribbon_actuator::solver::sweep::{SweepOptions, sweep};
-use ros2_client::{NodeName, NodeOptions};
 use std::time::Duration;
-
-fn runtime() -> tokio::runtime::Runtime {
-    tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap()
-}
-
-fn controller(domain: u16) -> ros2_client::Node {
-    let ctx = ribbon_actuator::ros::context(domain, true).unwrap();
-    ctx.new_node(NodeName::new("/", "test_controller").unwrap(), NodeOptions::new())
-        .unwrap()
-}
 
 fn topic(
     c: &ros2_client::Node,

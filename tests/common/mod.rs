@@ -70,3 +70,23 @@ impl Drop for NodeProcess {
         let _ = self.0.wait();
     }
 }
+
+/// A test's own tokio runtime (two workers).
+pub fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap()
+}
+
+/// A controller participant on `domain`, loopback only: a ros2-client node of its own, as an
+/// external controller would be.
+pub fn controller(domain: u16) -> ros2_client::Node {
+    let ctx = ribbon_actuator::ros::context(domain, true).unwrap();
+    ctx.new_node(
+        ros2_client::NodeName::new("/", "test_controller").unwrap(),
+        ros2_client::NodeOptions::new(),
+    )
+    .unwrap()
+}
