@@ -404,15 +404,7 @@ impl Simulation {
                 self.set_quasi_static_rates(t0 + h);
                 return Ok(());
             };
-            // A fold within this step: the motion starts from the last stable state when
-            // the stages pass it.
-            let lost = self.pending.as_ref().map(|p| p.lost.clone()).expect("a snap began");
-            self.state = DynState::at_rest(lost, t_on);
-            self.mode = Mode::Dynamic;
-            self.counters.mode_switches += 1;
-            self.dynamics.reset_budget();
-            self.kinetic_envelope = 0.0;
-            return self.dynamic_steps(fold, end, t0 + h - t_on);
+            return self.snap_from_rest(t_on, fold, end, t0 + h);
         }
         self.dynamic_steps(start, end, h)?;
         // A stage that reversed or stopped: bring the followed equilibrium to the turning
@@ -424,6 +416,25 @@ impl Simulation {
             self.update_tracker();
         }
         Ok(())
+    }
+
+    /// A snap that began during quasi-static tracking: the motion starts from the last
+    /// stable state at the moment `t_on` the stages passed the fold `fold`, and runs to
+    /// `t_end` with the stages moving on linearly to `end`.
+    fn snap_from_rest(&mut self, t_on: Real, fold: [Real; 2], end: [Real; 2], t_end: Real) -> Result<(), SimError> {
+        let lost = self.pending.as_ref().map(|p| p.lost.clone()).expect("a snap began");
+        self.state = DynState::at_rest(lost, t_on);
+        self.mode = Mode::Dynamic;
+        self.counters.mode_switches += 1;
+        self.dynamics.reset_budget();
+        self.kinetic_envelope = 0.0;
+        let rest = t_end - t_on;
+        if rest > 1e-9 * self.dt {
+            self.dynamic_steps(fold, end, rest)
+        } else {
+            self.state.time = t_end;
+            Ok(())
+        }
     }
 
     /// Dynamic sub-steps of equal length, at most `dt`, over `h`, the stages moving
@@ -447,9 +458,12 @@ impl Simulation {
                 let rest = t_start + h - self.state.time;
                 if rest > 1e-9 * self.dt {
                     self.trace.push((t_start + h, end));
-                    if self.update_tracker().is_none() {
-                        self.state.rod.clone_from(&self.tracker.state);
-                        self.set_quasi_static_rates(t_start + h);
+                    match self.update_tracker() {
+                        None => {
+                            self.state.rod.clone_from(&self.tracker.state);
+                            self.set_quasi_static_rates(t_start + h);
+                        }
+                        Some((t_on, fold)) => return self.snap_from_rest(t_on, fold, end, t_start + h),
                     }
                 }
                 break;

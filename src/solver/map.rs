@@ -281,11 +281,13 @@ impl Scout {
 }
 
 impl Drop for Scout {
+    /// Tells the thread to stop, without waiting for it: an answer under way (up to about
+    /// 0.4 s at N = 50) must not stall the caller (the node rebuilds its scout at a reset).
     fn drop(&mut self) {
-        self.slot.0.lock().expect("no panic holds the lock").stop = true;
-        self.slot.1.notify_all();
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
+        if let Ok(mut s) = self.slot.0.lock() {
+            s.stop = true;
         }
+        self.slot.1.notify_all();
+        drop(self.thread.take());
     }
 }
