@@ -27,3 +27,6 @@ float64 transit_time
 # not), "fold" (not inside out, the twist at the clamps), "other", or "returned" (the stages
 # came back across the fold before the ribbon left its equilibrium: no snap happened).
 string kind
+# How the record ended: "settled" (the motion settled), "next-snap" (the stages crossed the
+# next fold first) or "unfinished" (still under way at a reset of the node).
+string end

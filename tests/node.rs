@@ -5,10 +5,10 @@
 
 mod common;
 
-use common::{NodeProcess, controller, runtime};
+use common::{NodeProcess, call, client, controller, runtime};
 use futures::StreamExt;
 use ribbon_actuator::ros::msg;
-use ros2_client::{Name, QosProfile};
+use ros2_client::QosProfile;
 use std::time::Duration;
 
 /// snap_events' profile.
@@ -236,47 +236,6 @@ fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
         }
         assert!(done, "never settled at 180 deg");
     });
-}
-
-/// A client of the service `ns`/`name` of type `pkg`/`ty`, with the default profile.
-fn client<Req, Resp>(
-    c: &mut ros2_client::Node,
-    ns: &str,
-    name: &str,
-    pkg: &str,
-    ty: &str,
-) -> ros2_client::Client<Req, Resp>
-where
-    Req: ros2_client::Message + Clone + 'static,
-    Resp: ros2_client::Message + Clone + 'static,
-{
-    c.create_client::<Req, Resp>(
-        ros2_client::ServiceMapping::Enhanced,
-        &Name::new(ns, name).unwrap(),
-        &ros2_client::ServiceTypeName::new(pkg, ty),
-        qos(),
-        qos(),
-    )
-    .unwrap()
-}
-
-/// Calls a service with a 5 s timeout per try, up to 6 tries (a client whose service just
-/// appeared can wait seconds for its first reply).
-async fn call<Req, Resp>(client: &ros2_client::Client<Req, Resp>, request: Req) -> Resp
-where
-    Req: ros2_client::Message + Clone + 'static,
-    Resp: ros2_client::Message + 'static,
-{
-    for _ in 0..6 {
-        let Ok(id) = client.async_send_request(request.clone()).await else {
-            tokio::time::sleep(Duration::from_millis(200)).await;
-            continue;
-        };
-        if let Ok(Ok(r)) = tokio::time::timeout(Duration::from_secs(5), client.async_receive_response(id)).await {
-            return r;
-        }
-    }
-    panic!("no reply");
 }
 
 #[test]

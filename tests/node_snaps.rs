@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{NodeProcess, controller, runtime, solver};
+use common::{NodeProcess, call, client, controller, runtime, solver};
 use futures::StreamExt;
 use ribbon_actuator::params::SimConfig;
 use ribbon_actuator::ros::msg;
@@ -289,5 +289,71 @@ fn distance_to_snap_predicts_the_remaining_travel_on_both_paths() {
                 }
             }
         }
+    });
+}
+
+#[test]
+fn a_reset_during_a_snap_reports_it_as_unfinished() {
+    // Stages straight past the fold at their limit, and a reset as soon as `state` says a
+    // snap is under way: its SnapEvent still comes, marked unfinished; a snap that ran its
+    // course says settled.
+    let domain = 94;
+    let _node = NodeProcess::start(domain, &["clock.mode:=fast"]);
+    runtime().block_on(async {
+        let mut c = controller(domain);
+        let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", false);
+        let t_snaps = topic(&c, "/", "snap_events", "ribbon_actuator", "SnapEvent", true);
+        let t_cmd = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", false);
+        let state = c.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
+        let snaps = c.create_subscription::<msg::SnapEvent>(&t_snaps, None).unwrap();
+        let cmd = c.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();
+        let reset = client::<msg::TriggerRequest, msg::TriggerResponse>(&mut c, "/", "reset", "std_srvs", "Trigger");
+        let mut states = Box::pin(state.async_stream());
+        let mut events = Box::pin(snaps.async_stream());
+        let target = 130f64.to_radians();
+        loop {
+            cmd.async_publish(msg::Float64MultiArray {
+                layout: Default::default(),
+                data: vec![target, target],
+            })
+            .await
+            .unwrap();
+            match tokio::time::timeout(Duration::from_secs(20), states.next()).await {
+                Ok(Some(Ok((m, _)))) if m.snapping => break,
+                Ok(Some(Ok(_))) => {}
+                _ => panic!("no state"),
+            }
+        }
+        let reply = call(&reset, msg::TriggerRequest::default()).await;
+        assert!(reply.success, "{reply:?}");
+        let Ok(Some(Ok((e, _)))) = tokio::time::timeout(Duration::from_secs(20), events.next()).await else {
+            panic!("no snap event");
+        };
+        assert_eq!(
+            (e.kind.as_str(), e.end.as_str(), e.sequence),
+            ("flip", "unfinished", 1),
+            "{e:?}"
+        );
+        // After the reset, the same ramp: a snap that settles.
+        let commander = tokio::spawn(async move {
+            loop {
+                let _ = cmd
+                    .async_publish(msg::Float64MultiArray {
+                        layout: Default::default(),
+                        data: vec![target, target],
+                    })
+                    .await;
+                tokio::time::sleep(Duration::from_millis(100)).await;
+            }
+        });
+        let Ok(Some(Ok((e, _)))) = tokio::time::timeout(Duration::from_secs(60), events.next()).await else {
+            panic!("no second snap event");
+        };
+        commander.abort();
+        assert_eq!(
+            (e.kind.as_str(), e.end.as_str(), e.sequence),
+            ("flip", "settled", 1),
+            "{e:?}"
+        );
     });
 }

@@ -65,6 +65,7 @@ fn snap_event_matches_cyclone_dds() {
             duration_over_tb: 117.0,
             transit_time: -1.0,
             kind: "fold".into(),
+            end: "next-snap".into(),
         },
     );
 }

@@ -113,6 +113,17 @@ pub enum SnapEnd {
     Unfinished,
 }
 
+impl SnapEnd {
+    /// The name used in JSON and in `SnapEvent.end`.
+    pub fn name(self) -> &'static str {
+        match self {
+            SnapEnd::Settled => "settled",
+            SnapEnd::NextSnap => "next-snap",
+            SnapEnd::Unfinished => "unfinished",
+        }
+    }
+}
+
 /// A snap: the loss of a stable equilibrium and the motion to the next one.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SnapEvent {

@@ -293,6 +293,8 @@ pub struct SnapEvent {
     pub transit_time: f64,
     /// "flip" or "fold".
     pub kind: String,
+    /// How the record ended: "settled", "next-snap" or "unfinished".
+    pub end: String,
 }
 impl Message for SnapEvent {}
 
@@ -409,6 +411,7 @@ mod tests {
             duration_over_tb: 117.0,
             transit_time: 0.11,
             kind: "flip".into(),
+            end: "settled".into(),
         }
     }
 

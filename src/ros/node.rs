@@ -129,6 +129,25 @@ fn finite_or(x: Real, fallback: Real) -> Real {
     if x.is_finite() { x } else { fallback }
 }
 
+/// The `snap_events` message of a snap.
+fn snap_event(e: &crate::dynamics::hybrid::SnapEvent, sequence: u32, t_b: Real) -> msg::SnapEvent {
+    msg::SnapEvent {
+        stamp: stamp(e.time),
+        sequence,
+        phi_left: finite_or(e.stage_at_onset[0], 0.0),
+        phi_right: finite_or(e.stage_at_onset[1], 0.0),
+        y0_before: finite_or(e.y0_before, 0.0),
+        y0_after: finite_or(e.y0_after, 0.0),
+        energy_released: finite_or(e.energy_released, 0.0),
+        peak_kinetic_energy: finite_or(e.peak_kinetic_energy, 0.0),
+        duration: finite_or(e.duration, 0.0),
+        duration_over_tb: finite_or(e.duration / t_b, 0.0),
+        transit_time: e.transit_time.map_or(-1.0, |t| finite_or(t, -1.0)),
+        kind: e.kind.name().into(),
+        end: e.end.name().into(),
+    }
+}
+
 /// The `state` message of a snapshot.
 fn ribbon_state(s: &Snapshot, rejected: u64) -> msg::RibbonState {
     let e = &s.energy;
@@ -405,6 +424,17 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
         if reset_done {
             let reply = match build(&params) {
                 Some((mut s, new_terms)) => {
+                    // A snap under way is reported, as unfinished, before the ribbon goes.
+                    sim.finish();
+                    let unfinished: Vec<msg::SnapEvent> = sim
+                        .events
+                        .drain(..)
+                        .map(|e| {
+                            sequence += 1;
+                            snap_event(&e, sequence, t_b)
+                        })
+                        .collect();
+                    shared.lock().unwrap().events.extend(unfinished);
                     terms = new_terms;
                     // The clock goes on: stamps stay monotonic across a reset.
                     s.shift_clock(sim.state.time);
@@ -515,20 +545,7 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
             .drain(..)
             .map(|e| {
                 sequence += 1;
-                msg::SnapEvent {
-                    stamp: stamp(e.time),
-                    sequence,
-                    phi_left: finite_or(e.stage_at_onset[0], 0.0),
-                    phi_right: finite_or(e.stage_at_onset[1], 0.0),
-                    y0_before: finite_or(e.y0_before, 0.0),
-                    y0_after: finite_or(e.y0_after, 0.0),
-                    energy_released: finite_or(e.energy_released, 0.0),
-                    peak_kinetic_energy: finite_or(e.peak_kinetic_energy, 0.0),
-                    duration: finite_or(e.duration, 0.0),
-                    duration_over_tb: finite_or(e.duration / t_b, 0.0),
-                    transit_time: e.transit_time.map_or(-1.0, |t| finite_or(t, -1.0)),
-                    kind: e.kind.name().into(),
-                }
+                snap_event(&e, sequence, t_b)
             })
             .collect();
         let wall = start.elapsed().as_secs_f64();

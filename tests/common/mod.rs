@@ -90,3 +90,46 @@ pub fn controller(domain: u16) -> ros2_client::Node {
     )
     .unwrap()
 }
+
+/// A client of the service `ns`/`name` of type `pkg`/`ty`, with the default profile.
+pub fn client<Req, Resp>(
+    c: &mut ros2_client::Node,
+    ns: &str,
+    name: &str,
+    pkg: &str,
+    ty: &str,
+) -> ros2_client::Client<Req, Resp>
+where
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + Clone + 'static,
+{
+    c.create_client::<Req, Resp>(
+        ros2_client::ServiceMapping::Enhanced,
+        &ros2_client::Name::new(ns, name).unwrap(),
+        &ros2_client::ServiceTypeName::new(pkg, ty),
+        ribbon_actuator::ros::default_qos(),
+        ribbon_actuator::ros::default_qos(),
+    )
+    .unwrap()
+}
+
+/// Calls a service with a 5 s timeout per try, up to 6 tries (a client whose service just
+/// appeared can wait seconds for its first reply).
+pub async fn call<Req, Resp>(client: &ros2_client::Client<Req, Resp>, request: Req) -> Resp
+where
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    for _ in 0..6 {
+        let Ok(id) = client.async_send_request(request.clone()).await else {
+            tokio::time::sleep(std::time::Duration::from_millis(200)).await;
+            continue;
+        };
+        if let Ok(Ok(r)) =
+            tokio::time::timeout(std::time::Duration::from_secs(5), client.async_receive_response(id)).await
+        {
+            return r;
+        }
+    }
+    panic!("no reply");
+}

@@ -269,10 +269,10 @@ def test_snap_event_after_a_ramp(start_node, peer):
 
     peer.spin_until(snapped, 180, "a snap event")
     e = events.messages[0]
-    assert e.sequence == 1 and e.kind == "flip"
+    assert e.sequence == 1 and e.kind == "flip" and e.end == "settled"
     assert abs(math.degrees(e.phi_left) - expected) < 1.0, (math.degrees(e.phi_left), expected)
-    # Inside out after it (y0 > 0: the stages go on turning while the ribbon settles, so
-    # y0_after is not the sweep's value at phi*) and elastic energy released.
+    # Inside out after it (y0 > 0: y0_after is the landing equilibrium's at the onset) and
+    # elastic energy released.
     assert e.y0_after > 0.0 and e.energy_released > 0.0
     assert all(math.isfinite(x) for x in [e.duration, e.duration_over_tb, e.peak_kinetic_energy])
     # A late joiner gets it too: snap_events is transient local.
