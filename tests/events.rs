@@ -399,3 +399,28 @@ fn one_stage_alone_snaps_where_the_sweep_and_the_map_put_the_fold() {
     }
     run_cells(cells);
 }
+
+#[test]
+fn at_n_100_the_events_are_those_of_its_own_statics() {
+    // The finer rod folds at its own angle (N = 100: about 0.3 deg below N = 50 for the
+    // Kirchhoff ribbon); the events follow it at the speed limit, through a reversal too.
+    let cfg = config(None, &["model.segments=100"]);
+    let (up, down) = static_folds(&cfg, 180.0);
+    let (fold_up, fold_down) = (up[0].0, down.expect("the inverted branch folds"));
+    let mut cells: Vec<Box<dyn Fn() -> Vec<String> + Send + Sync>> = Vec::new();
+    for integrator in ["hybrid", "bdf2"] {
+        let cfg = cfg.clone();
+        cells.push(Box::new(move || {
+            let label = format!("N = 100, 180 deg/s, {integrator}");
+            let path = [fold_up + 10.0, fold_down - 10.0];
+            let (events, inverted) = drive(&cfg, integrator, 180.0, fold_up - 3.0, &path, 0.0);
+            check(
+                &label,
+                &events,
+                inverted,
+                &[(fold_up, SnapKind::Flip), (fold_down, SnapKind::Flip)],
+            )
+        }));
+    }
+    run_cells(cells);
+}

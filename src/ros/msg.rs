@@ -466,7 +466,8 @@ mod tests {
         let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&s).unwrap();
         let (back, _) = cdr_encoding::from_bytes::<SnapEvent, byteorder::LittleEndian>(&bytes).unwrap();
         assert_eq!(back, s);
-        // Layout: Time (8), u32 (4), pad to 8 (4), 9 × f64 (72), string length (4) + "flip\0".
-        assert_eq!(bytes.len(), 8 + 4 + 4 + 72 + 4 + 5);
+        // Layout: Time (8), u32 (4), pad to 8 (4), 9 × f64 (72), string length (4) + "flip\0",
+        // pad to 4 (3), string length (4) + "settled\0".
+        assert_eq!(bytes.len(), 8 + 4 + 4 + 72 + 4 + 5 + 3 + 4 + 8);
     }
 }
