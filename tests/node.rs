@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{NodeProcess, call, client, controller, runtime};
+use common::{NodeProcess, call, client, controller, runtime, topic};
 use futures::StreamExt;
 use ribbon_actuator::ros::msg;
 use ros2_client::QosProfile;
@@ -14,18 +14,6 @@ use std::time::Duration;
 /// snap_events' profile.
 fn latched() -> QosProfile {
     ribbon_actuator::ros::latched_qos()
-}
-
-/// A topic `ns`/`name` of type `pkg`/`ty`.
-fn topic(
-    c: &ros2_client::Node,
-    ns: &str,
-    name: &str,
-    pkg: &str,
-    ty: &str,
-    q: &QosProfile,
-) -> ros2_client::dds::rustdds::Topic {
-    ribbon_actuator::ros::topic(c, ns, name, pkg, ty, q).unwrap()
 }
 
 /// rclpy's default profile.

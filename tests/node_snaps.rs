@@ -5,28 +5,13 @@
 
 mod common;
 
-use common::{NodeProcess, call, client, controller, runtime, solver};
+use common::{NodeProcess, call, client, controller, runtime, solver, topic};
 use futures::StreamExt;
 use ribbon_actuator::params::SimConfig;
 use ribbon_actuator::ros::msg;
+use ribbon_actuator::ros::{default_qos, latched_qos};
 use ribbon_actuator::solver::sweep::{SweepOptions, sweep};
 use std::time::Duration;
-
-fn topic(
-    c: &ros2_client::Node,
-    ns: &str,
-    name: &str,
-    pkg: &str,
-    ty: &str,
-    latched: bool,
-) -> ros2_client::dds::rustdds::Topic {
-    let q = if latched {
-        ribbon_actuator::ros::latched_qos()
-    } else {
-        ribbon_actuator::ros::default_qos()
-    };
-    ribbon_actuator::ros::topic(c, ns, name, pkg, ty, &q).unwrap()
-}
 
 /// The static fold (deg) of the default ribbon along `direction`.
 fn static_fold(direction: [f64; 2], to_deg: f64) -> f64 {
@@ -66,10 +51,10 @@ fn cycled_at_the_speed_limit_with_no_dwell_every_flip_arrives_at_its_fold() {
     let _node = NodeProcess::start(domain, &["clock.mode:=fast"]);
     runtime().block_on(async {
         let mut c = controller(domain);
-        let t_js = topic(&c, "/", "joint_states", "sensor_msgs", "JointState", false);
-        let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", false);
-        let t_snaps = topic(&c, "/", "snap_events", "ribbon_actuator", "SnapEvent", true);
-        let t_cmd = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", false);
+        let t_js = topic(&c, "/", "joint_states", "sensor_msgs", "JointState", &default_qos());
+        let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &default_qos());
+        let t_snaps = topic(&c, "/", "snap_events", "ribbon_actuator", "SnapEvent", &latched_qos());
+        let t_cmd = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", &default_qos());
         let js = c.create_subscription::<msg::JointState>(&t_js, None).unwrap();
         let state = c.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
         let snaps = c.create_subscription::<msg::SnapEvent>(&t_snaps, None).unwrap();
@@ -175,8 +160,8 @@ fn the_left_stage_alone_snaps_where_the_statics_say() {
     let _node = NodeProcess::start(domain, &["clock.mode:=fast"]);
     runtime().block_on(async {
         let mut c = controller(domain);
-        let t_snaps = topic(&c, "/", "snap_events", "ribbon_actuator", "SnapEvent", true);
-        let t_left = topic(&c, "/left_stage", "command", "std_msgs", "Float64", false);
+        let t_snaps = topic(&c, "/", "snap_events", "ribbon_actuator", "SnapEvent", &latched_qos());
+        let t_left = topic(&c, "/left_stage", "command", "std_msgs", "Float64", &default_qos());
         let snaps = c.create_subscription::<msg::SnapEvent>(&t_snaps, None).unwrap();
         let left = c.create_publisher::<msg::Float64>(&t_left, None).unwrap();
         let commander = tokio::spawn(async move {
@@ -211,8 +196,8 @@ fn distance_to_snap_predicts_the_remaining_travel_on_both_paths() {
     let _node = NodeProcess::start(domain, &["clock.mode:=fast", "stage.max_speed:=0.1"]);
     runtime().block_on(async {
         let mut c = controller(domain);
-        let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", false);
-        let t_cmd = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", false);
+        let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &default_qos());
+        let t_cmd = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", &default_qos());
         let state = c.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
         let cmd = c.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();
         let mut s = Box::pin(state.async_stream());
@@ -301,9 +286,9 @@ fn a_reset_during_a_snap_reports_it_as_unfinished() {
     let _node = NodeProcess::start(domain, &["clock.mode:=fast"]);
     runtime().block_on(async {
         let mut c = controller(domain);
-        let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", false);
-        let t_snaps = topic(&c, "/", "snap_events", "ribbon_actuator", "SnapEvent", true);
-        let t_cmd = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", false);
+        let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &default_qos());
+        let t_snaps = topic(&c, "/", "snap_events", "ribbon_actuator", "SnapEvent", &latched_qos());
+        let t_cmd = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", &default_qos());
         let state = c.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
         let snaps = c.create_subscription::<msg::SnapEvent>(&t_snaps, None).unwrap();
         let cmd = c.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();

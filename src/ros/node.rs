@@ -148,6 +148,17 @@ fn snap_event(e: &crate::dynamics::hybrid::SnapEvent, sequence: u32, t_b: Real) 
     }
 }
 
+/// The simulation's snaps so far as `snap_events` messages, numbered on from `sequence`.
+fn drain_events(sim: &mut Simulation, sequence: &mut u32, t_b: Real) -> Vec<msg::SnapEvent> {
+    sim.events
+        .drain(..)
+        .map(|e| {
+            *sequence += 1;
+            snap_event(&e, *sequence, t_b)
+        })
+        .collect()
+}
+
 /// The `state` message of a snapshot.
 fn ribbon_state(s: &Snapshot, rejected: u64) -> msg::RibbonState {
     let e = &s.energy;
@@ -426,14 +437,7 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
                 Some((mut s, new_terms)) => {
                     // A snap under way is reported, as unfinished, before the ribbon goes.
                     sim.finish();
-                    let unfinished: Vec<msg::SnapEvent> = sim
-                        .events
-                        .drain(..)
-                        .map(|e| {
-                            sequence += 1;
-                            snap_event(&e, sequence, t_b)
-                        })
-                        .collect();
+                    let unfinished = drain_events(&mut sim, &mut sequence, t_b);
                     shared.lock().unwrap().events.extend(unfinished);
                     terms = new_terms;
                     // The clock goes on: stamps stay monotonic across a reset.
@@ -540,14 +544,7 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
         let margins = foresight.update(&sim);
         let snapping = sim.snap_in_progress().map(|(stage, _)| stage);
         let obs = sim.observe();
-        let events: Vec<msg::SnapEvent> = sim
-            .events
-            .drain(..)
-            .map(|e| {
-                sequence += 1;
-                snap_event(&e, sequence, t_b)
-            })
-            .collect();
+        let events = drain_events(&mut sim, &mut sequence, t_b);
         let wall = start.elapsed().as_secs_f64();
         let snapshot = Snapshot {
             time: sim.time(),

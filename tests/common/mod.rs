@@ -133,3 +133,15 @@ where
     }
     panic!("no reply");
 }
+
+/// A topic `ns`/`name` of type `pkg`/`ty` with the profile `q`.
+pub fn topic(
+    c: &ros2_client::Node,
+    ns: &str,
+    name: &str,
+    pkg: &str,
+    ty: &str,
+    q: &ros2_client::QosProfile,
+) -> ros2_client::dds::rustdds::Topic {
+    ribbon_actuator::ros::topic(c, ns, name, pkg, ty, q).unwrap()
+}
