@@ -29,7 +29,7 @@ pub const MAX_POSES: usize = MAX_SEGMENTS + 2;
 pub const BUFFER: usize = 1000;
 
 /// The payload's iceoryx2 type name (a subscriber in another language sets the same).
-pub const TYPE_NAME: &str = "ribbon_actuator::StepState.v1";
+pub const TYPE_NAME: &str = "ribbon_actuator::StepState.v2";
 
 /// `mode` of a [`StepState`]: tracking the equilibrium.
 pub const MODE_QUASI_STATIC: u32 = 0;
@@ -38,7 +38,7 @@ pub const MODE_DYNAMIC: u32 = 1;
 
 /// The state after one simulation step. SI units, PHYSICS.md conventions.
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[type_name("ribbon_actuator::StepState.v1")]
+#[type_name("ribbon_actuator::StepState.v2")]
 #[repr(C)]
 pub struct StepState {
     /// Steps since the node started, from 1; consecutive samples differ by 1.
@@ -69,6 +69,12 @@ pub struct StepState {
     pub segments: u32,
     /// Valid entries of `positions` and `orientations`: min(N + 2, [`MAX_POSES`]).
     pub pose_count: u32,
+    /// 1 while a snap is under way (from its onset, the fold, until its event), else 0.
+    pub snapping: u32,
+    /// Zero (keeps the next field 8-byte aligned).
+    pub reserved: u32,
+    /// Stage angles at the onset of the snap under way (rad; 0 when none).
+    pub snap_onset: [f64; 2],
     /// Centerline: the left clamp centre, the N interior nodes... the right clamp centre (m,
     /// lab frame), as in the `centerline` topic.
     pub positions: [[f64; 3]; MAX_POSES],
@@ -93,6 +99,9 @@ impl Default for StepState {
             snaps: 0,
             segments: 0,
             pose_count: 0,
+            snapping: 0,
+            reserved: 0,
+            snap_onset: [0.0; 2],
             positions: [[0.0; 3]; MAX_POSES],
             orientations: [[0.0, 0.0, 0.0, 1.0]; MAX_POSES],
         }

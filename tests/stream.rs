@@ -151,3 +151,64 @@ fn a_crashed_node_does_not_break_the_next_start() {
     assert!(fresh.len() >= 100, "{} samples of the new node", fresh.len());
     assert_every_step(&fresh);
 }
+
+#[test]
+fn the_step_in_which_a_snap_begins_says_so() {
+    // The stages at their 180 deg/s limit through the fold: the first streamed step with
+    // `snapping` set carries the onset at the static fold (both located to 0.005 deg; 0.05
+    // allows for the tracker's chord), and the stages have gone on from it by at most one
+    // control period of travel (pi rad/s x 1 ms): a controller reading the stream learns of
+    // the snap within one control period.
+    let cfg = ribbon_actuator::params::SimConfig::default_config();
+    let mut s = common::solver(&cfg);
+    let res = ribbon_actuator::solver::sweep::sweep(&mut s, Default::default(), |_| {}).unwrap();
+    let fold = res.phi_star.unwrap();
+    let domain = 95;
+    let name = unique("stream_snap");
+    let _node = NodeProcess::named(domain, &name);
+    let sub = StateSubscriber::open(&service_name("/", &name)).expect("subscriber");
+    collect(&sub, Duration::from_secs(60), |s| !s.is_empty());
+    let ctx = ribbon_actuator::ros::context(domain, true).unwrap();
+    let mut c = ctx
+        .new_node(NodeName::new("/", "stream_controller").unwrap(), NodeOptions::new())
+        .unwrap();
+    let t = ribbon_actuator::ros::topic(
+        &c,
+        "/",
+        "commands",
+        "std_msgs",
+        "Float64MultiArray",
+        &ribbon_actuator::ros::default_qos(),
+    )
+    .unwrap();
+    let cmd = c.create_publisher::<msg::Float64MultiArray>(&t, None).unwrap();
+    let target = 2.1;
+    let mut last_sent = Instant::now() - Duration::from_secs(1);
+    let samples = collect(&sub, Duration::from_secs(60), |s| {
+        if last_sent.elapsed() > Duration::from_millis(100) {
+            let m = msg::Float64MultiArray {
+                layout: Default::default(),
+                data: vec![target, target],
+            };
+            cmd.publish(m).unwrap();
+            last_sent = Instant::now();
+        }
+        s.last().is_some_and(|x| x.snapping == 1)
+    });
+    assert_every_step(&samples);
+    let first = samples.last().unwrap();
+    assert!(samples[..samples.len() - 1].iter().all(|s| s.snapping == 0));
+    let onset = first.snap_onset;
+    assert_eq!(onset[0], onset[1]);
+    assert!(
+        (onset[0] - fold).abs() <= 0.05f64.to_radians(),
+        "onset {} vs fold {}",
+        onset[0],
+        fold
+    );
+    let past = first.stage[0] - onset[0];
+    assert!(
+        (0.0..=std::f64::consts::PI * 1e-3 * (1.0 + 1e-9)).contains(&past),
+        "the stages {past} rad past the onset"
+    );
+}

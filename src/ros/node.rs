@@ -605,6 +605,8 @@ fn fill_step_state(out: &mut StepState, snap: &Snapshot, segments: usize, snaps:
         Mode::Dynamic => crate::stream::MODE_DYNAMIC,
     };
     out.snaps = snaps;
+    out.snapping = u32::from(snap.snapping.is_some());
+    out.snap_onset = snap.snapping.map_or([0.0; 2], |p| p.map(|x| finite_or(x, 0.0)));
     out.segments = segments as u32;
     let count = snap.poses.len().min(crate::stream::MAX_POSES);
     out.pose_count = count as u32;
