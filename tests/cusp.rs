@@ -98,8 +98,11 @@ fn w_over_h_2_at_n_100_snaps_where_the_coarse_sweep_once_stepped_over_the_fold()
 #[test]
 fn across_the_cusp_each_ribbon_flips_continuously_or_snaps_and_phi_star_is_smooth() {
     let mut rows = Vec::new();
-    for k in 0..=10 {
-        let wh = 1.5 + 0.1 * k as f64;
+    // w/h from 1.5 to 2.5 in steps of 0.1, and 1.55 to bracket the boundary.
+    let widths = std::iter::once(1.5)
+        .chain(std::iter::once(1.55))
+        .chain((1..=10).map(|k| 1.5 + 0.1 * k as f64));
+    for wh in widths {
         let res = sweep_with(&ribbon(wh, 50), 125.0, 0.5);
         let phi = match res.transition {
             Transition::Continuous => {
