@@ -307,8 +307,9 @@ mod tests {
 
     #[test]
     fn the_payload_has_no_padding_and_a_fixed_size() {
-        // 8 u64/f64 scalars... as declared: 2 u64 + 12 f64 + 4 u32 + the pose arrays.
-        let expected = 8 * 2 + 8 * 12 + 4 * 4 + MAX_POSES * (3 + 4) * 8;
+        // As declared: 2 u64 + 12 f64 + 6 u32 (`snapping` and its padding among them) + the
+        // 2 f64 of the onset + the pose arrays.
+        let expected = 8 * 2 + 8 * 12 + 4 * 6 + 8 * 2 + MAX_POSES * (3 + 4) * 8;
         assert_eq!(std::mem::size_of::<StepState>(), expected);
         assert_eq!(unsafe { <StepState as ZeroCopySend>::type_name() }, TYPE_NAME);
         assert_eq!(service_name("/", "ribbon_actuator"), "/ribbon_actuator/state");
