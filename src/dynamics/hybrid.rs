@@ -239,6 +239,8 @@ pub struct Simulation {
     tracker: Tracker,
     /// The lost branch followed while the stages are back across its fold during a snap.
     lost: Option<Tracker>,
+    /// The tracker failed without a fold during quasi-static tracking.
+    tracker_lost: bool,
     /// Times and stage angles of the dynamic steps since the last update of the tracker,
     /// from the tracker's point on.
     trace: Vec<(Real, [Real; 2])>,
@@ -289,6 +291,7 @@ impl Simulation {
             counters: SimCounters::default(),
             tracker,
             lost: None,
+            tracker_lost: false,
             trace: vec![(0.0, stage)],
             pending: None,
             requested_time: 0.0,
@@ -409,13 +412,22 @@ impl Simulation {
         if self.mode == Mode::QuasiStatic {
             self.counters.quasi_static_updates += 1;
             self.trace.push((t0 + h, end));
-            let Some((t_on, fold)) = self.update_tracker() else {
-                // Still on the branch: the state is the followed equilibrium.
-                self.state.rod.clone_from(&self.tracker.state);
-                self.set_quasi_static_rates(t0 + h);
-                return Ok(());
+            return match self.update_tracker() {
+                Some((t_on, fold)) => self.snap_from_rest(t_on, fold, end, t0 + h),
+                None if self.tracker_lost => {
+                    // The followed equilibrium was lost without a fold: the dynamics decides
+                    // where the ribbon goes (a settled state re-seats the tracker).
+                    self.tracker_lost = false;
+                    self.switch_to_dynamic();
+                    self.dynamic_steps(start, end, h)
+                }
+                None => {
+                    // Still on the branch: the state is the followed equilibrium.
+                    self.state.rod.clone_from(&self.tracker.state);
+                    self.set_quasi_static_rates(t0 + h);
+                    Ok(())
+                }
             };
-            return self.snap_from_rest(t_on, fold, end, t0 + h);
         }
         self.dynamic_steps(start, end, h)?;
         // A stage that reversed or stopped: bring the followed equilibrium to the turning
@@ -527,13 +539,19 @@ impl Simulation {
                     }
                 }
                 Err(_) => {
-                    // Lost without a fold (a failed corrector far from one): find the
-                    // equilibrium nearest to the motion and follow it.
+                    // Lost without a fold (a failed corrector far from one). In dynamics:
+                    // follow the equilibrium nearest to the motion. In quasi-static tracking
+                    // the state is the lost equilibrium itself: the step hands the motion to
+                    // the dynamics, whose settling re-seats the tracker.
                     self.counters.tracking_failures += 1;
-                    let mut eq = self.state.rod.clone();
-                    eq.set_stage(&self.solver.model, to);
-                    if self.solver.descend(&mut eq).is_ok() {
-                        self.tracker.reseat(eq);
+                    if self.mode == Mode::Dynamic {
+                        let mut eq = self.state.rod.clone();
+                        eq.set_stage(&self.solver.model, to);
+                        if self.solver.descend(&mut eq).is_ok() {
+                            self.tracker.reseat(eq);
+                        }
+                    } else {
+                        self.tracker_lost = true;
                     }
                 }
             }
