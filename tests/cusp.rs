@@ -43,14 +43,7 @@ fn the_flip(cfg: &SimConfig, res: &SweepResult) -> f64 {
     assert!(released > 0.0, "released {released}");
     // Clearly another branch for the reversibility test: the states differ by far more
     // than its same-branch allowance (measured: 0.33 at w/h = 1.6, about 2 beyond).
-    let s = solver(cfg);
-    let free = s.model.free_range();
-    let diff: Vec<f64> = snap.jump.state_after.q[free.clone()]
-        .iter()
-        .zip(&snap.jump.state_before.q[free])
-        .map(|(a, b)| a - b)
-        .collect();
-    let size = s.size_of(&diff);
+    let size = solver(cfg).distance(&snap.jump.state_after, &snap.jump.state_before);
     assert!(size > 1e3 * SAME_BRANCH_DISTANCE, "jump size {size}");
     snap.jump.stage_at_fold[0].to_degrees()
 }

@@ -135,11 +135,6 @@ pub struct Branch {
 }
 
 impl Branch {
-    /// The lowest eigenvalue (1/s²) at the last point.
-    pub fn lowest_eigenvalue(&self) -> Real {
-        self.lambda
-    }
-
     /// The stage travel (rad, along the last direction) to the fold predicted by the fold's
     /// normal form from the last two points: `lambda²` falls linearly to zero at a fold of
     /// the branch. `None` when the eigenvalue is not falling.
@@ -208,11 +203,6 @@ impl<'a> Continuation<'a> {
         self.branch
     }
 
-    /// The branch memory.
-    pub fn branch(&self) -> &Branch {
-        &self.branch
-    }
-
     /// Lowest eigenvalue (1/s²) at the current state.
     pub fn lowest_eigenvalue(&self) -> Real {
         self.branch.lambda
@@ -265,13 +255,7 @@ impl<'a> Continuation<'a> {
                 back
             }
         };
-        let free = self.solver.model.free_range();
-        let diff: Vec<Real> = back.q[free.clone()]
-            .iter()
-            .zip(&state.q[free])
-            .map(|(a, b)| a - b)
-            .collect();
-        self.solver.size_of(&diff) <= SAME_BRANCH_DISTANCE
+        self.solver.distance(&back, state) <= SAME_BRANCH_DISTANCE
     }
 
     /// Moves `state` along `dir` (rad per unit of `t`) by `t_total`, following the stable
@@ -373,7 +357,6 @@ impl<'a> Continuation<'a> {
                     // way descend from here: a landing on the same branch continues it; only
                     // a failed descent far from a fold stops the path.
                     let ratio = self.branch.lambda / self.branch.lambda_max;
-                    let start = state.clone();
                     let jump = match self.jump(state, unit, h) {
                         Ok(j) => j,
                         Err(_) if ratio > FOLD_EIGENVALUE_RATIO => {
@@ -387,8 +370,7 @@ impl<'a> Continuation<'a> {
                     };
                     done += h;
                     self.branch.previous = None;
-                    let landed = jump.state_after.clone();
-                    if self.same_branch(&start, &landed, unit, h) {
+                    if self.same_branch(&jump.state_before, &jump.state_after, unit, h) {
                         // A stable equilibrium of the same branch: the corrector's basin
                         // had only shrunk near the fold. Go on along it.
                         self.branch.lambda_max = self.branch.lambda_max.max(self.branch.lambda);
@@ -505,20 +487,13 @@ impl Tracker {
 
     /// Follows another equilibrium from now on (the dynamics settled somewhere else than
     /// the followed branch predicted).
-    pub fn reseat(&mut self, state: RodState) {
-        *self = Self::new(self.solver.clone(), state, self.options);
+    pub fn reseat(&mut self, mut state: RodState) {
+        self.branch = Continuation::new(&mut self.solver, &mut state, self.options).into_branch();
+        self.state = state;
     }
 
-    /// The branch memory (lowest eigenvalue, the fold predicted by its normal form).
-    pub fn branch(&self) -> &Branch {
-        &self.branch
-    }
-
-    /// Distance (relative to R, rad: [`Solver::size_of`]) between the free DOFs of two
-    /// states of this model.
+    /// Distance between the free DOFs of two states of this model ([`Solver::distance`]).
     pub fn distance(&self, a: &RodState, b: &RodState) -> Real {
-        let free = self.solver.model.free_range();
-        let diff: Vec<Real> = a.q[free.clone()].iter().zip(&b.q[free]).map(|(x, y)| x - y).collect();
-        self.solver.size_of(&diff)
+        self.solver.distance(a, b)
     }
 }

@@ -318,6 +318,19 @@ impl Solver {
             .fold(0.0, Real::max)
     }
 
+    /// The distance between the free DOFs of two states, measured like a step
+    /// ([`Solver::size_of`]: positions relative to `R`, twists in rad).
+    pub fn distance(&self, a: &RodState, b: &RodState) -> Real {
+        let r = self.model.ribbon.arch_radius;
+        self.model
+            .free_range()
+            .map(|k| {
+                let d = (a.q[k] - b.q[k]).abs();
+                if k % 4 == 3 { d } else { d / r }
+            })
+            .fold(0.0, Real::max)
+    }
+
     /// Records that the unshifted factorization belongs to `state` (within one converged
     /// Newton step of it).
     fn mark_factored(&mut self, state: &RodState) {
@@ -796,22 +809,12 @@ impl Solver {
         // in a few Newton steps; sliding along a valley for more means the followed
         // equilibrium is gone.
         let max_travel = (4.0 * self.size_of(&tangent) * t).max(1e-2);
-        let predicted = trial.q[free.clone()].to_vec();
+        let predicted = trial.clone();
         let report = self.descend_within(&mut trial, max_travel, continuation::CORRECTOR_ITERATIONS)?;
-        let correction: Vec<Real> = trial.q[free.clone()]
-            .iter()
-            .zip(&predicted)
-            .map(|(a, b)| a - b)
-            .collect();
-        let movement: Vec<Real> = trial.q[free.clone()]
-            .iter()
-            .zip(&state.q[free])
-            .map(|(a, b)| a - b)
-            .collect();
         let report = TrackReport {
             iterations: report.iterations,
-            correction: self.size_of(&correction),
-            movement: self.size_of(&movement),
+            correction: self.distance(&trial, &predicted),
+            movement: self.distance(&trial, state),
         };
         Ok((trial, report))
     }
