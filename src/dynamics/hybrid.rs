@@ -670,30 +670,25 @@ impl Simulation {
         }
     }
 
-    /// Ends the snap under way, if any.
+    /// Ends the snap under way, if any. It landed where predicted unless the motion
+    /// settled farther than [`LANDED_FRACTION`] of the jump from there; then the equilibrium
+    /// it settled on, found by descent, is where it landed, and the tracker follows that.
     fn close_snap(&mut self, end: SnapEnd) {
         let Some(p) = &self.pending else { return };
-        if end != SnapEnd::Settled {
+        let elsewhere = end == SnapEnd::Settled
+            && self.tracker.distance(&self.state.rod, &self.tracker.state) > LANDED_FRACTION * p.size;
+        let settled_on = elsewhere
+            .then(|| {
+                let mut eq = self.state.rod.clone();
+                self.solver.descend(&mut eq).is_ok().then_some(eq)
+            })
+            .flatten();
+        let Some(mut eq) = settled_on else {
             let kind = crate::solver::sweep::classify_shapes(&p.before_shape, &p.after_shape, &p.after);
             let after = p.after.clone();
             self.emit(kind, &after, end);
             return;
-        }
-        // Settled: where the ribbon is, against where the snap was predicted to land.
-        let d_new = self.tracker.distance(&self.state.rod, &self.tracker.state);
-        if d_new <= LANDED_FRACTION * p.size {
-            let kind = crate::solver::sweep::classify_shapes(&p.before_shape, &p.after_shape, &p.after);
-            let after = p.after.clone();
-            self.emit(kind, &after, end);
-            return;
-        }
-        let mut eq = self.state.rod.clone();
-        if self.solver.descend(&mut eq).is_err() {
-            let kind = crate::solver::sweep::classify_shapes(&p.before_shape, &p.after_shape, &p.after);
-            let after = p.after.clone();
-            self.emit(kind, &after, end);
-            return;
-        }
+        };
         let returned = self
             .lost
             .as_ref()
