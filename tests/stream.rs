@@ -8,7 +8,6 @@ mod common;
 use common::NodeProcess;
 use ribbon_actuator::ros::msg;
 use ribbon_actuator::stream::{MODE_QUASI_STATIC, StateSubscriber, StepState, service_name};
-use ros2_client::{NodeName, NodeOptions};
 use std::time::{Duration, Instant};
 
 /// A unique node name per run (tests of parallel runs must not share a service).
@@ -31,6 +30,38 @@ fn collect(sub: &StateSubscriber, deadline: Duration, mut done: impl FnMut(&[Ste
         std::thread::sleep(Duration::from_micros(100));
     }
     panic!("deadline: {} samples received", out.len());
+}
+
+/// [`collect`], while a controller on `domain` sends both stages the setpoint `target`
+/// over DDS every 100 ms (latest wins; the first may come before discovery).
+fn collect_commanding(
+    sub: &StateSubscriber,
+    domain: u16,
+    target: f64,
+    mut done: impl FnMut(&[StepState]) -> bool,
+) -> Vec<StepState> {
+    let mut c = common::controller(domain);
+    let t = common::topic(
+        &c,
+        "/",
+        "commands",
+        "std_msgs",
+        "Float64MultiArray",
+        &ribbon_actuator::ros::default_qos(),
+    );
+    let cmd = c.create_publisher::<msg::Float64MultiArray>(&t, None).unwrap();
+    let mut last_sent = Instant::now() - Duration::from_secs(1);
+    collect(sub, Duration::from_secs(60), |s| {
+        if last_sent.elapsed() > Duration::from_millis(100) {
+            let m = msg::Float64MultiArray {
+                layout: Default::default(),
+                data: vec![target, target],
+            };
+            cmd.publish(m).unwrap();
+            last_sent = Instant::now();
+        }
+        done(s)
+    })
 }
 
 /// Sequence numbers consecutive, sim time one control period (1 ms) apart, all finite.
@@ -85,31 +116,8 @@ fn every_step_arrives_in_order_and_follows_a_command() {
 
     // A command over DDS: the stream shows the stages moving at no more than their speed
     // limit (pi rad/s: 3.14e-3 rad per 1 ms step) to the setpoint, step by step, no gaps.
-    let ctx = ribbon_actuator::ros::context(domain, true).unwrap();
-    let mut c = ctx
-        .new_node(NodeName::new("/", "stream_controller").unwrap(), NodeOptions::new())
-        .unwrap();
-    let t = ribbon_actuator::ros::topic(
-        &c,
-        "/",
-        "commands",
-        "std_msgs",
-        "Float64MultiArray",
-        &ribbon_actuator::ros::default_qos(),
-    )
-    .unwrap();
-    let cmd = c.create_publisher::<msg::Float64MultiArray>(&t, None).unwrap();
     let target = 0.1;
-    let mut last_sent = Instant::now() - Duration::from_secs(1);
-    let moving = collect(&sub, Duration::from_secs(60), |s| {
-        if last_sent.elapsed() > Duration::from_millis(100) {
-            let m = msg::Float64MultiArray {
-                layout: Default::default(),
-                data: vec![target, target],
-            };
-            cmd.publish(m).unwrap();
-            last_sent = Instant::now();
-        }
+    let moving = collect_commanding(&sub, domain, target, |s| {
         s.last()
             .is_some_and(|x| (x.stage[0] - target).abs() < 1e-12 && x.speed[0] == 0.0)
     });
@@ -168,33 +176,7 @@ fn the_step_in_which_a_snap_begins_says_so() {
     let _node = NodeProcess::named(domain, &name);
     let sub = StateSubscriber::open(&service_name("/", &name)).expect("subscriber");
     collect(&sub, Duration::from_secs(60), |s| !s.is_empty());
-    let ctx = ribbon_actuator::ros::context(domain, true).unwrap();
-    let mut c = ctx
-        .new_node(NodeName::new("/", "stream_controller").unwrap(), NodeOptions::new())
-        .unwrap();
-    let t = ribbon_actuator::ros::topic(
-        &c,
-        "/",
-        "commands",
-        "std_msgs",
-        "Float64MultiArray",
-        &ribbon_actuator::ros::default_qos(),
-    )
-    .unwrap();
-    let cmd = c.create_publisher::<msg::Float64MultiArray>(&t, None).unwrap();
-    let target = 2.1;
-    let mut last_sent = Instant::now() - Duration::from_secs(1);
-    let samples = collect(&sub, Duration::from_secs(60), |s| {
-        if last_sent.elapsed() > Duration::from_millis(100) {
-            let m = msg::Float64MultiArray {
-                layout: Default::default(),
-                data: vec![target, target],
-            };
-            cmd.publish(m).unwrap();
-            last_sent = Instant::now();
-        }
-        s.last().is_some_and(|x| x.snapping == 1)
-    });
+    let samples = collect_commanding(&sub, domain, 2.1, |s| s.last().is_some_and(|x| x.snapping == 1));
     assert_every_step(&samples);
     let first = samples.last().unwrap();
     assert!(samples[..samples.len() - 1].iter().all(|s| s.snapping == 0));
