@@ -52,9 +52,12 @@ bool self_contact
 string mode
 # The energy terms in use.
 string[] active_terms
-# Simulated time (s) and simulated time per wall time (1).
+# Simulated time (s), and simulated time per wall time over the last second (1; in
+# realtime mode 1 while the simulation keeps up, below 1 when it falls behind).
 float64 sim_time
 float64 real_time_factor
 # Commands rejected (non-finite, wrong length, beyond limits) and dynamic steps retried.
 uint64 rejected_commands
 uint64 solver_retries
+# Realtime mode: control periods whose simulation took longer than the period itself.
+uint64 overruns

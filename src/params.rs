@@ -114,6 +114,10 @@ fn frame_name(s: &str) -> bool {
     !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/')
 }
 
+fn tolerance(x: f64) -> bool {
+    x.is_finite() && x > 0.0 && x <= 0.1
+}
+
 fn rate(x: f64) -> bool {
     x.is_finite() && x > 0.0 && x <= 1000.0
 }
@@ -258,8 +262,23 @@ pub const PARAMETERS: &[ParamSpec] = &[
             range: "finite and > 0",
             check: positive,
         },
-        default: "1.0e-4",
-        doc: "time step of the implicit integrators (s)",
+        default: "2.0e-3",
+        doc: "the longest time step of the implicit integrators with dynamics.adaptive, else their fixed step (s); symplectic needs dt below its stability limit, about the axial wave's crossing time of a segment",
+    },
+    ParamSpec {
+        name: "dynamics.adaptive",
+        kind: ParamKind::Bool,
+        default: "true",
+        doc: "adaptive, error-controlled steps of the implicit integrators (at most dynamics.dt); false: fixed steps of dynamics.dt",
+    },
+    ParamSpec {
+        name: "dynamics.tolerance",
+        kind: ParamKind::Double {
+            range: "finite and in (0, 0.1]",
+            check: tolerance,
+        },
+        default: "1.0e-5",
+        doc: "local error allowed per adaptive step: the largest error of a node position relative to R, or of a twist in rad",
     },
     ParamSpec {
         name: "clock.mode",
@@ -829,8 +848,12 @@ pub struct SimConfig {
     pub stage: StageParams,
     /// Time integrator name (one of [`INTEGRATORS`]).
     pub integrator: String,
-    /// Time step of the implicit integrators (s).
+    /// The longest (adaptive) or fixed time step of the implicit integrators (s).
     pub dt: Real,
+    /// Adaptive, error-controlled steps.
+    pub adaptive: bool,
+    /// Local error allowed per adaptive step (relative to R, rad).
+    pub tolerance: Real,
 }
 
 impl SimConfig {
@@ -874,6 +897,8 @@ impl SimConfig {
             },
             integrator: p.choice("dynamics.integrator")?.to_string(),
             dt: p.double("dynamics.dt")?,
+            adaptive: p.boolean("dynamics.adaptive")?,
+            tolerance: p.double("dynamics.tolerance")?,
         })
     }
 

@@ -43,8 +43,10 @@ pub struct Run {
     pub integrator: String,
     /// Segments.
     pub segments: usize,
-    /// Time step (s).
+    /// Time step (s); the longest step of an adaptive run.
     pub dt: Real,
+    /// The local-error tolerance of an adaptive run (relative to R).
+    pub tolerance: Option<Real>,
     /// `dt / t_b`.
     pub dt_over_tb: Real,
     /// Wall time (s).
@@ -76,7 +78,7 @@ pub struct Scored {
     pub y0_trajectory_error: Option<Real>,
 }
 
-/// The scene's configuration for `segments`.
+/// The scene's configuration for `segments`, at fixed steps `dt`.
 pub fn scene(segments: usize, integrator: &str, dt: Real) -> SimConfig {
     let mut cfg = SimConfig::default_config();
     cfg.ribbon_stretch = RibbonStretchForm::Off;
@@ -84,17 +86,36 @@ pub fn scene(segments: usize, integrator: &str, dt: Real) -> SimConfig {
     cfg.damping.drag = 1.0;
     cfg.integrator = integrator.to_string();
     cfg.dt = dt;
+    cfg.adaptive = false;
     cfg
 }
 
-/// Runs the scene once.
+/// Runs the scene once at fixed steps `dt`.
 pub fn run(segments: usize, integrator: &str, dt: Real) -> Run {
-    let cfg = scene(segments, integrator, dt);
+    run_config(&scene(segments, integrator, dt), integrator.to_string())
+}
+
+/// Runs the scene once with adaptive steps of `integrator` (`bdf2` or `hybrid`) at the
+/// local-error `tolerance`, steps up to the default `dynamics.dt` (its `dt`); named
+/// `<integrator>-adaptive`.
+pub fn run_adaptive(segments: usize, integrator: &str, tolerance: Real) -> Run {
+    let mut cfg = scene(segments, integrator, SimConfig::default_config().dt);
+    cfg.adaptive = true;
+    cfg.tolerance = tolerance;
+    let mut run = run_config(&cfg, format!("{integrator}-adaptive"));
+    run.tolerance = Some(tolerance);
+    run
+}
+
+fn run_config(cfg: &SimConfig, name: String) -> Run {
+    let (segments, dt) = (cfg.segments, cfg.dt);
+    let cfg = cfg.clone();
     let t_b = cfg.ribbon.bending_time();
     let mut out = Run {
-        integrator: integrator.to_string(),
+        integrator: name,
         segments,
         dt,
+        tolerance: None,
         dt_over_tb: dt / t_b,
         wall: 0.0,
         phi_star_deg: None,

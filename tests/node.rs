@@ -486,3 +486,79 @@ fn a_small_slow_ramp_follows_the_linear_theory() {
         );
     });
 }
+
+#[test]
+fn the_realtime_clock_is_paced_and_says_when_it_falls_behind() {
+    let log = std::env::temp_dir().join(format!("ribbon-behind-{}.log", std::process::id()));
+    runtime().block_on(async {
+        // At rest (N = 50, quasi-static, nothing to do) the realtime node is paced to the wall
+        // clock: its real-time factor over a second is 1, not the thousands it could run at.
+        // (The window is a second of wall time; sleeping costs the pacing at most a control
+        // period per wake, 1e-3 of it; 5 % leaves room for a loaded machine and still fails
+        // on an unpaced or stalled clock.)
+        {
+            let domain = 96;
+            let _node = NodeProcess::start(domain, &[]);
+            let mut c = controller(domain);
+            let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &qos());
+            let state = c.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
+            let mut states = Box::pin(state.async_stream());
+            let first: msg::RibbonState = next(&mut states).await;
+            let mut last = first.clone();
+            while last.sim_time < first.sim_time + 2.5 {
+                last = next(&mut states).await;
+            }
+            assert!(
+                (last.real_time_factor - 1.0).abs() < 0.05,
+                "real-time factor at rest {}",
+                last.real_time_factor
+            );
+        }
+        // N = 800 with the stages driven at their limit: a dynamic step and the tracker's
+        // update cost about 16 times those at N = 50, far more than a 1 ms control period
+        // (docs/BENCHMARKS.md), so the node falls behind. It must count the overruns, report
+        // a real-time factor below 1, and say so in at most one line a second.
+        let domain = 97;
+        let node = NodeProcess::start_logged(domain, &["model.segments:=800"], &log);
+        let mut c = controller(domain);
+        let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &qos());
+        let t_cmd = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", &qos());
+        let state = c.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
+        let cmd = c.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();
+        let mut states = Box::pin(state.async_stream());
+        let first: msg::RibbonState = next(&mut states).await;
+        let wall = std::time::Instant::now();
+        let mut last = first.clone();
+        let mut target = 1.5;
+        while wall.elapsed().as_secs_f64() < 4.0 {
+            // Back and forth between 0 and 1.5 rad: the stages never settle.
+            if (last.phi_left - target).abs() < 0.05 {
+                target = 1.5 - target;
+            }
+            let m = msg::Float64MultiArray {
+                layout: Default::default(),
+                data: vec![target, target],
+            };
+            cmd.async_publish(m).await.unwrap();
+            last = next(&mut states).await;
+        }
+        let seconds = wall.elapsed().as_secs_f64();
+        drop(node);
+        assert!(last.overruns > 0, "no overruns counted at N = 800: {last:?}");
+        assert!(
+            last.real_time_factor < 0.9,
+            "real-time factor {} at N = 800",
+            last.real_time_factor
+        );
+        assert!(last.real_time_factor.is_finite() && last.real_time_factor > 0.0);
+        let said = std::fs::read_to_string(&log).unwrap();
+        let lines = said.lines().filter(|l| l.contains("behind the wall clock")).count();
+        assert!(lines >= 1, "nothing said about falling behind:\n{said}");
+        // One line a second at most: the node ran for `seconds` after the first state.
+        assert!(
+            lines as f64 <= seconds + 2.0,
+            "{lines} lines about falling behind in {seconds:.1} s:\n{said}"
+        );
+    });
+    let _ = std::fs::remove_file(&log);
+}

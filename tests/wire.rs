@@ -110,6 +110,7 @@ fn ribbon_state_matches_cyclone_dds() {
             real_time_factor: 3.25,
             rejected_commands: 42,
             solver_retries: 3,
+            overruns: 7,
         },
     );
 }

@@ -355,6 +355,12 @@ fn run_dynamic(cfg: &SimConfig, to_deg: f64, rate_deg: f64, dir: [f64; 2], json:
                 "quasi_static_updates": c.quasi_static_updates,
                 "newton_iterations": c.newton_iterations,
                 "retries": c.retries,
+                "adaptive": cfg.adaptive && cfg.integrator != "symplectic",
+                "tolerance": cfg.tolerance,
+                "dynamic_steps": c.dynamic_steps,
+                "rejected_steps": c.rejected_steps,
+                "factorizations": c.factorizations,
+                "tracking_updates": c.tracking_updates,
                 "mode_switches": c.mode_switches,
                 "wall_ms": wall * 1e3,
                 "sim_time": sim.time(),
@@ -602,9 +608,25 @@ fn run_pareto(out: &std::path::Path) -> Result<ExitCode> {
     // The explicit integrator at N = 100 would take minutes (dt = 0.6 µs): left out.
     let grid = study::grid(&[25, 50, 100], &[5.0, 10.0, 20.0, 40.0, 80.0], &[25, 50]);
     let mut runs = Vec::new();
+    let adaptive: Vec<(usize, &str, f64)> = [25, 50, 100]
+        .into_iter()
+        .flat_map(|n| {
+            ["bdf2", "hybrid"]
+                .into_iter()
+                .flat_map(move |name| [1e-4, 1e-5, 1e-6].map(|tol| (n, name, tol)))
+        })
+        .collect();
+    let total = grid.len() + adaptive.len();
     for (k, (n, name, dt)) in grid.iter().enumerate() {
-        eprintln!("[{}/{}] {name}, N = {n}, dt = {:.3e} s", k + 1, grid.len(), dt);
+        eprintln!("[{}/{total}] {name}, N = {n}, dt = {:.3e} s", k + 1, dt);
         runs.push(study::run(*n, name, *dt));
+    }
+    for (k, (n, name, tol)) in adaptive.iter().enumerate() {
+        eprintln!(
+            "[{}/{total}] {name} adaptive, N = {n}, tolerance {tol:e}",
+            grid.len() + k + 1
+        );
+        runs.push(study::run_adaptive(*n, name, *tol));
     }
     let scored = study::score(&reference, runs);
     let table = serde_json::json!({
@@ -626,16 +648,17 @@ fn run_pareto(out: &std::path::Path) -> Result<ExitCode> {
     }
     std::fs::write(out.with_extension("json"), serde_json::to_string_pretty(&table)?)?;
     let mut csv = String::from(
-        "integrator,segments,dt,dt_over_tb,wall_s,phi_star_deg,phi_star_error_deg,y0_after_error,y0_trajectory_error,failure\n",
+        "integrator,segments,dt,dt_over_tb,tolerance,wall_s,phi_star_deg,phi_star_error_deg,y0_after_error,y0_trajectory_error,failure\n",
     );
     let opt = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:.6e}"));
     for s in &scored {
         csv.push_str(&format!(
-            "{},{},{:.6e},{:.5},{:.6e},{},{},{},{},{}\n",
+            "{},{},{:.6e},{:.5},{},{:.6e},{},{},{},{},{}\n",
             s.run.integrator,
             s.run.segments,
             s.run.dt,
             s.run.dt_over_tb,
+            opt(s.run.tolerance),
             s.run.wall,
             opt(s.run.phi_star_deg),
             opt(s.phi_star_error),
@@ -661,8 +684,16 @@ fn draw_pareto(out: &std::path::Path, scored: &[ribbon_actuator::study::Scored])
         ("post-snap y0 error / R", |s| s.y0_after_error),
         ("y0(t) RMS error / R during the snap", |s| s.y0_trajectory_error),
     ];
-    let names = ["implicit-euler", "bdf2", "newmark", "symplectic", "hybrid"];
-    let colors = [RED, BLUE, MAGENTA, BLACK, GREEN];
+    let names = [
+        "implicit-euler",
+        "bdf2",
+        "newmark",
+        "symplectic",
+        "hybrid",
+        "bdf2-adaptive",
+        "hybrid-adaptive",
+    ];
+    let colors = [RED, BLUE, MAGENTA, BLACK, GREEN, CYAN, RGBColor(230, 140, 0)];
     let walls: Vec<f64> = scored.iter().map(|s| s.run.wall).filter(|w| *w > 0.0).collect();
     let (wmin, wmax) = walls
         .iter()

@@ -43,7 +43,7 @@
 //! reports its snaps at the same stage angles as the hybrid and the statics.
 
 use super::stage::StageDrive;
-use super::{DynState, Dynamics, DynamicsError, Integrator};
+use super::{DynState, Dynamics, DynamicsError, Integrator, StagePath, StepControl, StepStats};
 use crate::Real;
 use crate::observe::{Observables, Shape};
 use crate::params::SimConfig;
@@ -163,6 +163,12 @@ pub struct SimCounters {
     pub newton_iterations: usize,
     /// Halvings of failed dynamic steps.
     pub retries: usize,
+    /// Dynamic steps taken.
+    pub dynamic_steps: usize,
+    /// Adaptive steps rejected by the error test and retried shorter.
+    pub rejected_steps: usize,
+    /// Factorizations of the implicit steps' iteration matrix.
+    pub factorizations: usize,
     /// Switches between the modes.
     pub mode_switches: usize,
     /// Updates of the followed equilibrium during dynamics.
@@ -206,6 +212,9 @@ struct Pending {
     size: Real,
     peak_kinetic: Real,
     transit: Option<Real>,
+    /// Time and midpoint flip indicator after the last dynamic step, to interpolate the
+    /// transit's passage between steps.
+    mid_last: Option<(Real, Real)>,
     /// Whether the ribbon has come nearer to the landing than to the lost branch.
     committed: bool,
     /// Since when it has been near the lost branch with the stages back across the fold.
@@ -280,7 +289,15 @@ impl Simulation {
         };
         let tracker = Tracker::new(solver.clone(), rod.clone(), options);
         Ok(Self {
-            dynamics: Dynamics::new(integrator, cfg.damping),
+            dynamics: Dynamics::with_control(
+                integrator,
+                cfg.damping,
+                StepControl {
+                    adaptive: cfg.adaptive,
+                    tolerance: cfg.tolerance,
+                    max_dt: cfg.dt,
+                },
+            ),
             state: DynState::at_rest(rod.clone(), 0.0),
             drive: StageDrive::at_rest(stage, cfg.stage),
             mode: if hybrid { Mode::QuasiStatic } else { Mode::Dynamic },
@@ -360,10 +377,11 @@ impl Simulation {
         o
     }
 
-    /// Advances the simulation by `duration` (s). Quasi-static updates take any length;
-    /// dynamic steps are always `dt` (a varying step costs BDF2 its order and can make the
-    /// explicit integrator unstable near its limit), so the simulation clock stays within
-    /// one `dt` behind the requested time and catches up at the next call. The followed
+    /// Advances the simulation by `duration` (s). Quasi-static updates take any length.
+    /// Adaptive dynamic steps (`dynamics.adaptive`, implicit integrators) land on the
+    /// requested time. Fixed dynamic steps are always `dt` (the explicit integrator is
+    /// unstable beyond its limit), so the simulation clock stays within one `dt` behind
+    /// the requested time and catches up at the next call. The followed
     /// equilibrium is brought up to date at every quasi-static step, and during dynamics
     /// every [`TRACK_PERIOD`] of simulated time (or [`TRACK_STEPS`] steps) and at each stage
     /// reversal, however the caller slices the time.
@@ -373,6 +391,9 @@ impl Simulation {
             let remaining = self.requested_time - self.state.time;
             let h = match self.mode {
                 Mode::QuasiStatic if remaining > 1e-9 * self.dt => remaining.min(10.0 * self.dt),
+                Mode::Dynamic if self.dynamics.adaptive() && remaining > 1e-9 * self.dt => {
+                    remaining.min(self.track_period())
+                }
                 Mode::Dynamic if remaining >= self.dt * (1.0 - 1e-9) => self.dt,
                 _ => break,
             };
@@ -392,6 +413,17 @@ impl Simulation {
     pub fn finish(&mut self) {
         self.update_tracker();
         self.close_snap(SnapEnd::Unfinished);
+    }
+
+    /// The simulated time between two updates of the followed equilibrium during
+    /// dynamics: [`TRACK_PERIOD`], or [`TRACK_STEPS`] steps if longer.
+    fn track_period(&self) -> Real {
+        let h = if self.dynamics.adaptive() {
+            self.dynamics.proposed_dt().unwrap_or(self.dt).min(self.dt)
+        } else {
+            self.dt
+        };
+        TRACK_PERIOD.max(TRACK_STEPS * h)
     }
 
     fn stages_fast(&self) -> bool {
@@ -434,7 +466,7 @@ impl Simulation {
         // point, so that it follows the stages' path, not its chord.
         let v = self.drive.speed;
         let reversed = (0..2).any(|i| speed_before[i] * v[i] < 0.0 || (speed_before[i] != 0.0 && v[i] == 0.0));
-        let period = TRACK_PERIOD.max(TRACK_STEPS * self.dt);
+        let period = self.track_period();
         if reversed || self.state.time - self.trace[0].0 >= period * (1.0 - 1e-9) {
             self.update_tracker();
         }
@@ -460,18 +492,36 @@ impl Simulation {
         }
     }
 
-    /// Dynamic sub-steps of equal length, at most `dt`, over `h`, the stages moving
-    /// linearly from `start` to `end`.
+    /// Dynamic steps over `h`, the stages moving linearly from `start` to `end`: adaptive
+    /// ones landing on its end, or sub-steps of equal length, at most `dt`.
     fn dynamic_steps(&mut self, start: [Real; 2], end: [Real; 2], h: Real) -> Result<(), SimError> {
         let t_start = self.state.time;
-        let count = (h / self.dt * (1.0 - 1e-9)).ceil().max(1.0) as usize;
+        let path = StagePath {
+            t0: t_start,
+            t1: t_start + h,
+            from: start,
+            to: end,
+        };
+        let adaptive = self.dynamics.adaptive();
+        let count = if adaptive {
+            usize::MAX
+        } else {
+            (h / self.dt * (1.0 - 1e-9)).ceil().max(1.0) as usize
+        };
         let sub = h / count as Real;
         for k in 1..=count {
-            let f = k as Real / count as Real;
-            let stage = [start[0] + f * (end[0] - start[0]), start[1] + f * (end[1] - start[1])];
-            let stats = self.dynamics.step(&mut self.solver, &mut self.state, stage, sub)?;
-            self.counters.newton_iterations += stats.newton_iterations;
-            self.counters.retries += stats.retries;
+            let stats = if adaptive {
+                if path.t1 - self.state.time <= 1e-12 * self.dt {
+                    break;
+                }
+                self.dynamics
+                    .advance_adaptive(&mut self.solver, &mut self.state, &path, path.t1)?
+            } else {
+                let stage = path.at(t_start + k as Real * sub);
+                self.dynamics.step(&mut self.solver, &mut self.state, stage, sub)?
+            };
+            self.count(&stats);
+            let stage = self.state.rod.stage;
             if self.trace.last().is_some_and(|p| p.1 != stage) {
                 self.trace.push((self.state.time, stage));
             }
@@ -493,6 +543,15 @@ impl Simulation {
             }
         }
         Ok(())
+    }
+
+    fn count(&mut self, stats: &StepStats) {
+        let c = &mut self.counters;
+        c.dynamic_steps += 1;
+        c.newton_iterations += stats.newton_iterations;
+        c.retries += stats.retries;
+        c.rejected_steps += stats.rejected;
+        c.factorizations += stats.factorizations;
     }
 
     /// Velocities of the quasi-static motion (the stage rate along the branch, for the
@@ -617,6 +676,7 @@ impl Simulation {
             size,
             peak_kinetic: 0.0,
             transit: None,
+            mid_last: None,
             committed: false,
             near_old_since: None,
         });
@@ -761,9 +821,16 @@ impl Simulation {
             p.peak_kinetic = p.peak_kinetic.max(self.kinetic);
             if p.transit.is_none() {
                 let mid = mid_flip_indicator(&self.solver);
+                let now = self.state.time;
                 if mid * p.before.flip_indicator <= 0.0 {
-                    p.transit = Some(self.state.time - p.time);
+                    // The passage, interpolated linearly between the steps around it.
+                    let at = match p.mid_last {
+                        Some((t, m)) if m != mid && m * mid <= 0.0 => t + (now - t) * m / (m - mid),
+                        _ => now,
+                    };
+                    p.transit = Some(at - p.time);
                 }
+                p.mid_last = Some((now, mid));
             }
         }
         // A snap is over once well past its peak (at its onset the kinetic energy is small

@@ -190,12 +190,169 @@ pub enum DynamicsError {
 }
 
 /// Work of one step.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StepStats {
-    /// Newton iterations (implicit) over all sub-steps.
+    /// Newton iterations (implicit) over all attempts.
     pub newton_iterations: usize,
-    /// Halvings of a failed step.
+    /// Factorizations of the iteration matrix over all attempts.
+    pub factorizations: usize,
+    /// Attempts whose Newton iteration failed, retried with half the step.
     pub retries: usize,
+    /// Attempts whose error estimate exceeded the tolerance, retried shorter (adaptive).
+    pub rejected: usize,
+    /// Length of the accepted step (s).
+    pub dt: Real,
+    /// The accepted step's error estimate over the tolerance (adaptive; else 0).
+    pub error_ratio: Real,
+}
+
+/// The step-size control of the implicit integrators (`dynamics.adaptive`,
+/// `dynamics.tolerance`, `dynamics.dt`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepControl {
+    /// Whether steps adapt to the estimated local error; otherwise each is `max_dt`.
+    pub adaptive: bool,
+    /// The local error allowed per step, relative to R: the largest error of a node
+    /// position after one step ([`error_norm`]).
+    pub tolerance: Real,
+    /// The longest step (s).
+    pub max_dt: Real,
+}
+
+impl StepControl {
+    /// Every step `dt` (s).
+    pub fn fixed(dt: Real) -> Self {
+        Self {
+            adaptive: false,
+            tolerance: DEFAULT_TOLERANCE,
+            max_dt: dt,
+        }
+    }
+}
+
+/// The default `dynamics.tolerance`.
+pub const DEFAULT_TOLERANCE: Real = 1e-5;
+
+/// Share of the local-error tolerance to which an adaptive step's Newton iteration is
+/// converged: its error then adds at most a tenth to the step's (a hundredth cost 20 % more
+/// Newton iterations in `ribbon-sim run --to-deg 150 --rate 180`, for nothing measurable).
+pub const NEWTON_SHARE: Real = 1e-1;
+
+/// Safety factor of the step-size controller.
+const SAFETY: Real = 0.9;
+/// Most growth of the step from one step to the next (variable-step BDF2 is zero-stable
+/// for ratios below 1 + sqrt 2).
+const MAX_GROWTH: Real = 2.0;
+/// Least shrinking factor after a rejected step.
+const MIN_SHRINK: Real = 0.2;
+/// A proposed growth below this keeps the step (its factorization stays reusable).
+const KEEP_BAND: Real = 1.2;
+/// The first step of a motion, relative to the longest step.
+const FIRST_STEP: Real = 1.0 / 16.0;
+/// Shortest adaptive step relative to the longest, below which the step fails.
+const MIN_STEP: Real = 1e-7;
+
+/// The size of a free-DOF error vector: the largest error of a node position, relative
+/// to R. The twists are left out: their modes are the stiffest per unit of inertia (the
+/// highest twist mode's period is about 0.3 ms at N = 50, a fortieth of t_b), a snap sets
+/// them ringing, and resolving that ringing would hold the steps to microseconds for the
+/// rest of the motion, while the centerline does not see it. BDF2 damps the unresolved
+/// ones to their slaved values, as every fixed step beyond their period does.
+pub fn error_norm(model: &RodModel, e: &[Real]) -> Real {
+    let lo = model.free_range().start;
+    e.iter()
+        .enumerate()
+        .filter(|(k, _)| (lo + k) % 4 != 3)
+        .map(|(_, x)| x.abs())
+        .fold(0.0, Real::max)
+        / model.ribbon.arch_radius
+}
+
+/// Where the stages are during a stretch of time: linear from `from` at `t0` to `to` at
+/// `t1`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StagePath {
+    /// Start time (s).
+    pub t0: Real,
+    /// End time (s).
+    pub t1: Real,
+    /// Stage angles at `t0` (rad).
+    pub from: [Real; 2],
+    /// Stage angles at `t1` (rad).
+    pub to: [Real; 2],
+}
+
+impl StagePath {
+    /// The stage angles at `t` (clamped to the path's ends).
+    pub fn at(&self, t: Real) -> [Real; 2] {
+        if t >= self.t1 || self.t1 <= self.t0 {
+            return self.to;
+        }
+        let f = ((t - self.t0) / (self.t1 - self.t0)).max(0.0);
+        [
+            self.from[0] + f * (self.to[0] - self.from[0]),
+            self.from[1] + f * (self.to[1] - self.from[1]),
+        ]
+    }
+}
+
+/// The rule of one implicit step, as `min E(q) + ½ w |q - target|²_M + ½ d |q - centre|²_D
+/// - linear · q`, with how the velocity and acceleration follow from `q`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Rule {
+    /// Implicit Euler (BDF1).
+    Bdf1,
+    /// Variable-step BDF2 with the step ratio `omega = dt / dt_previous`.
+    Bdf2 { omega: Real },
+    /// Newmark's average acceleration.
+    Newmark,
+}
+
+impl Rule {
+    /// BDF coefficients `(alpha0, alpha1, alpha2)` of
+    /// `h q'(t_{n+1}) ~ alpha0 q_{n+1} + alpha1 q_n + alpha2 q_{n-1}`.
+    fn alphas(self) -> (Real, Real, Real) {
+        match self {
+            Rule::Bdf2 { omega: w } => ((1.0 + 2.0 * w) / (1.0 + w), -(1.0 + w), w * w / (1.0 + w)),
+            _ => (1.0, -1.0, 0.0),
+        }
+    }
+
+    /// The order of the method.
+    fn order(self) -> i32 {
+        match self {
+            Rule::Bdf1 => 1,
+            _ => 2,
+        }
+    }
+
+    /// The local error over the distance between the solution and the Taylor predictor
+    /// `q_n + h v_n + h² a_n / 2`, whose own error is `h³ q⁽³⁾ / 6`:
+    /// - BDF2: error `C h³ q⁽³⁾`, `C = (1 + w)² / (6 w (1 + 2 w))` (2/9 at constant steps);
+    /// - implicit Euler: error `h² q'' / 2`, the distance itself to leading order;
+    /// - Newmark (beta = 1/4): error `h³ q⁽³⁾ / 12`, a third of the distance
+    ///   `h² |a_{n+1} - a_n| / 4` (Zienkiewicz and Xie's estimate).
+    fn error_share(self) -> Real {
+        match self {
+            Rule::Bdf1 => 1.0,
+            Rule::Bdf2 { omega: w } => {
+                let c = (1.0 + w) * (1.0 + w) / (6.0 * w * (1.0 + 2.0 * w));
+                c / (c + 1.0 / 6.0)
+            }
+            Rule::Newmark => 1.0 / 3.0,
+        }
+    }
+}
+
+/// Buffers of the implicit steps, kept so that a step allocates nothing.
+#[derive(Debug, Clone, Default)]
+struct StepWork {
+    qn: Vec<Real>,
+    vn: Vec<Real>,
+    an: Vec<Real>,
+    pred: Vec<Real>,
+    trial: Option<RodState>,
+    quadratic: Option<Quadratic>,
 }
 
 /// Energy bookkeeping of the explicit integrator, to detect instability.
@@ -217,28 +374,55 @@ pub struct Dynamics {
     pub integrator: Integrator,
     /// Damping.
     pub damping: DampingParams,
+    /// Step-size control of the implicit integrators.
+    pub control: StepControl,
+    /// The step the controller proposes next (adaptive).
+    next_dt: Option<Real>,
     budget: Option<EnergyBudget>,
     damping_matrix: BandMatrix,
     damping_free: BandMatrix,
     drag_free: Vec<Real>,
+    work: StepWork,
 }
 
 impl Dynamics {
-    /// An integrator with damping.
+    /// An integrator with damping, at fixed steps (each the `dt` given to [`Dynamics::step`]).
     pub fn new(integrator: Integrator, damping: DampingParams) -> Self {
+        Self::with_control(integrator, damping, StepControl::fixed(Real::INFINITY))
+    }
+
+    /// An integrator with damping and step-size control.
+    pub fn with_control(integrator: Integrator, damping: DampingParams, control: StepControl) -> Self {
         Self {
             integrator,
             damping,
+            control,
+            next_dt: None,
             budget: None,
             damping_matrix: BandMatrix::zeros(0, 0),
             damping_free: BandMatrix::zeros(0, 0),
             drag_free: Vec::new(),
+            work: StepWork::default(),
         }
     }
 
-    /// Forgets the explicit integrator's energy reference (after the state was replaced).
+    /// Whether [`Dynamics::advance_adaptive`] adapts the step: adaptive control and an
+    /// implicit integrator (the explicit one is bound by its stability limit instead).
+    pub fn adaptive(&self) -> bool {
+        self.control.adaptive && self.integrator != Integrator::Symplectic
+    }
+
+    /// The step the controller proposes next (s), or `None` before the first step of a
+    /// motion.
+    pub fn proposed_dt(&self) -> Option<Real> {
+        self.next_dt
+    }
+
+    /// Forgets the explicit integrator's energy reference and the step size (after the
+    /// state was replaced: a new motion starts).
     pub fn reset_budget(&mut self) {
         self.budget = None;
+        self.next_dt = None;
     }
 
     /// Advances `state` by `dt` (s) with the stages moving linearly to `stage_end`.
@@ -249,10 +433,100 @@ impl Dynamics {
         stage_end: [Real; 2],
         dt: Real,
     ) -> Result<StepStats, DynamicsError> {
-        let mut stats = StepStats::default();
+        let mut stats = StepStats {
+            dt,
+            ..StepStats::default()
+        };
         match self.integrator {
             Integrator::Symplectic => self.explicit_step(solver, state, stage_end, dt)?,
             _ => self.implicit_with_retries(solver, state, stage_end, dt, 0, &mut stats)?,
+        }
+        if state.rod.q.iter().chain(&state.v).any(|x| !x.is_finite()) {
+            return Err(DynamicsError::NonFinite { time: state.time });
+        }
+        Ok(stats)
+    }
+
+    /// One accepted adaptive step along `path`, ending at `t_end` at the latest (s): the
+    /// controller's step, shortened to land on `t_end` (or split in two equal steps when
+    /// it would leave a sliver). A step whose error estimate exceeds the tolerance is
+    /// retried shorter, one whose Newton iteration fails is retried with half the step;
+    /// both are counted. The next step is proposed from the accepted one's error:
+    /// `h (tolerance / error)^(1/(p+1))`, with a safety factor, at most doubled, and kept
+    /// when the growth would be small (its factorization stays reusable). With fixed steps
+    /// or the explicit integrator this is one step of `min(dt, t_end - t)`.
+    pub fn advance_adaptive(
+        &mut self,
+        solver: &mut Solver,
+        state: &mut DynState,
+        path: &StagePath,
+        t_end: Real,
+    ) -> Result<StepStats, DynamicsError> {
+        let max_dt = self.control.max_dt;
+        let remaining = t_end - state.time;
+        if !self.adaptive() {
+            let h = remaining.min(max_dt);
+            return self.step(solver, state, path.at(state.time + h), h);
+        }
+        let proposed = self.next_dt.unwrap_or(FIRST_STEP * max_dt).min(max_dt);
+        let mut h = if remaining <= proposed * (1.0 + 1e-9) {
+            remaining
+        } else if remaining < 2.0 * proposed {
+            0.5 * remaining
+        } else {
+            proposed
+        };
+        let tolerance = self.control.tolerance;
+        let newton_tol = (NEWTON_SHARE * tolerance).max(IMPLICIT_TOLERANCE);
+        let mut stats = StepStats::default();
+        loop {
+            let stage = path.at(state.time + h);
+            match self.implicit_attempt(solver, state, stage, h, newton_tol, true) {
+                Ok((iterations, factorizations, error, rule)) => {
+                    stats.newton_iterations += iterations;
+                    stats.factorizations += factorizations;
+                    let ratio = error / tolerance;
+                    let grow = SAFETY * ratio.max(1e-10).powf(-1.0 / (rule.order() + 1) as Real);
+                    if ratio <= 1.0 {
+                        self.commit(solver, state, stage, h, rule);
+                        let factor = if grow < 1.0 {
+                            grow.max(MIN_SHRINK)
+                        } else if grow < KEEP_BAND {
+                            1.0
+                        } else {
+                            grow.min(MAX_GROWTH)
+                        };
+                        // A step cut short to land on t_end says nothing against the longer
+                        // one proposed before it.
+                        let base = if h < proposed && factor >= 1.0 {
+                            proposed.max(h * factor)
+                        } else {
+                            h * factor
+                        };
+                        self.next_dt = Some(base.min(max_dt).min(MAX_GROWTH * h));
+                        stats.dt = h;
+                        stats.error_ratio = ratio;
+                        break;
+                    }
+                    stats.rejected += 1;
+                    h *= grow.clamp(MIN_SHRINK, SAFETY);
+                }
+                Err(_) => {
+                    stats.retries += 1;
+                    h *= 0.5;
+                }
+            }
+            if h < MIN_STEP * max_dt {
+                return Err(DynamicsError::StepFailed {
+                    time: state.time,
+                    dt: h,
+                    retries: stats.retries + stats.rejected,
+                    source: SolveError::MaxIterations {
+                        iterations: stats.newton_iterations,
+                        step: h,
+                    },
+                });
+            }
         }
         if state.rod.q.iter().chain(&state.v).any(|x| !x.is_finite()) {
             return Err(DynamicsError::NonFinite { time: state.time });
@@ -269,9 +543,11 @@ impl Dynamics {
         depth: usize,
         stats: &mut StepStats,
     ) -> Result<(), DynamicsError> {
-        match self.implicit_step(solver, state, stage_end, dt) {
-            Ok(iterations) => {
+        match self.implicit_attempt(solver, state, stage_end, dt, IMPLICIT_TOLERANCE, false) {
+            Ok((iterations, factorizations, _, rule)) => {
                 stats.newton_iterations += iterations;
+                stats.factorizations += factorizations;
+                self.commit(solver, state, stage_end, dt, rule);
                 Ok(())
             }
             Err(source) if depth >= MAX_HALVINGS => Err(DynamicsError::StepFailed {
@@ -320,94 +596,178 @@ impl Dynamics {
         true
     }
 
-    fn implicit_step(
+    /// The rule of a step of `dt` from `state`: BDF2 with the step ratio to the previous
+    /// step when there is one (and the ratio keeps it zero-stable), else its first-order
+    /// start; Newmark; implicit Euler.
+    fn rule(&self, state: &DynState, dt: Real) -> Rule {
+        match (self.integrator, &state.previous) {
+            (Integrator::Newmark, _) => Rule::Newmark,
+            (Integrator::Bdf2, Some(p)) if dt <= 2.4 * p.dt => Rule::Bdf2 { omega: dt / p.dt },
+            _ => Rule::Bdf1,
+        }
+    }
+
+    /// Solves one implicit step of `dt` from `state` to the stages at `stage_end` into
+    /// `self.work.trial`, without changing `state`; returns the Newton iterations, the
+    /// factorizations, the local-error estimate (relative to R, [`error_norm`]) and the rule
+    /// used.
+    fn implicit_attempt(
         &mut self,
         solver: &mut Solver,
-        state: &mut DynState,
+        state: &DynState,
         stage_end: [Real; 2],
         dt: Real,
-    ) -> Result<usize, SolveError> {
+        newton_tol: Real,
+        estimate: bool,
+    ) -> Result<(usize, usize, Real, Rule), SolveError> {
         let free = solver.model.free_range();
-        let mass = solver.mass_free().to_vec();
-        let qn = state.rod.q[free.clone()].to_vec();
-        let vn = state.v[free.clone()].to_vec();
-        let an = state.a[free.clone()].to_vec();
         let viscous = self.assemble_damping(solver, &state.rod);
-        let n = qn.len();
-        // BDF2 needs the previous step at the same dt; otherwise it takes a BDF1 step.
-        let bdf2_history = state
-            .previous
-            .as_ref()
-            .filter(|p| self.integrator == Integrator::Bdf2 && (p.dt - dt).abs() <= 1e-12 * dt);
-        // Each rule as min E(q) + ½ w |q - target|²_M + ½ d |q - centre|²_D - linear · q.
-        let (wscale, dscale, target, centre, linear): (Real, Real, Vec<Real>, Vec<Real>, Vec<Real>) =
-            match (self.integrator, bdf2_history) {
-                (Integrator::Newmark, _) => {
-                    let mut lin = vec![0.0; n];
-                    if viscous {
-                        self.damping_free.mul_vec(&vn, &mut lin);
-                    }
-                    for k in 0..n {
-                        lin[k] += self.drag_free[k] * vn[k];
-                    }
-                    let target = (0..n).map(|k| qn[k] + dt * vn[k] + 0.25 * dt * dt * an[k]).collect();
-                    (4.0 / (dt * dt), 2.0 / dt, target, qn.clone(), lin)
-                }
-                (Integrator::Bdf2, Some(p)) => {
-                    let qm = &p.q;
-                    let vm = &p.v;
-                    let centre: Vec<Real> = (0..n).map(|k| (4.0 * qn[k] - qm[k]) / 3.0).collect();
-                    let target = (0..n)
-                        .map(|k| centre[k] + 2.0 * dt / 9.0 * (4.0 * vn[k] - vm[k]))
-                        .collect();
-                    (9.0 / (4.0 * dt * dt), 1.5 / dt, target, centre, vec![0.0; n])
-                }
-                _ => {
-                    let target = (0..n).map(|k| qn[k] + dt * vn[k]).collect();
-                    (1.0 / (dt * dt), 1.0 / dt, target, qn.clone(), vec![0.0; n])
-                }
-            };
-        let damping = viscous.then(|| {
-            let mut d = self.damping_free.clone();
-            d.scale(dscale);
-            d
+        let rule = self.rule(state, dt);
+        let mut w = std::mem::take(&mut self.work);
+        w.qn.clear();
+        w.qn.extend_from_slice(&state.rod.q[free.clone()]);
+        w.vn.clear();
+        w.vn.extend_from_slice(&state.v[free.clone()]);
+        w.an.clear();
+        w.an.extend_from_slice(&state.a[free.clone()]);
+        let n = w.qn.len();
+        let mut quad = w.quadratic.take().unwrap_or_else(|| Quadratic {
+            weight: Vec::new(),
+            target: Vec::new(),
+            damping_diagonal: Vec::new(),
+            damping: None,
+            centre: Vec::new(),
+            linear: Vec::new(),
         });
-        solver.set_quadratic(Some(Quadratic {
-            weight: mass.iter().map(|m| m * wscale).collect(),
-            target: target.clone(),
-            damping_diagonal: self.drag_free.iter().map(|g| g * dscale).collect(),
-            damping,
-            centre: centre.clone(),
-            linear,
-        }));
-        let mut trial = state.rod.clone();
+        for v in [
+            &mut quad.weight,
+            &mut quad.target,
+            &mut quad.damping_diagonal,
+            &mut quad.centre,
+            &mut quad.linear,
+        ] {
+            v.clear();
+            v.resize(n, 0.0);
+        }
+        let (qn, vn, an) = (&w.qn, &w.vn, &w.an);
+        let (wscale, dscale) = match rule {
+            Rule::Newmark => {
+                if viscous {
+                    self.damping_free.mul_vec(vn, &mut quad.linear);
+                }
+                for k in 0..n {
+                    quad.linear[k] += self.drag_free[k] * vn[k];
+                    quad.target[k] = qn[k] + dt * vn[k] + 0.25 * dt * dt * an[k];
+                    quad.centre[k] = qn[k];
+                }
+                (4.0 / (dt * dt), 2.0 / dt)
+            }
+            Rule::Bdf1 | Rule::Bdf2 { .. } => {
+                // v = (a0 q + a1 q_n + a2 q_{n-1}) / h = a0 (q - centre) / h, and likewise
+                // a = (a0 v + a1 v_n + a2 v_{n-1}) / h = a0² (q - target) / h².
+                let (a0, a1, a2) = rule.alphas();
+                let history = match rule {
+                    Rule::Bdf2 { .. } => state.previous.as_ref(),
+                    _ => None,
+                };
+                for k in 0..n {
+                    let (qm, vm) = history.map_or((0.0, 0.0), |p| (p.q[k], p.v[k]));
+                    let c = -(a1 * qn[k] + a2 * qm) / a0;
+                    quad.centre[k] = c;
+                    quad.target[k] = c - dt * (a1 * vn[k] + a2 * vm) / (a0 * a0);
+                }
+                (a0 * a0 / (dt * dt), a0 / dt)
+            }
+        };
+        let mass = solver.mass_free();
+        for k in 0..n {
+            quad.weight[k] = mass[k] * wscale;
+            quad.damping_diagonal[k] = self.drag_free[k] * dscale;
+        }
+        quad.damping = if viscous {
+            let mut d = quad.damping.take().unwrap_or_else(|| BandMatrix::zeros(0, 0));
+            d.clone_from(&self.damping_free);
+            d.scale(dscale);
+            Some(d)
+        } else {
+            None
+        };
+        // Newton starts from the Taylor predictor, the error estimate's reference too.
+        w.pred.clear();
+        w.pred
+            .extend((0..n).map(|k| qn[k] + dt * vn[k] + 0.5 * dt * dt * an[k]));
+        let mut trial = w.trial.take().unwrap_or_else(|| state.rod.clone());
+        trial.clone_from(&state.rod);
         trial.set_stage(&solver.model, stage_end);
-        trial.q[free.clone()].copy_from_slice(&target);
-        // Solve each step far below its own motion: an error of the solve acts like a
-        // spurious force, and over 1e4 steps a loose tolerance shows as energy drift.
-        let tolerance = solver.params.tolerance;
-        solver.params.tolerance = tolerance.min(IMPLICIT_TOLERANCE);
-        let result = solver.descend_within(&mut trial, Real::INFINITY, IMPLICIT_ITERATIONS);
-        solver.params.tolerance = tolerance;
-        solver.set_quadratic(None);
-        let report = result?;
-        let [il, ir] = solver.model.clamp_theta_indices();
-        let stage_start = state.rod.stage;
-        let history = Previous {
-            q: qn.clone(),
-            v: vn.clone(),
-            dt,
+        trial.q[free.clone()].copy_from_slice(&w.pred);
+        solver.set_quadratic(Some(quad));
+        let mut result = solver
+            .implicit_newton(&mut trial, (wscale, dscale), newton_tol, IMPLICIT_ITERATIONS)
+            .map(|r| (r.iterations, r.factorizations));
+        // An adaptive step retries shorter instead: an indefinite iteration matrix means the
+        // step is too long to resolve the growth of an instability (its rate exceeds about
+        // a0 / h), which is the local error's business, not the solver's.
+        if result.is_err() && !estimate {
+            // A fixed step across the snap's instability, or too nonlinear for plain Newton:
+            // the shifted descent of the incremental potential, from the predictor again.
+            trial.clone_from(&state.rod);
+            trial.set_stage(&solver.model, stage_end);
+            trial.q[free.clone()].copy_from_slice(&w.pred);
+            let tolerance = solver.params.tolerance;
+            solver.params.tolerance = tolerance.min(newton_tol);
+            let before = solver.stats.factorizations;
+            result = solver
+                .descend_within(&mut trial, Real::INFINITY, IMPLICIT_ITERATIONS)
+                .map(|r| (r.iterations, solver.stats.factorizations - before));
+            solver.params.tolerance = tolerance;
+        }
+        // The estimate, filtered through the iteration matrix (Shampine's filter, as in
+        // Hairer and Wanner's RADAU5): `(W + D + H)⁻¹ W e` keeps the error of the resolved
+        // modes (H small against the inertia W = M a0² / h²) and suppresses that of the stiff
+        // axial and twist modes, which the L-stable BDF2 damps to their slaved values
+        // whatever the step; unfiltered, the twists' share would hold the step to
+        // microseconds through a snap.
+        let error = if estimate {
+            for (k, f) in free.clone().enumerate() {
+                w.pred[k] = trial.q[f] - w.pred[k];
+            }
+            solver.filter_error(&mut w.pred);
+            rule.error_share() * error_norm(&solver.model, &w.pred)
+        } else {
+            0.0
+        };
+        w.quadratic = solver.take_quadratic();
+        w.trial = Some(trial);
+        self.work = w;
+        let (iterations, factorizations) = result?;
+        if !error.is_finite() {
+            return Err(SolveError::NonFinite { what: "implicit step" });
+        }
+        Ok((iterations, factorizations, error, rule))
+    }
+
+    /// Makes the solved attempt (`self.work.trial`) the new state: velocities and
+    /// accelerations by `rule`, the history for BDF2, time.
+    fn commit(&mut self, solver: &Solver, state: &mut DynState, stage_end: [Real; 2], dt: Real, rule: Rule) {
+        let free = solver.model.free_range();
+        let w = &mut self.work;
+        let trial = w.trial.as_mut().expect("an attempt was solved");
+        let (qn, vn, an) = (&w.qn, &w.vn, &w.an);
+        let (a0, a1, a2) = rule.alphas();
+        let history = match rule {
+            Rule::Bdf2 { .. } => state.previous.as_ref(),
+            _ => None,
         };
         for (k, f) in free.clone().enumerate() {
             let q = trial.q[f];
-            let (v, a) = match (self.integrator, bdf2_history) {
-                (Integrator::Newmark, _) => {
+            let (v, a) = match (rule, history) {
+                (Rule::Newmark, _) => {
                     let a = 4.0 / (dt * dt) * (q - qn[k] - dt * vn[k]) - an[k];
                     (vn[k] + 0.5 * dt * (an[k] + a), a)
                 }
-                (Integrator::Bdf2, Some(p)) => {
-                    let v = (3.0 * q - 4.0 * qn[k] + p.q[k]) / (2.0 * dt);
-                    (v, (3.0 * v - 4.0 * vn[k] + p.v[k]) / (2.0 * dt))
+                (_, Some(p)) => {
+                    let v = (a0 * q + a1 * qn[k] + a2 * p.q[k]) / dt;
+                    (v, (a0 * v + a1 * vn[k] + a2 * p.v[k]) / dt)
                 }
                 _ => {
                     let v = (q - qn[k]) / dt;
@@ -417,13 +777,23 @@ impl Dynamics {
             state.v[f] = v;
             state.a[f] = a;
         }
-        state.previous = Some(history);
+        // The history is the state just left, kept in the buffers of the one before.
+        let mut previous = state.previous.take().unwrap_or(Previous {
+            q: Vec::new(),
+            v: Vec::new(),
+            dt,
+        });
+        previous.q.clone_from(qn);
+        previous.v.clone_from(vn);
+        previous.dt = dt;
+        state.previous = Some(previous);
         // The clamped twists move with the stages (theta = -phi).
+        let [il, ir] = solver.model.clamp_theta_indices();
+        let stage_start = state.rod.stage;
         state.v[il] = -(stage_end[0] - stage_start[0]) / dt;
         state.v[ir] = -(stage_end[1] - stage_start[1]) / dt;
-        state.rod = trial;
+        std::mem::swap(&mut state.rod, trial);
         state.time += dt;
-        Ok(report.iterations)
     }
 
     fn explicit_step(

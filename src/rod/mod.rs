@@ -196,7 +196,7 @@ impl RodModel {
 }
 
 /// The state of the rod: degrees of freedom, reference frames and stage angles. Plain data.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, PartialEq)]
 pub struct RodState {
     /// Interleaved degrees of freedom (m and rad).
     pub q: Vec<Real>,
@@ -208,6 +208,27 @@ pub struct RodState {
     pub ref_twist: Vec<Real>,
     /// Stage angles `(phi_left, phi_right)` (rad), PHYSICS.md convention.
     pub stage: [Real; 2],
+}
+
+impl Clone for RodState {
+    fn clone(&self) -> Self {
+        Self {
+            q: self.q.clone(),
+            ref_d1: self.ref_d1.clone(),
+            ref_tangent: self.ref_tangent.clone(),
+            ref_twist: self.ref_twist.clone(),
+            stage: self.stage,
+        }
+    }
+
+    /// Field by field, so that a state of the same size is copied without allocating.
+    fn clone_from(&mut self, source: &Self) {
+        self.q.clone_from(&source.q);
+        self.ref_d1.clone_from(&source.ref_d1);
+        self.ref_tangent.clone_from(&source.ref_tangent);
+        self.ref_twist.clone_from(&source.ref_twist);
+        self.stage = source.stage;
+    }
 }
 
 impl RodState {

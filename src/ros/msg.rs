@@ -372,6 +372,8 @@ pub struct RibbonState {
     pub rejected_commands: u64,
     /// Retried dynamic steps.
     pub solver_retries: u64,
+    /// Control periods whose simulation took longer than the period (realtime mode).
+    pub overruns: u64,
 }
 impl Message for RibbonState {}
 
@@ -456,6 +458,7 @@ mod tests {
             real_time_factor: 1.0,
             rejected_commands: 0,
             solver_retries: 0,
+            overruns: 0,
         };
         assert_eq!(mirror_fields(&state), msg_fields(state_msg));
     }

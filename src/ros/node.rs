@@ -116,6 +116,7 @@ struct Snapshot {
     active_terms: Vec<String>,
     rtf: Real,
     retries: u64,
+    overruns: u64,
 }
 
 fn stamp(t: Real) -> Time {
@@ -201,6 +202,7 @@ fn ribbon_state(s: &Snapshot, rejected: u64) -> msg::RibbonState {
         real_time_factor: finite_or(s.rtf, 0.0),
         rejected_commands: rejected,
         solver_retries: s.retries,
+        overruns: s.overruns,
     }
 }
 
@@ -408,7 +410,7 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
     };
     let mut max_angle = params.double("command.max_angle").unwrap_or(1e3);
     let mut t_b = sim.t_b;
-    let start = Instant::now();
+    let mut clock = Timekeeper::new(period, fast, sim.time());
     let mut wall_origin = Instant::now();
     let mut sim_origin = 0.0;
     let mut sequence = 0u32;
@@ -488,6 +490,7 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
         }
         // (Then the followed equilibrium is brought to the stages: a snap begun in this
         // control step is in this step's snapshot.)
+        let work = Instant::now();
         if let Err(e) = sim.advance(period).map(|()| sim.catch_up()) {
             // Never stop on a failed step: start again from the equilibrium at the current
             // stage angles, and say so.
@@ -501,10 +504,11 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
             }
         }
         if idle && sim.events.is_empty() {
-            let wall = start.elapsed().as_secs_f64();
+            clock.tick(sim.time(), work.elapsed(), &mut sim_origin, &mut wall_origin);
             if let Some(snap) = shared.lock().unwrap().snapshot.as_mut() {
                 snap.time = sim.time();
-                snap.rtf = if wall > 0.0 { sim.time() / wall } else { 0.0 };
+                snap.rtf = clock.real_time_factor();
+                snap.overruns = clock.overruns;
             }
             step_state.sim_time = sim.time();
             publish_step(&mut stream, &step_state, &mut stream_failures);
@@ -545,7 +549,6 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
         let snapping = sim.snap_in_progress().map(|(stage, _)| stage);
         let obs = sim.observe();
         let events = drain_events(&mut sim, &mut sequence, t_b);
-        let wall = start.elapsed().as_secs_f64();
         let snapshot = Snapshot {
             time: sim.time(),
             stage: obs.stage,
@@ -564,8 +567,9 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
             shape,
             mode: sim.mode,
             active_terms: terms.clone(),
-            rtf: if wall > 0.0 { sim.time() / wall } else { 0.0 },
+            rtf: clock.real_time_factor(),
             retries: sim.counters.retries as u64,
+            overruns: clock.overruns,
         };
         if stream.is_some() {
             fill_step_state(&mut step_state, &snapshot, sim.solver.model.segments, sequence);
@@ -586,6 +590,7 @@ fn simulation_thread(shared: Arc<Link>, mut params: ParamMap, fast: bool, stream
             shared.onset.notify_one();
         }
         has_snapshot = true;
+        clock.tick(sim.time(), work.elapsed(), &mut sim_origin, &mut wall_origin);
         pace(&sim, sim_origin, wall_origin, fast);
     }
 }
@@ -632,6 +637,88 @@ const UNHEARD_TOPIC_CHECK: Duration = Duration::from_millis(100);
 /// Longest wait of an idle realtime loop (ms); a command, reset or parameter change ends it
 /// at once.
 const IDLE_SLEEP_MS: u64 = 5;
+
+/// Most the realtime simulation may fall behind the wall clock (s) before it gives up the
+/// backlog: past this it re-anchors its clock (simulated time then runs slower than wall
+/// time, and says so) instead of racing to catch up.
+const MAX_LAG: Real = 0.25;
+
+/// The node's honest clock: the real-time factor over the last second, the control periods
+/// that overran, and at most one log line a second while the simulation falls behind.
+#[derive(Debug)]
+struct Timekeeper {
+    period: Real,
+    fast: bool,
+    /// The start of the current window (wall, sim time) and the last window's factor.
+    window: (Instant, Real),
+    rtf: Option<Real>,
+    started: (Instant, Real),
+    /// Control periods whose simulation took longer than the period (realtime mode).
+    overruns: u64,
+    warner: Warner,
+}
+
+impl Timekeeper {
+    fn new(period: Real, fast: bool, sim_time: Real) -> Self {
+        let now = Instant::now();
+        Self {
+            period,
+            fast,
+            window: (now, sim_time),
+            rtf: None,
+            started: (now, sim_time),
+            overruns: 0,
+            warner: Warner::default(),
+        }
+    }
+
+    /// Simulated per wall time over the last full second (since the start before one).
+    fn real_time_factor(&self) -> Real {
+        self.rtf.unwrap_or_else(|| {
+            let wall = self.started.0.elapsed().as_secs_f64();
+            if wall > 0.0 {
+                (self.window.1 - self.started.1) / wall
+            } else {
+                0.0
+            }
+        })
+    }
+
+    /// After a control period whose simulation took `work` of wall time, at simulated time
+    /// `sim_time`: counts an overrun, says when the simulation is behind, and re-anchors the
+    /// realtime clock (`sim_origin`, `wall_origin`) past [`MAX_LAG`].
+    fn tick(&mut self, sim_time: Real, work: Duration, sim_origin: &mut Real, wall_origin: &mut Instant) {
+        let now = Instant::now();
+        let span = now.duration_since(self.window.0).as_secs_f64();
+        if span >= 1.0 {
+            self.rtf = Some((sim_time - self.window.1) / span);
+            self.window = (now, sim_time);
+        } else if sim_time < self.window.1 {
+            // A reset moved nothing back (the clock goes on), but be safe.
+            self.window = (now, sim_time);
+        }
+        if self.fast {
+            return;
+        }
+        if work.as_secs_f64() > self.period {
+            self.overruns += 1;
+        }
+        let lag = wall_origin.elapsed().as_secs_f64() - (sim_time - *sim_origin);
+        // (An idle loop lets the simulation fall up to IDLE_SLEEP_MS behind, by design.)
+        if lag > 10.0 * self.period + IDLE_SLEEP_MS as Real * 1e-3 {
+            self.warner.warn(&format!(
+                "realtime: the simulation is {:.1} ms behind the wall clock (real-time factor {:.2} over the last second, {} overrun control periods so far); fewer model.segments or a larger dynamics.tolerance would keep up",
+                lag * 1e3,
+                self.real_time_factor(),
+                self.overruns
+            ));
+        }
+        if lag > MAX_LAG {
+            *sim_origin = sim_time;
+            *wall_origin = now;
+        }
+    }
+}
 
 /// Realtime: sleeps until the wall clock catches up with the simulation; fast: yields.
 fn pace(sim: &Simulation, sim_origin: Real, wall_origin: Instant, fast: bool) {

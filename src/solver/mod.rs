@@ -147,6 +147,25 @@ impl Quadratic {
 /// keeps the lowest eigenvalue within 0.1 %.
 pub const FACTOR_REUSE_DISTANCE: Real = 1e-7;
 
+/// Largest relative change of the quadratic's scales for which [`Solver::implicit_newton`]
+/// reuses the iteration matrix of an earlier step.
+pub const IMPLICIT_REUSE_SCALE: Real = 0.3;
+
+/// Slowest contraction per iteration (the ratio of successive Newton steps) for which
+/// [`Solver::implicit_newton`] keeps a factorization: a gradient and a solve cost about a
+/// third of a Hessian and its factorization (`docs/BENCHMARKS.md`), so a chord iteration
+/// at this rate gains as much per unit of work as a fresh Newton iteration.
+pub const IMPLICIT_RATE: Real = 0.3;
+
+/// What [`Solver::implicit_newton`] did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ImplicitReport {
+    /// Iterations (steps taken).
+    pub iterations: usize,
+    /// Factorizations of the iteration matrix.
+    pub factorizations: usize,
+}
+
 /// Work counters of a [`Solver`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct SolverStats {
@@ -199,6 +218,9 @@ pub struct Solver {
     /// state `approx_q`: good enough for a predictor, not for the inertia.
     approx_valid: bool,
     approx_q: Vec<Real>,
+    /// The scales `(inertia, damping)` of the quadratic whose iteration matrix `ldlt` holds,
+    /// while it holds one ([`Solver::implicit_newton`]).
+    implicit_factor: Option<(Real, Real)>,
 }
 
 impl Solver {
@@ -228,6 +250,7 @@ impl Solver {
             clamp_diagonal: 0.0,
             approx_valid: false,
             approx_q: Vec::new(),
+            implicit_factor: None,
             model,
             params,
         }
@@ -269,6 +292,12 @@ impl Solver {
     pub fn set_quadratic(&mut self, quadratic: Option<Quadratic>) {
         self.quadratic = quadratic;
         self.factor_current = false;
+    }
+
+    /// Removes the quadratic added to the energy and hands it back (to reuse its buffers).
+    pub fn take_quadratic(&mut self) -> Option<Quadratic> {
+        self.factor_current = false;
+        self.quadratic.take()
     }
 
     /// The objective at the last evaluation: the energy plus the quadratic, if any (J).
@@ -331,6 +360,20 @@ impl Solver {
             .fold(0.0, Real::max)
     }
 
+    /// The distance between two free-DOF vectors, measured like a step.
+    pub fn free_distance(&self, a: &[Real], b: &[Real]) -> Real {
+        let r = self.model.ribbon.arch_radius;
+        let lo = self.model.free_range().start;
+        a.iter()
+            .zip(b)
+            .enumerate()
+            .map(|(k, (x, y))| {
+                let d = (x - y).abs();
+                if (lo + k) % 4 == 3 { d } else { d / r }
+            })
+            .fold(0.0, Real::max)
+    }
+
     /// Records that the unshifted factorization belongs to `state` (within one converged
     /// Newton step of it).
     fn mark_factored(&mut self, state: &RodState) {
@@ -365,6 +408,7 @@ impl Solver {
         self.stats.factorizations += 1;
         self.factor_current = false;
         self.approx_valid = false;
+        self.implicit_factor = None;
         self.ldlt.negative_pivots()
     }
 
@@ -619,6 +663,91 @@ impl Solver {
             iterations: max_iterations,
             step: last,
         })
+    }
+
+    /// Modified Newton on the incremental potential of an implicit time step (the quadratic
+    /// set with [`Solver::set_quadratic`], whose inertia and damping scales are `scales`),
+    /// from `state`. The iteration matrix `H + W + D` is factorized only when needed: the
+    /// factorization of an earlier step is reused while the quadratic's scales are within
+    /// [`IMPLICIT_REUSE_SCALE`] of its own, and every factorization is kept while the steps
+    /// contract by at least [`IMPLICIT_RATE`] per iteration; a slower contraction
+    /// refactorizes at the current iterate. Converged when a step, or the error it leaves at
+    /// the measured rate, is below `tolerance` (relative to R, rad). Fails on an indefinite
+    /// iteration matrix (the step is too long for the snap's instability; the caller
+    /// descends instead) or when `max_iterations` pass.
+    pub fn implicit_newton(
+        &mut self,
+        state: &mut RodState,
+        scales: (Real, Real),
+        tolerance: Real,
+        max_iterations: usize,
+    ) -> Result<ImplicitReport, SolveError> {
+        let free = self.model.free_range();
+        let close = |a: Real, b: Real| (a / b - 1.0).abs() <= IMPLICIT_REUSE_SCALE;
+        let mut factored = self
+            .implicit_factor
+            .is_some_and(|(w, d)| close(w, scales.0) && (d == scales.1 || close(d, scales.1)));
+        let mut report = ImplicitReport::default();
+        let mut last = Real::INFINITY;
+        for it in 0..max_iterations {
+            if factored {
+                self.evaluate(state, Level::Gradient);
+            } else {
+                self.evaluate(state, Level::Hessian);
+                let negative = self.factor(0.0);
+                if negative > 0 {
+                    return Err(SolveError::Indefinite {
+                        negative,
+                        iteration: it,
+                    });
+                }
+                self.implicit_factor = Some(scales);
+                factored = true;
+                report.factorizations += 1;
+                last = Real::INFINITY;
+            }
+            if !self.objective().is_finite() {
+                return Err(SolveError::NonFinite { what: "energy" });
+            }
+            self.newton_step();
+            let size = self.step_size(&self.step);
+            if !size.is_finite() {
+                return Err(SolveError::NonFinite { what: "Newton step" });
+            }
+            let rate = size / last;
+            if rate > IMPLICIT_RATE {
+                // Too slow a contraction for this factorization: a fresh one here.
+                factored = false;
+                continue;
+            }
+            for (q, s) in state.q[free.clone()].iter_mut().zip(&self.step) {
+                *q += s;
+            }
+            report.iterations = it + 1;
+            // (rate is 0 at a factorization's first step: no measured rate yet.)
+            if size < tolerance || (rate > 0.0 && rate < 1.0 && size * rate / (1.0 - rate) < tolerance) {
+                return Ok(report);
+            }
+            last = size;
+        }
+        Err(SolveError::MaxIterations {
+            iterations: max_iterations,
+            step: last,
+        })
+    }
+
+    /// `(H + W + D)⁻¹ W e` for a free-DOF vector `e`, with the factorization at hand (of an
+    /// implicit step's iteration matrix) and the weights `W` of the quadratic set; `e`
+    /// unchanged without a quadratic.
+    pub fn filter_error(&mut self, e: &mut [Real]) {
+        let Some(quad) = &self.quadratic else {
+            return;
+        };
+        for (x, w) in e.iter_mut().zip(&quad.weight) {
+            *x *= w;
+        }
+        self.ldlt.solve_in_place(e);
+        self.stats.solves += 1;
     }
 
     /// Ensures the factorization is the unshifted free Hessian of `state`; returns the

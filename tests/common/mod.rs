@@ -52,6 +52,19 @@ impl NodeProcess {
         Self::spawn(domain, &args)
     }
 
+    /// Starts the node with parameters `name:=value`, its standard error into `log`.
+    pub fn start_logged(domain: u16, params: &[&str], log: &std::path::Path) -> Self {
+        let child = std::process::Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
+            .arg("--ros-args")
+            .args(params.iter().flat_map(|p| ["-p".to_string(), p.to_string()]))
+            .env("ROS_DOMAIN_ID", domain.to_string())
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+            .stderr(std::fs::File::create(log).expect("the log file"))
+            .spawn()
+            .expect("the node starts");
+        NodeProcess(child)
+    }
+
     /// Starts the node under the name `name`.
     pub fn named(domain: u16, name: &str) -> Self {
         Self::spawn(domain, &["-r".into(), format!("__node:={name}")])
