@@ -356,3 +356,127 @@ fn drag_and_kelvin_voigt_dissipate_at_their_modal_rates() {
         );
     }
 }
+
+/// The actual local error of each of `steps` accepted adaptive BDF2 steps from `d` (stages
+/// held at `stage`), over the tolerance: each step's end state against a reference from the
+/// same start over the same interval, 256 Newmark steps (second order from its first step,
+/// with the start's acceleration; its error over the interval is about 256⁻² of one
+/// step's, far below the tolerance).
+fn local_error_ratios(s: &mut Solver, mut d: DynState, stage: [f64; 2], tolerance: f64, steps: usize) -> Vec<f64> {
+    use ribbon_actuator::dynamics::{StagePath, StepControl, error_norm};
+    let control = StepControl {
+        adaptive: true,
+        tolerance,
+        max_dt: 2e-3,
+    };
+    let mut dy = Dynamics::with_control(Integrator::Bdf2, SimConfig::default_config().damping, control);
+    dy.damping.drag = 0.1;
+    let mut fine = Dynamics::new(Integrator::Newmark, dy.damping);
+    let free = s.model.free_range();
+    let path = StagePath {
+        t0: 0.0,
+        t1: 1.0,
+        from: stage,
+        to: stage,
+    };
+    let mut ratios = Vec::new();
+    for _ in 0..steps {
+        let start = d.clone();
+        let stats = dy.advance_adaptive(s, &mut d, &path, 1.0).unwrap();
+        // The first steps of a motion start BDF2 at first order from rest: judged too.
+        let mut r = start;
+        r.previous = None;
+        for _ in 0..256 {
+            fine.step(s, &mut r, stage, stats.dt / 256.0).unwrap();
+        }
+        let e: Vec<f64> = free.clone().map(|k| d.rod.q[k] - r.rod.q[k]).collect();
+        ratios.push(error_norm(&s.model, &e) / tolerance);
+    }
+    ratios
+}
+
+#[test]
+fn adaptive_steps_keep_their_local_error_within_the_tolerance() {
+    // Two scenes where a step-size controller is tested: the lowest mode ringing at an
+    // amplitude of 1e-2 R (smooth: the steps grow to the largest the error allows), and
+    // the snap (from the last stable state at the fold, the stages 0.2 deg past it: the
+    // motion grows from rest, accelerates through the flip and swings). The controller
+    // accepts a step whose estimated error is below the tolerance; the estimate is the
+    // leading term of the error, so the actual error may exceed it by the next order's
+    // share: at most 2x the tolerance (measured 1.4-1.7), and the median inside it. An
+    // error constant a third of the right one fails this (measured 5x), and so does a first
+    // step from a displaced state without its consistent acceleration (8.7x).
+    let (_, mut s, mut st) = twisted(50);
+    let (_, mode) = s.lowest_mode(&mut st);
+    for tolerance in [1e-5, 1e-6] {
+        let d = displaced(&s, &st, &mode, 1e-2);
+        let ratios = local_error_ratios(&mut s, d, st.stage, tolerance, 60);
+        let worst = ratios.iter().cloned().fold(0.0, f64::max);
+        let mut sorted = ratios.clone();
+        sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        eprintln!(
+            "ringing, tolerance {tolerance:e}: worst {worst:.2}, median {:.2}",
+            sorted[30]
+        );
+        assert!(worst < 2.0, "ringing, tolerance {tolerance:e}: {ratios:?}");
+        assert!(sorted[30] < 1.0, "ringing, tolerance {tolerance:e}: {ratios:?}");
+    }
+    let cfg = kirchhoff(|c| c.damping.drag = 0.1);
+    let res = run_sweep(&cfg, 125.0);
+    let jump = &res.snaps[0].jump;
+    let mut s = solver(&cfg);
+    let phi = jump.stage_at_fold[0] + 0.2f64.to_radians();
+    let d = DynState::at_rest(jump.state_before.clone(), 0.0);
+    let ratios = local_error_ratios(&mut s, d, [phi, phi], 1e-5, 400);
+    let worst = ratios.iter().cloned().fold(0.0, f64::max);
+    let mut sorted = ratios.clone();
+    sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    eprintln!("snap: worst {worst:.2}, median {:.2}", sorted[200]);
+    assert!(worst < 2.0, "snap: {ratios:?}");
+    assert!(sorted[200] < 1.0, "snap: {ratios:?}");
+}
+
+#[test]
+fn variable_step_bdf2_is_second_order_with_changing_steps() {
+    // The lowest mode ringing at 1e-4 R, undamped, over one period with steps alternating
+    // between h and h/2 (step ratios 2 and 1/2, the controller's largest growth): the error
+    // at the end against a run at T/3200 falls by 4 when h halves if the variable-step
+    // coefficients are right; with constant-step coefficients at changing steps the method is
+    // first order at best (a factor 2). 3 separates the two.
+    let (_, mut s, mut st) = twisted(20);
+    let (lambda, mode) = s.lowest_mode(&mut st);
+    let period = 2.0 * std::f64::consts::PI / lambda.sqrt();
+    let free = s.model.free_range();
+    let end = |s: &mut Solver, steps: usize, alternate: bool| -> Vec<f64> {
+        let mut d = displaced(s, &st, &mode, 1e-4);
+        let mut dy = Dynamics::new(Integrator::Bdf2, SimConfig::default_config().damping);
+        dy.damping.drag = 0.0;
+        // steps / 2 pairs of (h, h/2) cover the period: h = T / (0.75 steps).
+        let h = period / (0.75 * steps as f64);
+        let mut t = 0.0;
+        let mut k = 0;
+        while t < period - 1e-12 * period {
+            let dt = if alternate && k % 2 == 1 {
+                0.5 * h
+            } else if alternate {
+                h
+            } else {
+                period / steps as f64
+            };
+            let dt = dt.min(period - t);
+            dy.step(s, &mut d, st.stage, dt).unwrap();
+            t += dt;
+            k += 1;
+        }
+        free.clone().map(|f| d.rod.q[f]).collect()
+    };
+    let reference = end(&mut s, 3200, false);
+    let error = |q: &[f64]| q.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let coarse = error(&end(&mut s, 100, true));
+    let fine = error(&end(&mut s, 200, true));
+    eprintln!(
+        "alternating steps: error {coarse:.3e} -> {fine:.3e}, ratio {:.2}",
+        coarse / fine
+    );
+    assert!(coarse / fine > 3.0, "error {coarse:.3e} -> {fine:.3e}");
+}

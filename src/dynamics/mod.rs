@@ -468,6 +468,9 @@ impl Dynamics {
             let h = remaining.min(max_dt);
             return self.step(solver, state, path.at(state.time + h), h);
         }
+        if self.next_dt.is_none() && state.previous.is_none() {
+            self.consistent_acceleration(solver, state);
+        }
         let proposed = self.next_dt.unwrap_or(FIRST_STEP * max_dt).min(max_dt);
         let mut h = if remaining <= proposed * (1.0 + 1e-9) {
             remaining
@@ -532,6 +535,30 @@ impl Dynamics {
             return Err(DynamicsError::NonFinite { time: state.time });
         }
         Ok(stats)
+    }
+
+    /// Sets the free accelerations of `state` to those of its forces,
+    /// `M⁻¹ (-dE/dq - D v)`: a motion's first step (implicit Euler, without history) and its
+    /// error estimate start from them (a state "at rest" off its equilibrium has them
+    /// nonzero).
+    fn consistent_acceleration(&mut self, solver: &mut Solver, state: &mut DynState) {
+        let free = solver.model.free_range();
+        let viscous = self.assemble_damping(solver, &state.rod);
+        solver.evaluate(&mut state.rod, Level::Gradient);
+        let mut w = std::mem::take(&mut self.work);
+        w.vn.clear();
+        w.vn.extend_from_slice(&state.v[free.clone()]);
+        w.an.clear();
+        w.an.resize(w.vn.len(), 0.0);
+        if viscous {
+            self.damping_free.mul_vec(&w.vn, &mut w.an);
+        }
+        let mass = solver.mass_free();
+        for (k, f) in free.enumerate() {
+            let force = -solver.eval.grad[f] - w.an[k] - self.drag_free[k] * w.vn[k];
+            state.a[f] = force / mass[k];
+        }
+        self.work = w;
     }
 
     fn implicit_with_retries(
