@@ -55,6 +55,7 @@ fn main() {
         println!("turning both stages at {rate} deg/s from {:.1} deg", phi0.to_degrees());
         let mut last: Option<f64> = None;
         let mut seen = 0;
+        let mut latest: Option<msg::RibbonState> = None;
         let mut tick = tokio::time::interval(Duration::from_millis(10));
         while seen < wanted {
             tokio::select! {
@@ -73,7 +74,22 @@ fn main() {
                     last = Some(t);
                     seen += 1;
                 }
+                s = states.next() => {
+                    if let Some(Ok((s, _))) = s {
+                        latest = Some(s);
+                    }
+                }
             }
+        }
+        // How the node kept time meanwhile (realtime mode).
+        if let Some(s) = latest {
+            println!(
+                "node: real-time factor {:.3} over the last second, {} overrun control periods, sim time {:.3} s after {:.3} s of wall time",
+                s.real_time_factor,
+                s.overruns,
+                s.sim_time,
+                start.elapsed().as_secs_f64()
+            );
         }
     });
 }

@@ -344,6 +344,17 @@ impl Rule {
     }
 }
 
+/// How one implicit step is solved.
+#[derive(Debug, Clone, Copy)]
+struct Attempt {
+    /// Newton's tolerance (relative to R, rad).
+    newton_tol: Real,
+    /// Whether to estimate the local error.
+    estimate: bool,
+    /// Whether a failed Newton iteration may be finished by the shifted descent.
+    descend: bool,
+}
+
 /// Buffers of the implicit steps, kept so that a step allocates nothing.
 #[derive(Debug, Clone, Default)]
 struct StepWork {
@@ -484,7 +495,20 @@ impl Dynamics {
         let mut stats = StepStats::default();
         loop {
             let stage = path.at(state.time + h);
-            match self.implicit_attempt(solver, state, stage, h, newton_tol, true) {
+            // After three failed Newton iterations in a row the shifted descent may finish the
+            // step instead (it finds a minimum of the incremental potential from anywhere).
+            let descend = stats.retries >= 3;
+            match self.implicit_attempt(
+                solver,
+                state,
+                stage,
+                h,
+                Attempt {
+                    newton_tol,
+                    estimate: true,
+                    descend,
+                },
+            ) {
                 Ok((iterations, factorizations, error, rule)) => {
                     stats.newton_iterations += iterations;
                     stats.factorizations += factorizations;
@@ -570,7 +594,17 @@ impl Dynamics {
         depth: usize,
         stats: &mut StepStats,
     ) -> Result<(), DynamicsError> {
-        match self.implicit_attempt(solver, state, stage_end, dt, IMPLICIT_TOLERANCE, false) {
+        match self.implicit_attempt(
+            solver,
+            state,
+            stage_end,
+            dt,
+            Attempt {
+                newton_tol: IMPLICIT_TOLERANCE,
+                estimate: false,
+                descend: true,
+            },
+        ) {
             Ok((iterations, factorizations, _, rule)) => {
                 stats.newton_iterations += iterations;
                 stats.factorizations += factorizations;
@@ -644,9 +678,13 @@ impl Dynamics {
         state: &DynState,
         stage_end: [Real; 2],
         dt: Real,
-        newton_tol: Real,
-        estimate: bool,
+        how: Attempt,
     ) -> Result<(usize, usize, Real, Rule), SolveError> {
+        let Attempt {
+            newton_tol,
+            estimate,
+            descend,
+        } = how;
         let free = solver.model.free_range();
         let viscous = self.assemble_damping(solver, &state.rod);
         let rule = self.rule(state, dt);
@@ -731,10 +769,10 @@ impl Dynamics {
         let mut result = solver
             .implicit_newton(&mut trial, (wscale, dscale), newton_tol, IMPLICIT_ITERATIONS)
             .map(|r| (r.iterations, r.factorizations));
-        // An adaptive step retries shorter instead: an indefinite iteration matrix means the
+        // An adaptive step retries shorter first: an indefinite iteration matrix means the
         // step is too long to resolve the growth of an instability (its rate exceeds about
         // a0 / h), which is the local error's business, not the solver's.
-        if result.is_err() && !estimate {
+        if result.is_err() && descend {
             // A fixed step across the snap's instability, or too nonlinear for plain Newton:
             // the shifted descent of the incremental potential, from the predictor again.
             trial.clone_from(&state.rod);
