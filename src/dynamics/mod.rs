@@ -685,6 +685,15 @@ impl Dynamics {
             estimate,
             descend,
         } = how;
+        // Adaptive steps converge the twists as the material displacement they make (the
+        // section's radius of gyration times the angle, relative to R), like the positions;
+        // fixed steps keep the stricter radians.
+        let twist_weight = if estimate {
+            let r = &solver.model.ribbon;
+            ((r.width * r.width + r.thickness * r.thickness) / 12.0).sqrt() / r.arch_radius
+        } else {
+            1.0
+        };
         let free = solver.model.free_range();
         let viscous = self.assemble_damping(solver, &state.rod);
         let rule = self.rule(state, dt);
@@ -767,7 +776,13 @@ impl Dynamics {
         trial.q[free.clone()].copy_from_slice(&w.pred);
         solver.set_quadratic(Some(quad));
         let mut result = solver
-            .implicit_newton(&mut trial, (wscale, dscale), newton_tol, IMPLICIT_ITERATIONS)
+            .implicit_newton(
+                &mut trial,
+                (wscale, dscale),
+                newton_tol,
+                twist_weight,
+                IMPLICIT_ITERATIONS,
+            )
             .map(|r| (r.iterations, r.factorizations));
         // An adaptive step retries shorter first: an indefinite iteration matrix means the
         // step is too long to resolve the growth of an instability (its rate exceeds about

@@ -337,14 +337,26 @@ impl Solver {
         )
     }
 
-    /// Largest component of a free-DOF step: positions relative to `R`, twists in rad.
-    fn step_size(&self, dq: &[Real]) -> Real {
+    /// Largest component of a free-DOF step: positions relative to `R`, twists in rad
+    /// times `twist_weight`.
+    fn weighted_size(&self, dq: &[Real], twist_weight: Real) -> Real {
         let r = self.model.ribbon.arch_radius;
         let lo = self.model.free_range().start;
         dq.iter()
             .enumerate()
-            .map(|(k, d)| if (lo + k) % 4 == 3 { d.abs() } else { d.abs() / r })
+            .map(|(k, d)| {
+                if (lo + k) % 4 == 3 {
+                    d.abs() * twist_weight
+                } else {
+                    d.abs() / r
+                }
+            })
             .fold(0.0, Real::max)
+    }
+
+    /// Largest component of a free-DOF step: positions relative to `R`, twists in rad.
+    fn step_size(&self, dq: &[Real]) -> Real {
+        self.weighted_size(dq, 1.0)
     }
 
     /// The distance between the free DOFs of two states, measured like a step
@@ -672,7 +684,8 @@ impl Solver {
     /// [`IMPLICIT_REUSE_SCALE`] of its own, and every factorization is kept while the steps
     /// contract by at least [`IMPLICIT_RATE`] per iteration; a slower contraction
     /// refactorizes at the current iterate. Converged when a step, or the error it leaves at
-    /// the measured rate, is below `tolerance` (relative to R, rad). Fails on an indefinite
+    /// the measured rate, is below `tolerance` (positions relative to R, twists in rad times
+    /// `twist_weight`). Fails on an indefinite
     /// iteration matrix (the step is too long for the snap's instability; the caller
     /// descends instead) or when `max_iterations` pass.
     pub fn implicit_newton(
@@ -680,6 +693,7 @@ impl Solver {
         state: &mut RodState,
         scales: (Real, Real),
         tolerance: Real,
+        twist_weight: Real,
         max_iterations: usize,
     ) -> Result<ImplicitReport, SolveError> {
         let free = self.model.free_range();
@@ -710,7 +724,7 @@ impl Solver {
                 return Err(SolveError::NonFinite { what: "energy" });
             }
             self.newton_step();
-            let size = self.step_size(&self.step);
+            let size = self.weighted_size(&self.step, twist_weight);
             if !size.is_finite() {
                 return Err(SolveError::NonFinite { what: "Newton step" });
             }
