@@ -277,7 +277,7 @@ pub const PARAMETERS: &[ParamSpec] = &[
             range: "finite and in (0, 0.1]",
             check: tolerance,
         },
-        default: "1.0e-5",
+        default: "1.0e-4",
         doc: "local error allowed per adaptive step: the largest error of a node position relative to R, or of a twist in rad",
     },
     ParamSpec {

@@ -231,7 +231,7 @@ impl StepControl {
 }
 
 /// The default `dynamics.tolerance`.
-pub const DEFAULT_TOLERANCE: Real = 1e-5;
+pub const DEFAULT_TOLERANCE: Real = 1e-4;
 
 /// Share of the local-error tolerance to which an adaptive step's Newton iteration is
 /// converged: its error then adds at most a tenth to the step's (a hundredth cost 20 % more
@@ -490,6 +490,7 @@ impl Dynamics {
         } else {
             proposed
         };
+        let clipped = h < proposed;
         let tolerance = self.control.tolerance;
         let newton_tol = (NEWTON_SHARE * tolerance).max(IMPLICIT_TOLERANCE);
         let mut stats = StepStats::default();
@@ -523,9 +524,13 @@ impl Dynamics {
                         } else {
                             grow.min(MAX_GROWTH)
                         };
-                        // A step cut short to land on t_end says nothing against the longer
-                        // one proposed before it.
-                        let base = if h < proposed && factor >= 1.0 {
+                        // After a rejection or a failed Newton iteration the step does not grow
+                        // (Hairer and Wanner's rule: it would only fail again); a step cut
+                        // short to land on t_end says nothing against the longer one proposed
+                        // before it.
+                        let base = if stats.rejected + stats.retries > 0 {
+                            h * factor.min(1.0)
+                        } else if clipped && factor >= 1.0 {
                             proposed.max(h * factor)
                         } else {
                             h * factor
