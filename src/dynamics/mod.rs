@@ -10,9 +10,10 @@
 //! [`crate::rod::energy::viscous_matrix`]). The clamped DOFs follow the stages.
 //!
 //! ## Integrators
-//! The implicit steps are minimizations of an incremental potential, solved with the
-//! static solver's shifted Newton ([`crate::solver::Solver::descend_within`]) on the banded
-//! system `W + D' + H`:
+//! The implicit steps are minimizations of an incremental potential, solved by modified
+//! Newton on the banded system `W + D' + H` ([`crate::solver::Solver::implicit_newton`]:
+//! the factorization kept across iterations and steps while it contracts), with the static
+//! solver's shifted Newton ([`crate::solver::Solver::descend_within`]) as the fallback:
 //!
 //! - implicit Euler (the DisMech baseline):
 //!   `min E(q) + |q - q_n - dt v_n|²_M / (2 dt²) + |q - q_n|²_D / (2 dt)`, then
@@ -22,8 +23,11 @@
 //!   `c = (4 q_n - q_{n-1})/3`, `q̂ = c + 2 dt (4 v_n - v_{n-1})/9`, then
 //!   `v = (3 q - 4 q_n + q_{n-1})/(2 dt)`. Second order, A-stable, and L-stable: it damps the
 //!   unresolved axial and twist modes (periods of microseconds) completely while damping a
-//!   resolved mode of angular frequency `omega` only at order `(omega dt)⁴` per step. A step
-//!   after a change of `dt` is a BDF1 (implicit Euler) step.
+//!   resolved mode of angular frequency `omega` only at order `(omega dt)⁴` per step. With
+//!   changing steps its coefficients follow the step ratio `w = dt / dt_prev`
+//!   (`h v = a0 q + a1 q_n + a2 q_{n-1}`, `a0 = (1 + 2w)/(1 + w)`, `a1 = -(1 + w)`,
+//!   `a2 = w²/(1 + w)`, and likewise for the acceleration); a motion's first step, or one
+//!   after a growth beyond 2.4, is a BDF1 (implicit Euler) step.
 //! - Newmark, `beta = 1/4`, `gamma = 1/2` (the trapezoidal rule):
 //!   `min E(q) + 2 |q - q_n - dt v_n - dt² a_n/4|²_M / dt² + |q - q_n|²_D / dt - (D v_n)·q`,
 //!   then `a = 4 (q - q_n - dt v_n)/dt² - a_n`, `v = v_n + dt (a_n + a)/2`. Second order and
@@ -36,10 +40,20 @@
 //!   the energy grows without bound, which is detected and reported as an error.
 //!
 //! The reference frames are moved at every step (time-parallel transport, Bergou et al.
-//! 2010). A failed implicit step is retried as two half steps, up to [`MAX_HALVINGS`]
-//! times, and every retry is counted.
+//! 2010). A failed fixed implicit step is retried as two half steps, up to
+//! [`MAX_HALVINGS`] times, and every retry is counted.
+//!
+//! ## Adaptive steps
+//! [`Dynamics::advance_adaptive`] chooses each step to keep the local error below
+//! [`StepControl::tolerance`]: the error is estimated from the distance to the Taylor
+//! predictor, filtered through the step's iteration matrix (Shampine), measured on the node
+//! positions ([`error_norm`]); rejected steps are retried shorter, failed ones halved, and
+//! the next step follows the usual `(tolerance / error)^(1/(p+1))` rule (README, "The
+//! dynamics").
 //!
 //! ## References
+//! - E. Hairer and G. Wanner, "Solving Ordinary Differential Equations II", 2nd ed., 1996
+//!   (variable-step BDF, error filtering, step control).
 //! - M. Bergou et al., "Discrete Viscous Threads", SIGGRAPH 2010.
 //! - N. M. Newmark, "A method of computation for structural dynamics", 1959.
 
