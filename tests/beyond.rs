@@ -205,10 +205,43 @@ fn each_scene_reports_its_terms_and_why() {
     assert!(names(&config(&["model.gravity=[0, 0, -9.81]"])).contains(&"gravity".to_string()));
     let micro = config(&["model.gravity=[0, 0, -9.81e-6]"]);
     assert!(micro.gravity.norm() == 0.0 && !names(&micro).contains(&"gravity".to_string()));
-    // Left-out gravity changes nothing measurable: the same linear response as without.
-    let a = common::run_sweep(&micro, 5.0);
-    let b = common::run_sweep(&config(&[]), 5.0);
-    assert_eq!(a.y0_slope, b.y0_slope);
+}
+
+#[test]
+fn gravity_at_its_threshold_moves_the_response_by_less_than_the_readme_says() {
+    // Gravity is left out below the share rho g w h R³/A2 = 1e-3. What it would do there,
+    // applied anyway (the configuration's threshold bypassed): the README says the default
+    // ribbon's linear slope changes by 1e-5 (relative) and phi* by less than 0.01 deg. Both
+    // are measured against the same ribbon without gravity, on the same discretization, so
+    // the difference is gravity's alone (the sweep's solver tolerance, 1e-9, is 1e4 times
+    // below the slope change; the fold is located to 0.01 deg by bisection, so phi* can
+    // only be bounded to that). Twice the threshold must change the slope twice as much
+    // (the response is linear in a small load), which a wrongly zeroed or wrongly scaled
+    // gravity fails.
+    use ribbon_actuator::scene::{GRAVITY_MIN_SHARE, gravity_share};
+    let none = config(&[]);
+    let g_threshold = GRAVITY_MIN_SHARE / gravity_share(&none.ribbon, 1.0);
+    assert!((g_threshold - 0.067).abs() < 0.001, "g at the threshold {g_threshold}");
+    let with = |g: f64| {
+        let mut cfg = none.clone();
+        cfg.gravity = nalgebra::Vector3::new(0.0, 0.0, -g);
+        common::run_sweep(&cfg, 180.0)
+    };
+    let base = common::run_sweep(&none, 180.0);
+    let at = with(g_threshold);
+    let twice = with(2.0 * g_threshold);
+    let slope = |r: &ribbon_actuator::solver::sweep::SweepResult| r.y0_slope;
+    let change = (slope(&at) / slope(&base) - 1.0).abs();
+    let change2 = (slope(&twice) / slope(&base) - 1.0).abs();
+    let phi = |r: &ribbon_actuator::solver::sweep::SweepResult| r.phi_star.unwrap().to_degrees();
+    eprintln!(
+        "slope change at the threshold {change:.3e}, at twice {change2:.3e}; phi* {:.4} -> {:.4} deg",
+        phi(&base),
+        phi(&at)
+    );
+    assert!(change > 0.0 && change < 2e-5, "slope change {change:e}");
+    assert!((change2 / change - 2.0).abs() < 0.1, "{change:e} then {change2:e}");
+    assert!((phi(&at) - phi(&base)).abs() < 0.011, "{} vs {}", phi(&at), phi(&base));
 }
 
 #[test]

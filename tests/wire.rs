@@ -4,8 +4,9 @@
 //! the Rust mirrors put on the wire.
 //!
 //! The Python comes from `RIBBON_PYTHON` (set by `tests/run-all`, which installs
-//! cyclonedds into a virtual environment). Without it the test says so and passes, unless
-//! `CI` is set, where it fails.
+//! cyclonedds into a virtual environment and runs these tests with `--include-ignored`).
+//! A plain `cargo test` lists them as ignored, with the reason; run without `RIBBON_PYTHON`
+//! they fail.
 
 use ribbon_actuator::ros::msg::{RibbonState, SnapEvent};
 use ros2_client::builtin_interfaces::Time;
@@ -13,19 +14,15 @@ use serde::Serialize;
 use std::io::Write;
 use std::process::{Command, Stdio};
 
-fn python() -> Option<String> {
+fn python() -> String {
     match std::env::var("RIBBON_PYTHON") {
-        Ok(p) if !p.is_empty() => Some(p),
-        _ if std::env::var("CI").is_ok() => panic!("RIBBON_PYTHON is not set: run tests/run-all"),
-        _ => {
-            eprintln!("skipped: RIBBON_PYTHON is not set (tests/run-all sets it up)");
-            None
-        }
+        Ok(p) if !p.is_empty() => p,
+        _ => panic!("RIBBON_PYTHON is not set: run tests/run-all, which installs cyclonedds and sets it"),
     }
 }
 
 fn check<T: Serialize>(msg_file: &str, value: &T) {
-    let Some(py) = python() else { return };
+    let py = python();
     let ours = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(value).unwrap();
     let root = env!("CARGO_MANIFEST_DIR");
     let mut child = Command::new(py)
@@ -49,6 +46,7 @@ fn check<T: Serialize>(msg_file: &str, value: &T) {
 }
 
 #[test]
+#[ignore = "needs RIBBON_PYTHON with cyclonedds: tests/run-all runs it"]
 fn snap_event_matches_cyclone_dds() {
     check(
         "SnapEvent.msg",
@@ -71,6 +69,7 @@ fn snap_event_matches_cyclone_dds() {
 }
 
 #[test]
+#[ignore = "needs RIBBON_PYTHON with cyclonedds: tests/run-all runs it"]
 fn ribbon_state_matches_cyclone_dds() {
     check(
         "RibbonState.msg",
