@@ -87,7 +87,16 @@ fn non_finite_commands_are_refused_and_change_nothing() {
     }
     sim.advance(0.05).unwrap();
     let o = sim.observe();
-    assert!(o.stage[0] > 0.0 && o.y0.is_finite());
+    // "Change nothing": the run is the same, to the bit, as one that never saw them (the
+    // simulation is deterministic), and the stages have moved toward the setpoint.
+    let mut clean = Simulation::new(&cfg).unwrap();
+    clean.command([0.1, 0.1]).unwrap();
+    clean.advance(0.05).unwrap();
+    let c = clean.observe();
+    assert!(o.stage[0] > 0.05, "stage {:?}", o.stage);
+    assert_eq!(o.stage, c.stage);
+    assert_eq!(o.y0, c.y0);
+    assert_eq!(o.stage_torque, c.stage_torque);
 }
 
 #[test]
