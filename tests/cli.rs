@@ -163,12 +163,42 @@ fn json_run_follows_the_contract() {
     let snaps = v["snaps"].as_array().unwrap();
     assert_eq!(snaps.len(), 1, "{snaps:?}");
     let s = &snaps[0];
-    // The fold of the N = 50 Kirchhoff rod is at 119.06 deg (tests/snap.rs).
-    assert!((s["phi_deg"].as_f64().unwrap() - 119.06).abs() < 0.05, "{s}");
-    assert!(s["y0_after_over_r"].as_f64().unwrap() > 0.0);
-    for key in ["time", "y0_before_over_r", "energy_released", "duration_over_tb"] {
-        assert!(s[key].as_f64().unwrap().is_finite(), "{key}");
+    // The event against the static sweep of the same ribbon (`ribbon-sim sweep`, the
+    // equilibria alone): both locate the fold to 0.01 deg, so the onsets agree within 0.02
+    // deg; the landing and the energy released (the equilibrium at the fold less the one it
+    // lands on) change by their slopes times that, measured 1e-4 relative: 1e-3 allows it and
+    // fails on a wrong landing or a kinetic-energy-based release. (y0 before is the last
+    // stable state's, on the branch's square-root tip: 0.01 deg moves it by 5 %, so it is
+    // only bounded by the landing.)
+    let st = sim(&[
+        "sweep",
+        "--to-deg",
+        "125",
+        "--set",
+        "model.ribbon_stretch=off",
+        "--json",
+    ]);
+    let sw: serde_json::Value = serde_json::from_slice(&st.stdout).expect("the sweep's JSON");
+    let fold = &sw["snaps"][0];
+    let num = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    assert!((num(s, "phi_deg") - num(fold, "phi_deg")).abs() < 0.02, "{s} vs {fold}");
+    assert!((num(s, "phi_deg") - 119.06).abs() < 0.05, "{s}");
+    for key in ["y0_after_over_r", "energy_released"] {
+        assert!(
+            (num(s, key) / num(fold, key) - 1.0).abs() < 1e-3,
+            "{key}: {s} vs {fold}"
+        );
     }
+    assert!(num(s, "y0_before_over_r") > 0.0 && num(s, "y0_before_over_r") < num(s, "y0_after_over_r"));
+    // The event's clock: the setpoints ramp at 40 deg/s from t = 0 and the stages follow
+    // within their acceleration limit (0.011 s to reach 40 deg/s, a lag of 0.006 s) and a
+    // control period (1 ms here), so the fold is passed within 0.02 s of phi* / 40 (measured
+    // 0.0055 s late); the transit after it takes a few t_b.
+    let t_on = num(s, "time");
+    assert!((t_on - num(s, "phi_deg") / 40.0).abs() < 0.02, "onset at {t_on} s");
+    let t_b = num(&v, "t_b");
+    assert!((1.0..30.0).contains(&(num(s, "transit_time") / t_b)), "{s}");
+    assert!((num(s, "duration_over_tb") - num(s, "duration") / t_b).abs() < 1e-9 * num(s, "duration_over_tb"));
     for key in ["steps", "newton_iterations"] {
         assert!(v[key].as_u64().unwrap() > 0, "{key}");
     }
