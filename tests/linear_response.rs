@@ -37,24 +37,29 @@ fn rel(a: f64, b: f64) -> f64 {
 
 #[test]
 fn matches_general_theory_at_n100_for_thin_and_thick_sections() {
-    // Measured discretization error at N = 100 is below 0.03 % (y0) and 0.01 % (torque),
-    // O(N⁻²). The bound, 0.5 %, still tells a wrong linearization apart: the paper's quoted
-    // equation (last coefficient 1 instead of 1 - Gamma) gives, at nu = 0.3, a torque slope
-    // 4 % higher and a y0 slope 1.7 % lower.
-    for w_over_h in [40.0, 5.0] {
-        let cfg = kirchhoff(|c| {
-            c.segments = 100;
-            c.ribbon.width = w_over_h * c.ribbon.thickness;
-        });
-        let (d, th) = discrete(&cfg, |_| {});
-        assert_eq!(th, ribbon_response(&cfg.ribbon));
-        assert!(rel(d.y0_slope, th.y0_slope) < 5e-3, "w/h {w_over_h}: {d:?} vs {th:?}");
-        assert!(
-            rel(d.torque_slope, th.torque_slope) < 5e-3,
-            "w/h {w_over_h}: {d:?} vs {th:?}"
-        );
-        // Signs of PHYSICS.md: y0 < 0 and tau > 0 for small phi > 0.
-        assert!(d.y0_slope < 0.0 && d.torque_slope > 0.0);
+    // At nu = 0, 0.3 and 0.5 (nu sets C = E J / (2 (1 + nu)) against A2, so Gamma = A2/C
+    // spans 0.54-0.81 for the thin section): the discretization error at N = 100 is O(N⁻²),
+    // measured 2.6-2.7e-4 (y0) and 3e-6-3.7e-5 (torque) over these nu and sections, the
+    // README's 0.03 % and 0.004 %. The bounds, 4e-4 and 1e-4, hold those figures (the
+    // computation is deterministic: no noise to allow for); the paper's quoted equation (last
+    // coefficient 1 instead of 1 - Gamma) would be 1.7 % off in y0 and 4 % in the torque at
+    // nu = 0.3, and a wrong nu in C moves both by several per cent.
+    for nu in [0.0, 0.3, 0.5] {
+        for w_over_h in [40.0, 5.0] {
+            let cfg = kirchhoff(|c| {
+                c.segments = 100;
+                c.ribbon.width = w_over_h * c.ribbon.thickness;
+                c.ribbon.poisson_ratio = nu;
+            });
+            let (d, th) = discrete(&cfg, |_| {});
+            assert_eq!(th, ribbon_response(&cfg.ribbon));
+            let (ey, et) = (rel(d.y0_slope, th.y0_slope), rel(d.torque_slope, th.torque_slope));
+            eprintln!("nu {nu}, w/h {w_over_h}: y0 {ey:.2e}, torque {et:.2e}");
+            assert!(ey < 4e-4, "nu {nu}, w/h {w_over_h}: {d:?} vs {th:?}");
+            assert!(et < 1e-4, "nu {nu}, w/h {w_over_h}: {d:?} vs {th:?}");
+            // Signs of PHYSICS.md: y0 < 0 and tau > 0 for small phi > 0.
+            assert!(d.y0_slope < 0.0 && d.torque_slope > 0.0);
+        }
     }
 }
 
