@@ -33,14 +33,16 @@ fn thin_ribbon_snaps_near_115_deg_independent_of_r_e_and_n() {
     // The paper's 115 deg includes its in-plane stretching term; the Kirchhoff rod alone
     // (measured: 119.06 deg at N = 50, 118.73 extrapolated) lies within the 5 deg.
     assert!((base - 115.0).abs() < 5.0, "phi* = {base}");
-    // R changes only the (huge) axial stiffness relative to bending: 0.2 deg.
+    // R changes only the (huge) axial stiffness relative to bending, a share of order
+    // (h/R)²: measured 1.2e-5 and -3.0e-5 deg at R = 65 and 178 mm. E scales every term
+    // alike: measured 3e-9 deg (round-off and the solver tolerance). The README's 1e-4 deg
+    // holds both; a length or modulus entering a term wrongly moves phi* by degrees.
     for r in [0.065, 0.178] {
         let p = thin_phi_star(|c| c.ribbon.arch_radius = r);
-        assert!((p - base).abs() < 0.2, "R = {r}: {p} vs {base}");
+        assert!((p - base).abs() < 1e-4, "R = {r}: {p} vs {base}");
     }
-    // E scales every term alike: the same up to round-off and the 0.01 deg location.
     let p = thin_phi_star(|c| c.ribbon.young_modulus = 70e9);
-    assert!((p - base).abs() < 0.05, "E: {p} vs {base}");
+    assert!((p - base).abs() < 1e-4, "E: {p} vs {base}");
     // Converged: N = 50 and N = 100 within 0.3 deg (measured 0.24, O(N⁻²)).
     let p = thin_phi_star(|c| c.segments = 100);
     assert!((p - base).abs() < 0.3, "N = 100: {p} vs {base}");
