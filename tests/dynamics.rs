@@ -267,7 +267,11 @@ fn snap_time_scales_with_the_bending_time() {
     // 11x. Each starts at rest at its own last stable state before the fold, with the
     // stages moved 0.2 deg past the fold, undamped, BDF2 at dt = t_b/50; the snap time is
     // the time until the midpoint's width direction passes through the plane. Its ratio
-    // to t_b must agree within 20 % across the six.
+    // to t_b must agree within the README's 2 % across the six (measured 12.50-12.70 t_b:
+    // 1.6 %, the thicker ribbons 1.4 % faster, their twist-to-bend ratio being different),
+    // and lie in the README's 12.5-12.7 t_b (detected at the step after the passage: t_b/50,
+    // 0.16 %, late at most). A time scale off by any other combination of R, h and E than
+    // R²/(h v_s) spreads the six by their 11x.
     let mut ratios = Vec::new();
     for r in [0.065, 0.108, 0.178] {
         for h in [0.2e-3, 0.4e-3] {
@@ -299,7 +303,8 @@ fn snap_time_scales_with_the_bending_time() {
     let lo = ratios.iter().cloned().fold(f64::INFINITY, f64::min);
     let hi = ratios.iter().cloned().fold(0.0, f64::max);
     eprintln!("snap time / t_b: {ratios:?}");
-    assert!(hi / lo < 1.2, "snap time / t_b: {ratios:?}");
+    assert!(hi / lo < 1.02, "snap time / t_b: {ratios:?}");
+    assert!(lo > 12.5 - 0.03 && hi < 12.7 + 0.03, "snap time / t_b: {ratios:?}");
 }
 
 #[test]
