@@ -56,9 +56,13 @@ fn after_the_flip_the_arch_is_inside_out_at_180_deg() {
     let first = &res.samples[0];
     let last = res.samples.last().unwrap();
     assert!((last.phi.to_degrees() - 180.0).abs() < 1e-9);
-    assert!(last.obs.y0.abs() < 1e-3 * r, "y0 = {}", last.obs.y0);
+    // At 180 deg the inside-out arch is the base state with its frames turned by pi: the
+    // same energy and y0 = 0 up to round-off and the solver tolerance (1e-9 relative to R
+    // on the DOFs, which enters the energy squared). Measured 2e-16 R, 2e-16 and a torque of
+    // 5e-16 C/R; 1e-9 holds the solver's tolerance.
+    assert!(last.obs.y0.abs() < 1e-9 * r, "y0 = {}", last.obs.y0);
     let (e0, e1) = (first.obs.energy.elastic(), last.obs.energy.elastic());
-    assert!((e1 / e0 - 1.0).abs() < 1e-6, "energy {e1} vs {e0}");
+    assert!((e1 / e0 - 1.0).abs() < 1e-9, "energy {e1} vs {e0}");
     // Inside out: the midpoint's width direction is reversed, the torque back to zero.
     assert!(last.obs.flip_indicator < -0.999);
     assert!(last.obs.stage_torque[0].abs() < 1e-9 * cfg.ribbon.twist_stiffness() / r);
@@ -73,7 +77,12 @@ fn nearly_square_section_flips_continuously_at_90_deg() {
     assert_eq!(res.transition, Transition::Continuous);
     assert!(res.snaps.is_empty());
     let p = res.phi_star.unwrap().to_degrees();
-    assert!((p - 90.0).abs() < 1.0, "phi* = {p}");
+    // The README's 90.00 deg: by the mirror symmetry of the stage path (the state at
+    // 180 - phi is the mirror image of the one at phi) the width direction passes through
+    // the plane at 90 deg exactly; measured 90.000000000004, the crossing interpolated
+    // between samples. 1e-6 deg allows the solver tolerance (1e-9) and fails on any
+    // asymmetry of the model.
+    assert!((p - 90.0).abs() < 1e-6, "phi* = {p}");
     // Every sample stable: a continuous transition.
     assert!(res.samples.iter().all(|s| s.negative_eigenvalues == 0));
 }
