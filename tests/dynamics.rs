@@ -160,14 +160,15 @@ fn energy_over_ten_thousand_steps() {
 fn explicit_integrator_is_stable_below_its_limit_and_detected_above() {
     // The axial wave sets the limit: dt_c = l / v_s (the lumped chain's 2/omega_max);
     // the bending estimate l² sqrt(rho h w / A2) is 100 times larger. Measured: stable at
-    // 1.0 l/v_s, unstable and detected at 1.1 l/v_s.
+    // 1.0 l/v_s, unstable and detected at 1.1 l/v_s: the README's bracket, tested as it
+    // says (the lumped chain's exact limit, 2/omega_max, lies between).
     let (cfg, mut s, mut st) = twisted(50);
     let (_, mode) = s.lowest_mode(&mut st);
     let l = s.model.rest_length;
     let axial = l / cfg.ribbon.sound_speed();
     let bending = l * l * (cfg.ribbon.density * cfg.ribbon.area() / s.model.a2).sqrt();
     assert!(bending > 50.0 * axial);
-    for (factor, stable) in [(0.9, true), (1.2, false), (3.0, false)] {
+    for (factor, stable) in [(1.0, true), (1.1, false), (3.0, false)] {
         let mut d = displaced(&s, &st, &mode, 1e-3);
         let mut dy = Dynamics::new(Integrator::Symplectic, cfg.damping);
         let mut outcome = Ok(());
