@@ -76,9 +76,7 @@ fn the_papers_narrow_ribbon_flips_and_the_wide_one_folds() {
 #[test]
 fn only_the_saturating_stretch_folds_and_its_critical_width_is_near_the_papers() {
     // The quartic forms stiffen the twist at any curvature and never fold up to 20 mm at
-    // R = 115 mm; the saturating one folds above w_c. Bracketed here to 0.5 mm (the
-    // `phase --kind flip-fold` run brackets it to 0.1 mm: 10.21-10.27 mm at N = 50,
-    // 2.13 sqrt(R h)): w_c / sqrt(R h) within 10 % of the paper's 2.3.
+    // R = 115 mm; the saturating one folds above w_c.
     for form in ["quartic", "quartic-1mnu"] {
         let res = common::run_sweep(
             &config(&[
@@ -90,10 +88,24 @@ fn only_the_saturating_stretch_folds_and_its_critical_width_is_near_the_papers()
         );
         assert_eq!(res.transition, Transition::Flip, "{form}");
     }
+    // The saturating form's boundary, bracketed to 0.1 mm at h = 0.2 mm (the README's
+    // 10.21-10.27 mm at N = 50, w_c = 2.13 sqrt(R h)) and at h = 0.4 mm: w_c / sqrt(R h)
+    // must be the same at both (the sqrt(R h) scaling; the brackets' width, 0.1 mm, is 1 %
+    // of w_c at 0.2 mm and 0.7 % at 0.4 mm) and lie within the paper's 2.3 less the 5-10 %
+    // that the discretization at N = 50 and the paper's own fit leave (2.10-2.20).
     let extra = ["model.ribbon_stretch=saturating".to_string()];
-    let (a, b) = phase::critical_width(2e-4, 0.115, 0.006, 0.020, 5e-4, &extra).expect("a boundary");
-    let c = 0.5 * (a + b) / (0.115f64 * 2e-4).sqrt();
-    assert!((c / 2.3 - 1.0).abs() < 0.10, "w_c/sqrt(Rh) = {c} ({a}, {b})");
+    let mut scaled = Vec::new();
+    for (h, lo, hi) in [(2e-4, 0.006, 0.020), (4e-4, 0.009, 0.028)] {
+        let (a, b) = phase::critical_width(h, 0.115, lo, hi, 1e-4, &extra).expect("a boundary");
+        let c = 0.5 * (a + b) / (0.115 * h).sqrt();
+        eprintln!("h = {h}: w_c in [{a:.5}, {b:.5}] m, {c:.4} sqrt(R h)");
+        if h == 2e-4 {
+            assert!(a >= 0.01020 && b <= 0.01028, "w_c in [{a}, {b}]");
+        }
+        assert!((2.10..2.20).contains(&c), "h = {h}: w_c/sqrt(Rh) = {c} ({a}, {b})");
+        scaled.push(c);
+    }
+    assert!((scaled[1] / scaled[0] - 1.0).abs() < 0.01, "w_c/sqrt(Rh): {scaled:?}");
 }
 
 #[test]
