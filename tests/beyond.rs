@@ -149,7 +149,12 @@ fn gravity_regimes_of_fig_4a() {
 fn the_elastomer_case_needs_the_plate_stiffness() {
     // (1, 4, 76) mm, E = 20 MPa, rho = 1100, nu = 0.5 under gravity: the paper has
     // phi* about 150 deg at R/l_g about 1.3. The plate's stiffness (R/l_g = 1.29 with D)
-    // gives 153 deg; the rod's (R/l_g = 1.42) 167 deg. 5 deg either way separates them.
+    // gives the README's 153.1 deg, the rod's (R/l_g = 1.42) 167.2 deg: held to 0.02 and
+    // 0.05 deg (the folds are located to 0.01 deg; the README quotes them to 0.1), and the
+    // paper's pair separates the two by 5 deg either way.
+    // On the default ribbon (Searle's parameter 3.0) the README says rod and plate differ
+    // by 0.5 deg in phi* (115.59 -> 116.05) and 0.5 % in the linear slope: measured 0.460
+    // deg and 0.474 %; held to the quoted digits.
     let mut p = ParamMap::defaults();
     p.load_file(std::path::Path::new("config/elastomer.yaml")).unwrap();
     let plate_cfg = SimConfig::from_params(&p).unwrap();
@@ -158,6 +163,21 @@ fn the_elastomer_case_needs_the_plate_stiffness() {
     p.set_from_str("model.bending_stiffness=rod", "test").unwrap();
     let rod = common::run_sweep(&SimConfig::from_params(&p).unwrap(), 180.0);
     let (pp, pr) = (plate.phi_star.unwrap().to_degrees(), rod.phi_star.unwrap().to_degrees());
+    assert!((pp - 153.10).abs() < 0.02, "plate {pp}");
+    assert!((pr - 167.2).abs() < 0.05, "rod {pr}");
+    let a = common::run_sweep(&config(&["model.bending_stiffness=rod"]), 180.0);
+    let b = common::run_sweep(&config(&["model.bending_stiffness=plate"]), 180.0);
+    let (ra, rb) = (a.phi_star.unwrap().to_degrees(), b.phi_star.unwrap().to_degrees());
+    assert!(
+        (ra - 115.59).abs() < 0.01 && (rb - 116.05).abs() < 0.01,
+        "rod {ra}, plate {rb}"
+    );
+    assert!(
+        (1.0 - b.y0_slope / a.y0_slope - 0.005).abs() < 0.0005,
+        "{} vs {}",
+        b.y0_slope,
+        a.y0_slope
+    );
     assert!((pp - 150.0).abs() < 5.0, "plate {pp}");
     assert!((pr - 150.0).abs() > 10.0, "rod {pr}");
     assert!(plate.m_shape && rod.m_shape);
