@@ -43,8 +43,15 @@ fn thin_ribbon_snaps_near_115_deg_independent_of_r_e_and_n() {
     }
     let p = thin_phi_star(|c| c.ribbon.young_modulus = 70e9);
     assert!((p - base).abs() < 1e-4, "E: {p} vs {base}");
-    // Converged: N = 50 and N = 100 within 0.3 deg (measured 0.24, O(N⁻²)).
+    // Converged as N⁻² (the README): with N = 25, 50, 100 the successive differences fall by
+    // 4 when N doubles, within 20 % (the next order, N⁻⁴, and the fold's 0.01 deg location
+    // at N = 100, 0.04 of the last difference; measured 3.88), and N = 50 lies 0.25 deg from
+    // N = 100.
+    let p25 = thin_phi_star(|c| c.segments = 25);
     let p = thin_phi_star(|c| c.segments = 100);
+    let ratio = (p25 - base) / (base - p);
+    eprintln!("phi* at N = 25, 50, 100: {p25:.4}, {base:.4}, {p:.4}; ratio {ratio:.3}");
+    assert!((ratio - 4.0).abs() < 0.8, "differences {} and {}", p25 - base, base - p);
     assert!((p - base).abs() < 0.3, "N = 100: {p} vs {base}");
 }
 
