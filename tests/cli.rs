@@ -439,3 +439,16 @@ fn map_prints_json_rays_and_draws_the_chart() {
     }
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn the_wide_ribbon_turned_to_400_deg_stays_clear_of_itself() {
+    // The README: turned to 400 deg the wide ribbon's centerline stays 1.3 w from itself
+    // (its non-neighbouring parts; measured 1.326 w), so no contact is reported. 1.3-1.35
+    // holds the quoted figure; a detector that measured neighbours, or a wrong width, fails.
+    let out = sim(&["sweep", "--config", "config/wide.yaml", "--to-deg", "400", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let d = v["min_distance_over_w"].as_f64().unwrap();
+    assert!((1.3..1.35).contains(&d), "min distance {d} w");
+    assert!(v["contact"].is_null(), "{}", v["contact"]);
+}
