@@ -308,3 +308,37 @@ fn gravity_acts_in_any_direction_and_its_direction_matters() {
         assert!(all_finite(r));
     }
 }
+
+#[test]
+fn the_in_plane_stretching_forms_give_the_readmes_angles() {
+    // The README's table at R = 115 mm (N = 50, the default bending stiffness): each form's
+    // phi* at w = 8 and 15 mm, quoted to 0.1 deg; the folds are located to 0.01 deg, so each
+    // must lie within 0.06 deg of the quoted value (0.05 of rounding, 0.01 of location).
+    // The forms differ by 1-15 deg, so a coefficient off by a factor (1 - nu, w⁵, 1440) shows.
+    let cases = [
+        ("off", 0.008, Some(119.1)),
+        ("off", 0.015, Some(119.1)),
+        ("quartic", 0.008, Some(113.3)),
+        ("quartic", 0.015, Some(103.9)),
+        ("quartic-1mnu", 0.008, Some(114.4)),
+        ("quartic-1mnu", 0.015, Some(105.2)),
+        ("saturating", 0.008, Some(115.7)),
+        ("saturating", 0.015, None),
+    ];
+    for (form, w, expected) in cases {
+        let cfg = config(&[
+            "ribbon.arch_radius=0.115",
+            &format!("ribbon.width={w}"),
+            &format!("model.ribbon_stretch={form}"),
+        ]);
+        let res = common::run_sweep(&cfg, 180.0);
+        match expected {
+            Some(phi) => {
+                assert_eq!(res.transition, Transition::Flip, "{form}, w = {w}");
+                let p = res.phi_star.unwrap().to_degrees();
+                assert!((p - phi).abs() < 0.06, "{form}, w = {w}: {p} vs {phi}");
+            }
+            None => assert_eq!(res.transition, Transition::Fold, "{form}, w = {w}"),
+        }
+    }
+}
