@@ -342,3 +342,19 @@ fn the_in_plane_stretching_forms_give_the_readmes_angles() {
         }
     }
 }
+
+#[test]
+fn the_gravity_thresholds_lie_in_the_readmes_brackets() {
+    // The README's brackets at N = 50: the M-shape appears between R/l_g = 1.15 and 1.175
+    // (the paper: 1.16), and the flip by 180 deg is lost between 1.425 and 1.45 (the paper:
+    // 1.43). Each end of each bracket is checked, so a threshold that moved by more than
+    // the bracket's 0.025 fails.
+    let run = |x: f64| common::run_sweep(&phase::gravity_config(x, &[]).unwrap(), 180.0);
+    let a = run(1.15);
+    assert!(!a.m_shape && a.snaps.len() == 1, "1.15: {:?}", a.transition);
+    let b = run(1.175);
+    assert!(b.m_shape, "1.175: no M-shape");
+    let flips = |r: &ribbon_actuator::solver::sweep::SweepResult| r.snaps.iter().any(|s| s.kind == SnapKind::Flip);
+    assert!(flips(&run(1.425)), "1.425: no flip");
+    assert!(!flips(&run(1.45)), "1.45: a flip");
+}
