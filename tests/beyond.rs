@@ -358,3 +358,33 @@ fn the_gravity_thresholds_lie_in_the_readmes_brackets() {
     assert!(flips(&run(1.425)), "1.425: no flip");
     assert!(!flips(&run(1.45)), "1.45: a flip");
 }
+
+#[test]
+fn the_self_contact_detector_fires_where_the_ribbon_touches_itself() {
+    // No scene of the suite reaches contact, so one is forced: the middle of the default arch
+    // (nodes 22-28) laid over nodes 5-11, displaced by half a thickness along the face normal
+    // there. Those cross-sections are far apart along the centerline and 0.5 h apart in
+    // space: the detector must report a gap below h (self-contact) and a self-distance far
+    // below a width; the untouched arch is 4 w clear of itself.
+    let cfg = config(&[]);
+    let mut s = ribbon_actuator::solver::Solver::new(ribbon_actuator::rod::RodModel::new(&cfg).unwrap(), cfg.solver);
+    let mut st = s.model.base_state();
+    s.newton(&mut st).unwrap();
+    let clear = s.shape(&mut st);
+    assert!(
+        clear.min_distance_over_w > 3.0 && clear.surface_gap_over_h > 1.0,
+        "{clear:?}"
+    );
+    s.evaluate(&mut st, ribbon_actuator::rod::energy::Level::Gradient);
+    let normal = s.eval.kin.d1[8];
+    let h = cfg.ribbon.thickness;
+    let mut touching = st.clone();
+    for k in 22..=28 {
+        for c in 0..3 {
+            touching.q[4 * k + c] = st.q[4 * (k - 17) + c] + 0.5 * h * normal[c];
+        }
+    }
+    let shape = s.shape(&mut touching);
+    assert!(shape.surface_gap_over_h < 1.0, "no contact detected: {shape:?}");
+    assert!(shape.min_distance_over_w < 0.1, "{shape:?}");
+}
