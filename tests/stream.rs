@@ -194,3 +194,35 @@ fn the_step_in_which_a_snap_begins_says_so() {
         "the stages {past} rad past the onset"
     );
 }
+
+#[test]
+fn with_the_stream_disabled_the_node_runs_on_dds_alone() {
+    // `iceoryx2.enabled = false`: the node simulates and publishes over DDS, and nothing
+    // reaches the zero-copy service (a subscriber opened on its name gets no sample while
+    // 200 DDS states, 2 s of simulated time, arrive; enabled, it would get 2000 steps).
+    let domain = 99;
+    let name = unique("stream_off");
+    let _node = NodeProcess::spawn(
+        domain,
+        &[
+            "-r".into(),
+            format!("__node:={name}"),
+            "-p".into(),
+            "iceoryx2.enabled:=false".into(),
+        ],
+    );
+    let sub = StateSubscriber::open(&service_name("/", &name)).expect("subscriber");
+    common::runtime().block_on(async {
+        use futures::StreamExt;
+        let mut c = common::controller(domain);
+        let q = ribbon_actuator::ros::default_qos();
+        let t = common::topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &q);
+        let states = c.create_subscription::<msg::RibbonState>(&t, None).unwrap();
+        let mut stream = Box::pin(states.async_stream());
+        for _ in 0..200 {
+            let next = tokio::time::timeout(Duration::from_secs(30), stream.next()).await;
+            next.expect("states arrive over DDS").unwrap().unwrap();
+        }
+    });
+    assert!(sub.receive().unwrap().is_none(), "a sample on the disabled stream");
+}
