@@ -562,3 +562,35 @@ fn the_realtime_clock_is_paced_and_says_when_it_falls_behind() {
     });
     let _ = std::fs::remove_file(&log);
 }
+
+#[test]
+fn a_namespace_remap_moves_every_topic_under_it() {
+    // `-r __ns:=/lab`, as `ros2 run ... --ros-args -r __ns:=/lab` does: the state and the
+    // stage commands live under /lab, end to end over DDS. A command on
+    // /lab/left_stage/command must move the left stage seen on /lab/state.
+    let domain = 100;
+    let _node = NodeProcess::spawn(
+        domain,
+        &["-r".into(), "__ns:=/lab".into(), "-p".into(), "clock.mode:=fast".into()],
+    );
+    runtime().block_on(async {
+        let mut c = controller(domain);
+        let t_state = topic(&c, "/lab", "state", "ribbon_actuator", "RibbonState", &qos());
+        let t_left = topic(&c, "/lab/left_stage", "command", "std_msgs", "Float64", &qos());
+        let state = c.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
+        let left = c.create_publisher::<msg::Float64>(&t_left, None).unwrap();
+        let mut states = Box::pin(state.async_stream());
+        let first: msg::RibbonState = next(&mut states).await;
+        assert_eq!(first.phi_left, 0.0);
+        let mut last = first;
+        for _ in 0..2000 {
+            if (last.phi_left - 0.2).abs() < 1e-9 {
+                break;
+            }
+            left.async_publish(msg::Float64 { data: 0.2 }).await.unwrap();
+            last = next(&mut states).await;
+        }
+        assert!((last.phi_left - 0.2).abs() < 1e-9, "left stage at {}", last.phi_left);
+        assert_eq!(last.phi_right, 0.0);
+    });
+}
