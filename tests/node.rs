@@ -594,3 +594,55 @@ fn a_namespace_remap_moves_every_topic_under_it() {
         assert_eq!(last.phi_right, 0.0);
     });
 }
+
+#[test]
+fn a_flood_of_bad_commands_is_counted_and_warned_of_once_a_second() {
+    // 30 non-finite commands every 100 ms for 3 s: the node refuses each (counted in
+    // state.rejected_commands, however many DDS delivered) and logs at most one line a
+    // second, naming the topic and the value, with a count of those it held back; the
+    // simulation keeps running (sim time advances) and publishes nothing non-finite.
+    let log = std::env::temp_dir().join(format!("ribbon-flood-{}.log", std::process::id()));
+    let domain = 101;
+    let node = NodeProcess::start_logged(domain, &["clock.mode:=fast"], &log);
+    let (last, seconds) = runtime().block_on(async {
+        let mut c = controller(domain);
+        let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &qos());
+        let t_left = topic(&c, "/left_stage", "command", "std_msgs", "Float64", &qos());
+        let state = c.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
+        let left = c.create_publisher::<msg::Float64>(&t_left, None).unwrap();
+        let mut states = Box::pin(state.async_stream());
+        let first: msg::RibbonState = next(&mut states).await;
+        let wall = std::time::Instant::now();
+        for _ in 0..30 {
+            for _ in 0..30 {
+                left.async_publish(msg::Float64 { data: f64::NAN }).await.unwrap();
+            }
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+        let seconds = wall.elapsed().as_secs_f64();
+        let mut last: msg::RibbonState = next(&mut states).await;
+        for _ in 0..100 {
+            if last.rejected_commands > 0 && last.sim_time > first.sim_time {
+                break;
+            }
+            last = next(&mut states).await;
+        }
+        (last, seconds)
+    });
+    drop(node);
+    assert!(last.rejected_commands > 0, "nothing rejected: {last:?}");
+    assert!(last.sim_time.is_finite() && last.phi_left == 0.0, "{last:?}");
+    let said = std::fs::read_to_string(&log).unwrap();
+    let _ = std::fs::remove_file(&log);
+    let lines: Vec<&str> = said
+        .lines()
+        .filter(|l| l.contains("left_stage/command: non-finite"))
+        .collect();
+    assert!(!lines.is_empty(), "no warning:\n{said}");
+    assert!(
+        lines.len() as f64 <= seconds + 2.0,
+        "{} lines in {seconds:.1} s:\n{said}",
+        lines.len()
+    );
+    assert!(lines.iter().skip(1).any(|l| l.contains("more like it")), "{said}");
+}
