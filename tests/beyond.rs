@@ -345,18 +345,23 @@ fn the_in_plane_stretching_forms_give_the_readmes_angles() {
 
 #[test]
 fn the_gravity_thresholds_lie_in_the_readmes_brackets() {
-    // The README's brackets at N = 50: the M-shape appears between R/l_g = 1.15 and 1.175
-    // (the paper: 1.16), and the flip by 180 deg is lost between 1.425 and 1.45 (the paper:
-    // 1.43). Each end of each bracket is checked, so a threshold that moved by more than
-    // the bracket's 0.025 fails.
-    let run = |x: f64| common::run_sweep(&phase::gravity_config(x, &[]).unwrap(), 180.0);
-    let a = run(1.15);
-    assert!(!a.m_shape && a.snaps.len() == 1, "1.15: {:?}", a.transition);
-    let b = run(1.175);
-    assert!(b.m_shape, "1.175: no M-shape");
+    // The README's brackets: at N = 50 the M-shape appears between R/l_g = 1.15 and 1.175
+    // (the paper: 1.16) and the flip by 180 deg is lost between 1.425 and 1.45 (the paper:
+    // 1.43); at N = 100 the same M-shape bracket, and no flip from 1.40-1.425. Each end of
+    // each bracket is checked, so a threshold that moved by more than the bracket's 0.025
+    // fails, at two resolutions.
     let flips = |r: &ribbon_actuator::solver::sweep::SweepResult| r.snaps.iter().any(|s| s.kind == SnapKind::Flip);
-    assert!(flips(&run(1.425)), "1.425: no flip");
-    assert!(!flips(&run(1.45)), "1.45: a flip");
+    for (n, lost) in [(50, (1.425, 1.45)), (100, (1.40, 1.425))] {
+        let run = |x: f64| {
+            let segments = [format!("model.segments={n}")];
+            common::run_sweep(&phase::gravity_config(x, &segments).unwrap(), 180.0)
+        };
+        let a = run(1.15);
+        assert!(!a.m_shape && a.snaps.len() == 1, "N = {n}, 1.15: {:?}", a.transition);
+        assert!(run(1.175).m_shape, "N = {n}, 1.175: no M-shape");
+        assert!(flips(&run(lost.0)), "N = {n}, {}: no flip", lost.0);
+        assert!(!flips(&run(lost.1)), "N = {n}, {}: a flip", lost.1);
+    }
 }
 
 #[test]
