@@ -452,3 +452,40 @@ fn the_wide_ribbon_turned_to_400_deg_stays_clear_of_itself() {
     assert!((1.3..1.35).contains(&d), "min distance {d} w");
     assert!(v["contact"].is_null(), "{}", v["contact"]);
 }
+
+#[test]
+fn the_wide_ribbon_follows_its_fold_in_a_slow_dynamic_ramp() {
+    // The README: w = 15 mm at R = 115 mm folds instead of snapping; a slow damped ramp
+    // (2 deg/s to 180 deg, drag 1) tracks the fold without a snap to the state the statics
+    // reach (y0 = -0.1772 R both; measured 1.5e-12 R apart: held to 1e-8, ten times the
+    // solver tolerance, as the run ends tracking the equilibrium). A
+    // spurious snap, or a landing on another branch (the flipped arch has y0 > 0), fails.
+    let geometry = ["--set", "ribbon.arch_radius=0.115", "--set", "ribbon.width=0.015"];
+    let mut run_args = vec![
+        "run",
+        "--to-deg",
+        "180",
+        "--rate",
+        "2",
+        "--set",
+        "damping.drag=1.0",
+        "--json",
+    ];
+    run_args.extend(geometry);
+    let run = sim(&run_args);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let mut sweep_args = vec!["sweep", "--to-deg", "180", "--json"];
+    sweep_args.extend(geometry);
+    let sw: serde_json::Value = serde_json::from_slice(&sim(&sweep_args).stdout).unwrap();
+    assert_eq!(sw["transition"], "fold");
+    assert!(r["snaps"].as_array().unwrap().is_empty(), "{}", r["snaps"]);
+    let end = r["samples"].as_array().unwrap().last().unwrap().clone();
+    let static_end = sw["samples"].as_array().unwrap().last().unwrap().clone();
+    assert_eq!(end["phi_deg"].as_f64(), Some(180.0));
+    let (y, ys) = (
+        end["y0_over_r"].as_f64().unwrap(),
+        static_end["y0_over_r"].as_f64().unwrap(),
+    );
+    assert!((y - ys).abs() < 1e-8 && (ys + 0.1772).abs() < 5e-5, "{y} vs {ys}");
+}
