@@ -502,23 +502,22 @@ impl Simulation {
             from: start,
             to: end,
         };
-        let adaptive = self.dynamics.adaptive();
-        let count = if adaptive {
-            usize::MAX
-        } else {
-            (h / self.dt * (1.0 - 1e-9)).ceil().max(1.0) as usize
-        };
-        let sub = h / count as Real;
-        for k in 1..=count {
-            let stats = if adaptive {
-                if path.t1 - self.state.time <= 1e-12 * self.dt {
-                    break;
+        // Fixed steps: `count` equal sub-steps of at most dt; adaptive ones to the path's end.
+        let fixed = (!self.dynamics.adaptive()).then(|| (h / self.dt * (1.0 - 1e-9)).ceil().max(1.0) as usize);
+        let mut k = 0;
+        loop {
+            let stats = match fixed {
+                Some(count) if k == count => break,
+                Some(count) => {
+                    k += 1;
+                    let sub = h / count as Real;
+                    let stage = path.at(t_start + k as Real * sub);
+                    self.dynamics.step(&mut self.solver, &mut self.state, stage, sub)?
                 }
-                self.dynamics
-                    .advance_adaptive(&mut self.solver, &mut self.state, &path, path.t1)?
-            } else {
-                let stage = path.at(t_start + k as Real * sub);
-                self.dynamics.step(&mut self.solver, &mut self.state, stage, sub)?
+                None if path.t1 - self.state.time <= 1e-12 * self.dt => break,
+                None => self
+                    .dynamics
+                    .advance_adaptive(&mut self.solver, &mut self.state, &path, path.t1)?,
             };
             self.count(&stats);
             let stage = self.state.rod.stage;

@@ -216,8 +216,6 @@ pub struct StepStats {
     pub rejected: usize,
     /// Length of the accepted step (s).
     pub dt: Real,
-    /// The accepted step's error estimate over the tolerance (adaptive; else 0).
-    pub error_ratio: Real,
 }
 
 /// The step-size control of the implicit integrators (`dynamics.adaptive`,
@@ -551,7 +549,6 @@ impl Dynamics {
                         };
                         self.next_dt = Some(base.min(max_dt).min(MAX_GROWTH * h));
                         stats.dt = h;
-                        stats.error_ratio = ratio;
                         break;
                     }
                     stats.rejected += 1;
@@ -803,12 +800,12 @@ impl Dynamics {
                 IMPLICIT_ITERATIONS,
             )
             .map(|r| (r.iterations, r.factorizations));
-        // An adaptive step retries shorter first: an indefinite iteration matrix means the
-        // step is too long to resolve the growth of an instability (its rate exceeds about
-        // a0 / h), which is the local error's business, not the solver's.
+        // A step across the snap's instability, or too nonlinear for plain Newton: the
+        // shifted descent of the incremental potential, from the predictor again. Fixed steps
+        // descend at once; an adaptive step retries shorter first (an indefinite iteration
+        // matrix means the step is too long to resolve the growth of an instability, whose
+        // rate exceeds about a0 / h: the local error's business, not the solver's).
         if result.is_err() && descend {
-            // A fixed step across the snap's instability, or too nonlinear for plain Newton:
-            // the shifted descent of the incremental potential, from the predictor again.
             trial.clone_from(&state.rod);
             trial.set_stage(&solver.model, stage_end);
             trial.q[free.clone()].copy_from_slice(&w.pred);

@@ -372,20 +372,6 @@ impl Solver {
             .fold(0.0, Real::max)
     }
 
-    /// The distance between two free-DOF vectors, measured like a step.
-    pub fn free_distance(&self, a: &[Real], b: &[Real]) -> Real {
-        let r = self.model.ribbon.arch_radius;
-        let lo = self.model.free_range().start;
-        a.iter()
-            .zip(b)
-            .enumerate()
-            .map(|(k, (x, y))| {
-                let d = (x - y).abs();
-                if (lo + k) % 4 == 3 { d } else { d / r }
-            })
-            .fold(0.0, Real::max)
-    }
-
     /// Records that the unshifted factorization belongs to `state` (within one converged
     /// Newton step of it).
     fn mark_factored(&mut self, state: &RodState) {
