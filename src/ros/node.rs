@@ -649,10 +649,11 @@ const MAX_LAG: Real = 0.25;
 struct Timekeeper {
     period: Real,
     fast: bool,
-    /// The start of the current window (wall, sim time) and the last window's factor.
+    /// The start of the current window (wall, sim time), the last window's factor, and the
+    /// latest simulated time.
     window: (Instant, Real),
     rtf: Option<Real>,
-    started: (Instant, Real),
+    latest: Real,
     /// Control periods whose simulation took longer than the period (realtime mode).
     overruns: u64,
     warner: Warner,
@@ -666,18 +667,19 @@ impl Timekeeper {
             fast,
             window: (now, sim_time),
             rtf: None,
-            started: (now, sim_time),
+            latest: sim_time,
             overruns: 0,
             warner: Warner::default(),
         }
     }
 
-    /// Simulated per wall time over the last full second (since the start before one).
+    /// Simulated per wall time over the last full second (over the first window so far,
+    /// before one has passed).
     fn real_time_factor(&self) -> Real {
         self.rtf.unwrap_or_else(|| {
-            let wall = self.started.0.elapsed().as_secs_f64();
+            let wall = self.window.0.elapsed().as_secs_f64();
             if wall > 0.0 {
-                (self.window.1 - self.started.1) / wall
+                (self.latest - self.window.1) / wall
             } else {
                 0.0
             }
@@ -689,6 +691,7 @@ impl Timekeeper {
     /// realtime clock (`sim_origin`, `wall_origin`) past [`MAX_LAG`].
     fn tick(&mut self, sim_time: Real, work: Duration, sim_origin: &mut Real, wall_origin: &mut Instant) {
         let now = Instant::now();
+        self.latest = sim_time;
         let span = now.duration_since(self.window.0).as_secs_f64();
         if span >= 1.0 {
             self.rtf = Some((sim_time - self.window.1) / span);
