@@ -109,7 +109,6 @@ pub fn run_adaptive(segments: usize, integrator: &str, tolerance: Real) -> Run {
 
 fn run_config(cfg: &SimConfig, name: String) -> Run {
     let (segments, dt) = (cfg.segments, cfg.dt);
-    let cfg = cfg.clone();
     let t_b = cfg.ribbon.bending_time();
     let mut out = Run {
         integrator: name,
@@ -125,7 +124,7 @@ fn run_config(cfg: &SimConfig, name: String) -> Run {
         failure: None,
     };
     let start_state = {
-        let model = RodModel::new(&cfg).expect("valid scene");
+        let model = RodModel::new(cfg).expect("valid scene");
         let mut s = Solver::new(model, cfg.solver);
         let mut st = s.model.base_state();
         s.newton(&mut st).expect("base state");
@@ -136,7 +135,7 @@ fn run_config(cfg: &SimConfig, name: String) -> Run {
     };
     let r = cfg.ribbon.arch_radius;
     let clock = std::time::Instant::now();
-    let mut sim = match Simulation::from_equilibrium(&cfg, start_state) {
+    let mut sim = match Simulation::from_equilibrium(cfg, start_state) {
         Ok(s) => s,
         Err(e) => {
             out.failure = Some(e.to_string());
