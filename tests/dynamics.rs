@@ -486,3 +486,44 @@ fn variable_step_bdf2_is_second_order_with_changing_steps() {
     );
     assert!(coarse / fine > 3.0, "error {coarse:.3e} -> {fine:.3e}");
 }
+
+#[test]
+fn an_adaptive_snap_keeps_its_transit_time_to_the_readmes_precision() {
+    // The README's snap table (`examples/adaptive_snap.rs`, N = 50): BDF2 from 0.5 deg below
+    // the fold, the stages sent 0.3 deg past it; the transit (onset to the midpoint's passage,
+    // interpolated between steps) against fixed steps of t_b/160 (whose transit agrees with
+    // t_b/320's to 1e-5 relative). The README says within 1 % at every tolerance: measured +0.5 % at the
+    // default 1e-4 and -0.03 % at 1e-6, so the bounds are 1 % and 0.1 %; a wrong error
+    // constant or a step allowed to grow through the departure from the fold shows here.
+    use ribbon_actuator::dynamics::hybrid::Simulation;
+    use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
+    let base = kirchhoff(|c| c.damping.drag = 0.1);
+    let t_b = base.ribbon.bending_time();
+    let mut s = solver(&base);
+    let fold = run_sweep(&base, 180.0).phi_star.unwrap();
+    let mut start = s.model.base_state();
+    s.newton(&mut start).unwrap();
+    Continuation::new(&mut s, &mut start, ContinuationOptions::default())
+        .advance(&mut start, [1.0, 1.0], fold - 0.5f64.to_radians())
+        .unwrap();
+    let transit = |adaptive: bool, dt: f64, tolerance: f64| {
+        let mut cfg = base.clone();
+        cfg.integrator = "bdf2".into();
+        (cfg.adaptive, cfg.dt, cfg.tolerance) = (adaptive, dt, tolerance);
+        let mut sim = Simulation::from_equilibrium(&cfg, start.clone()).unwrap();
+        sim.command([fold + 0.3f64.to_radians(); 2]).unwrap();
+        while sim.time() < 25.0 * t_b * (1.0 - 1e-9) {
+            sim.advance(t_b / 5.0).unwrap();
+        }
+        sim.finish();
+        sim.events[0].transit_time.expect("the passage within 25 t_b")
+    };
+    let reference = transit(false, t_b / 160.0, 1e-4);
+    let default = SimConfig::default_config();
+    for (tolerance, bound) in [(default.tolerance, 1e-2), (1e-6, 1e-3)] {
+        let t = transit(true, default.dt, tolerance);
+        let error = t / reference - 1.0;
+        eprintln!("tolerance {tolerance:e}: transit error {error:+.4e}");
+        assert!(error.abs() < bound, "tolerance {tolerance:e}: {t} vs {reference}");
+    }
+}
