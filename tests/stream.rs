@@ -176,10 +176,13 @@ fn the_step_in_which_a_snap_begins_says_so() {
     let _node = NodeProcess::named(domain, &name);
     let sub = StateSubscriber::open(&service_name("/", &name)).expect("subscriber");
     collect(&sub, Duration::from_secs(60), |s| !s.is_empty());
-    let samples = collect_commanding(&sub, domain, 2.1, |s| s.last().is_some_and(|x| x.snapping == 1));
+    // (The reader drains what has arrived before it looks: the onset's step may come with
+    // the steps after it, so the first step that says so is searched for, not assumed last.)
+    let samples = collect_commanding(&sub, domain, 2.1, |s| s.iter().any(|x| x.snapping == 1));
     assert_every_step(&samples);
-    let first = samples.last().unwrap();
-    assert!(samples[..samples.len() - 1].iter().all(|s| s.snapping == 0));
+    let k = samples.iter().position(|s| s.snapping == 1).unwrap();
+    let first = &samples[k];
+    assert!(samples[..k].iter().all(|s| s.snapping == 0));
     let onset = first.snap_onset;
     assert_eq!(onset[0], onset[1]);
     assert!(
