@@ -2,8 +2,9 @@
 //! simulation costs while a controller turns both stages at their 180 deg/s limit (the
 //! ribbon flips every half turn), at N = 50 and 100.
 //!
-//! `cargo run --release --example node_budget [-- N SECONDS]`: for the default adaptive
-//! steps and for fixed steps of 1e-4 s (the former default), the node's loop body (a
+//! `cargo run --release --example node_budget [-- N SECONDS [adaptive|fixed]]`: for the
+//! default adaptive steps and for fixed steps of 1e-4 s (the former default), or only the
+//! one named (to profile it alone, e.g. under `perf record`), the node's loop body (a
 //! command, `advance` of one period, `catch_up`, `observe`) for SECONDS of simulated time
 //! (default 3), with the wall time per period (mean, 99th percentile, max), the share of
 //! periods over budget, and where the work went (the dynamics' solver and the followed
@@ -19,8 +20,17 @@ fn main() {
         None => vec![50, 100],
     };
     let seconds: f64 = args.next().and_then(|a| a.parse().ok()).unwrap_or(3.0);
+    let modes: &[bool] = match args.next().as_deref() {
+        Some("adaptive") => &[true],
+        Some("fixed") => &[false],
+        None => &[true, false],
+        Some(other) => {
+            eprintln!("node_budget: the third argument is `adaptive` or `fixed`, not `{other}`");
+            std::process::exit(2);
+        }
+    };
     let period = 1e-3;
-    for (n, adaptive) in sizes.iter().flat_map(|&n| [(n, true), (n, false)]) {
+    for (n, adaptive) in sizes.iter().flat_map(|&n| modes.iter().map(move |&a| (n, a))) {
         let mut cfg = SimConfig::default_config();
         cfg.segments = n;
         if !adaptive {
