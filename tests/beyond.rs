@@ -393,3 +393,45 @@ fn the_self_contact_detector_fires_where_the_ribbon_touches_itself() {
     assert!(shape.surface_gap_over_h < 1.0, "no contact detected: {shape:?}");
     assert!(shape.min_distance_over_w < 0.1, "{shape:?}");
 }
+
+#[test]
+fn the_elastomers_lowest_mode_periods() {
+    // The README: the elastomer arch's lowest mode (2 pi / sqrt(lowest eigenvalue)) has a
+    // period of 5.0 t_b at rest and 4.4 t_b at the first sample past the flip, rising to
+    // 4.8 t_b by 164 deg. No closed form holds for a gravity-loaded twisted arch, so the
+    // reference is the converged one: the rod's error falls as N^-2, so N = 50 and 100
+    // differ by 3/4 of N = 50's error; measured 4.9818 / 4.9868 at rest (0.1 %), so each is
+    // within 0.1 % of the limit and the README's two digits hold at either N (held to 0.03
+    // t_b, under half the last digit, with the N = 50 / 100 difference under 0.2 %).
+    let mut p = ParamMap::defaults();
+    p.load_file(std::path::Path::new("config/elastomer.yaml")).unwrap();
+    let mut at_rest = Vec::new();
+    for n in [50, 100] {
+        p.set_from_str(&format!("model.segments={n}"), "test").unwrap();
+        let cfg = SimConfig::from_params(&p).unwrap();
+        let t_b = cfg.ribbon.bending_time();
+        let r = common::run_sweep(&cfg, 180.0);
+        let phi_star = r.phi_star.unwrap();
+        let period =
+            |s: &ribbon_actuator::solver::sweep::Sample| 2.0 * std::f64::consts::PI / s.lowest_eigenvalue.sqrt() / t_b;
+        let rest = period(&r.samples[0]);
+        assert!((rest - 5.0).abs() < 0.03, "N = {n}: at rest {rest} t_b");
+        at_rest.push(rest);
+        let after: Vec<_> = r.samples.iter().filter(|s| s.phi > phi_star).collect();
+        let first = period(after[0]);
+        assert!((first - 4.4).abs() < 0.03, "N = {n}: past the flip {first} t_b");
+        let late = after
+            .iter()
+            .find(|s| s.phi.to_degrees() > 163.99)
+            .map(|s| period(s))
+            .unwrap();
+        assert!((late - 4.8).abs() < 0.03, "N = {n}: at 164 deg {late} t_b");
+        // Stiffening from the landing on: the periods fall no more than round-off.
+        assert!(
+            after
+                .windows(2)
+                .all(|w| period(w[1]) > period(w[0]) - 1e-9 || w[1].phi.to_degrees() > 164.0)
+        );
+    }
+    assert!((at_rest[0] / at_rest[1] - 1.0).abs() < 2e-3, "{at_rest:?}");
+}
