@@ -56,6 +56,58 @@ fn thin_ribbon_snaps_near_115_deg_independent_of_r_e_and_n() {
 }
 
 #[test]
+fn phi_star_is_independent_of_r_and_e_and_converges_as_n_squared_at_nu_0_and_0_5() {
+    // The invariances of the nu = 0.3 test above at the ends of the Poisson range: nu sets
+    // Gamma = A2/C = (1 + nu)/2 from 0.5 to 0.75, and with it phi*, but not what R, E and N
+    // may do. R and E: the same 1e-4 deg (R enters only through the (h/R)² share of the
+    // axial stiffness, E scales every term alike). N: the successive differences of N = 25,
+    // 50, 100 fall by 4 within 20 %, as at nu = 0.3 (measured 3.95 and 4.05 here, 3.88
+    // there). phi* rises with nu (with Gamma): measured 116.88 / 119.06 / 120.26 deg at
+    // nu = 0 / 0.3 / 0.5 (N = 50), steps of 2.2 and 1.2 deg, far beyond the fold's 0.01 deg
+    // location, so the order is held too.
+    let mut at = Vec::new();
+    for nu in [0.0, 0.5] {
+        let base = thin_phi_star(|c| c.ribbon.poisson_ratio = nu);
+        for r in [0.065, 0.178] {
+            let p = thin_phi_star(|c| {
+                c.ribbon.poisson_ratio = nu;
+                c.ribbon.arch_radius = r;
+            });
+            assert!((p - base).abs() < 1e-4, "nu {nu}, R = {r}: {p} vs {base}");
+        }
+        let p = thin_phi_star(|c| {
+            c.ribbon.poisson_ratio = nu;
+            c.ribbon.young_modulus = 70e9;
+        });
+        assert!((p - base).abs() < 1e-4, "nu {nu}, E: {p} vs {base}");
+        let p25 = thin_phi_star(|c| {
+            c.ribbon.poisson_ratio = nu;
+            c.segments = 25;
+        });
+        let p100 = thin_phi_star(|c| {
+            c.ribbon.poisson_ratio = nu;
+            c.segments = 100;
+        });
+        let ratio = (p25 - base) / (base - p100);
+        eprintln!("nu {nu}: phi* at N = 25, 50, 100: {p25:.4}, {base:.4}, {p100:.4}; ratio {ratio:.3}");
+        assert!(
+            (ratio - 4.0).abs() < 0.8,
+            "nu {nu}: differences {} and {}",
+            p25 - base,
+            base - p100
+        );
+        at.push(base);
+    }
+    let mid = thin_phi_star(|_| {});
+    assert!(
+        at[0] < mid && mid < at[1],
+        "phi* at nu = 0, 0.3, 0.5: {} {mid} {}",
+        at[0],
+        at[1]
+    );
+}
+
+#[test]
 fn after_the_flip_the_arch_is_inside_out_at_180_deg() {
     let cfg = kirchhoff(|_| {});
     let res = run_sweep(&cfg, 180.0);
@@ -78,8 +130,18 @@ fn after_the_flip_the_arch_is_inside_out_at_180_deg() {
 
 #[test]
 fn nearly_square_section_flips_continuously_at_90_deg() {
+    // The symmetry argument below holds whatever nu: at nu = 0, 0.3 and 0.5.
+    for nu in [0.0, 0.3, 0.5] {
+        square_section_at_90_deg(nu);
+    }
+}
+
+fn square_section_at_90_deg(nu: f64) {
     let eps = 0.05;
-    let cfg = kirchhoff(|c| c.ribbon.width = (1.0 + eps) * c.ribbon.thickness);
+    let cfg = kirchhoff(|c| {
+        c.ribbon.width = (1.0 + eps) * c.ribbon.thickness;
+        c.ribbon.poisson_ratio = nu;
+    });
     let res = run_sweep(&cfg, 180.0);
     assert_eq!(res.transition, Transition::Continuous);
     assert!(res.snaps.is_empty());
@@ -89,7 +151,7 @@ fn nearly_square_section_flips_continuously_at_90_deg() {
     // the plane at 90 deg exactly; measured 90.000000000004, the crossing interpolated
     // between samples. 1e-6 deg allows the solver tolerance (1e-9) and fails on any
     // asymmetry of the model.
-    assert!((p - 90.0).abs() < 1e-6, "phi* = {p}");
+    assert!((p - 90.0).abs() < 1e-6, "nu {nu}: phi* = {p}");
     // Every sample stable: a continuous transition.
     assert!(res.samples.iter().all(|s| s.negative_eigenvalues == 0));
 }
@@ -102,8 +164,19 @@ fn nearly_square_section_has_the_small_eps_curvatures() {
     // the paper's; the magnitudes agree. Measured remainders: 0.73 eps / R for Omega1,2
     // (bound 2 eps / R) and 1.1 eps² / R for Omega3 (bound 3 eps² / R, i.e. 15 % of Omega3,
     // where the wrong sign would miss by 200 %); both scale as stated from eps = 0.05 to 0.2.
+    // Held at nu = 0, 0.3 and 0.5: Omega3's factor (1 + nu) then goes from 1 to 1.5, so a
+    // nu entering the twist stiffness wrongly misses by far more than the bound.
+    for nu in [0.0, 0.3, 0.5] {
+        small_eps_curvatures(nu);
+    }
+}
+
+fn small_eps_curvatures(nu: f64) {
     let eps = 0.05;
-    let cfg = kirchhoff(|c| c.ribbon.width = (1.0 + eps) * c.ribbon.thickness);
+    let cfg = kirchhoff(|c| {
+        c.ribbon.width = (1.0 + eps) * c.ribbon.thickness;
+        c.ribbon.poisson_ratio = nu;
+    });
     let r = cfg.ribbon.arch_radius;
     let mut s = solver(&cfg);
     let mut state = s.model.base_state();
@@ -123,18 +196,18 @@ fn nearly_square_section_has_the_small_eps_curvatures() {
             let o2 = kin.kb[v].dot(&(0.5 * (kin.d2[v] + kin.d2[v + 1]))) / l;
             assert!(
                 (o1 + phi.sin() / r).abs() < 2.0 * eps / r,
-                "phi {target} vertex {v}: Omega1 = {o1}"
+                "nu {nu} phi {target} vertex {v}: Omega1 = {o1}"
             );
             assert!(
                 (o2 - phi.cos() / r).abs() < 2.0 * eps / r,
-                "phi {target} vertex {v}: Omega2 = {o2}"
+                "nu {nu} phi {target} vertex {v}: Omega2 = {o2}"
             );
             let o3 = (kin.ref_twist[v] + state.q[4 * (v + 1) + 3] - state.q[4 * v + 3]) / l;
             let sv = ((v as f64 + 0.5) / s.model.segments as f64 - 0.5) * std::f64::consts::PI * r;
             let paper = eps * (1.0 + cfg.ribbon.poisson_ratio) * (2.0 * phi).sin() * sv / (2.0 * r * r);
             assert!(
                 (o3 + paper).abs() < 3.0 * eps * eps / r,
-                "phi {target} vertex {v}: Omega3 = {o3} vs {paper}"
+                "nu {nu} phi {target} vertex {v}: Omega3 = {o3} vs {paper}"
             );
         }
     }
