@@ -229,3 +229,99 @@ fn with_the_stream_disabled_the_node_runs_on_dds_alone() {
     });
     assert!(sub.receive().unwrap().is_none(), "a sample on the disabled stream");
 }
+
+/// Waits for `count` RibbonState messages from the node on `domain` over DDS (30 s each).
+fn dds_states(domain: u16, count: usize) -> Vec<msg::RibbonState> {
+    common::runtime().block_on(async {
+        use futures::StreamExt;
+        let mut c = common::controller(domain);
+        let q = ribbon_actuator::ros::default_qos();
+        let t = common::topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &q);
+        let states = c.create_subscription::<msg::RibbonState>(&t, None).unwrap();
+        let mut stream = Box::pin(states.async_stream());
+        let mut out = Vec::new();
+        for _ in 0..count {
+            let next = tokio::time::timeout(Duration::from_secs(30), stream.next()).await;
+            out.push(next.expect("states arrive over DDS").unwrap().unwrap().0);
+        }
+        out
+    })
+}
+
+#[test]
+fn a_subscriber_that_falls_behind_loses_the_oldest_steps_and_the_node_goes_on() {
+    // The README: a subscriber's queue holds 1000 samples (1 s of steps); the node never
+    // waits for a subscriber, and one that falls further behind loses the oldest. Here the
+    // subscriber reads one sample, then nothing for 2.5 s of wall time (2500 steps in
+    // realtime mode), then drains: what it gets is one unbroken run of sequence numbers,
+    // starting past a gap of at least 1000 after the one it read (the oldest are gone), of
+    // at least the queue's 1000 (plus the few sent while it drains), and the node's clock
+    // went on meanwhile (the newest is at least 1.5 s of sim time later: the pacing may
+    // fall behind on a loaded machine, by at most MAX_LAG = 0.25 s before it re-anchors,
+    // never by a stall).
+    let domain = 102;
+    let name = unique("stream_behind");
+    let _node = NodeProcess::named(domain, &name);
+    let sub = StateSubscriber::open(&service_name("/", &name)).expect("subscriber");
+    let seen = *collect(&sub, Duration::from_secs(60), |s| !s.is_empty())
+        .last()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(2500));
+    let mut drained = Vec::new();
+    while let Some(sample) = sub.receive().expect("receive") {
+        drained.push(*sample.payload());
+    }
+    assert!(
+        drained.len() >= ribbon_actuator::stream::BUFFER && drained.len() < ribbon_actuator::stream::BUFFER + 100,
+        "{} samples drained",
+        drained.len()
+    );
+    assert_every_step(&drained);
+    let first = drained[0].sequence;
+    assert!(
+        first > seen.sequence + 1000,
+        "read {}, then {first}: the oldest were not dropped",
+        seen.sequence
+    );
+    let newest = drained.last().unwrap();
+    assert!(
+        newest.sim_time - seen.sim_time > 1.5,
+        "sim time {} -> {}",
+        seen.sim_time,
+        newest.sim_time
+    );
+}
+
+#[test]
+fn a_stream_that_cannot_open_is_reported_and_the_node_runs_without_it() {
+    // The README: if the stream cannot be opened, the node says why and runs without it. The
+    // service name is taken first by a service of another payload type, so the node's
+    // open-or-create fails (incompatible types); the node must say so on standard error,
+    // naming the service, and serve DDS as ever (200 states: 2 s of simulated time).
+    use iceoryx2::prelude::*;
+    let domain = 103;
+    let name = unique("stream_taken");
+    let service = service_name("/", &name);
+    let squatter = NodeBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .unwrap();
+    let service_name: ServiceName = service.as_str().try_into().unwrap();
+    let _taken = squatter
+        .service_builder(&service_name)
+        .publish_subscribe::<u64>()
+        .open_or_create()
+        .unwrap();
+    let log = std::env::temp_dir().join(format!("{name}.log"));
+    let _node = NodeProcess::spawn_logged(domain, &["-r".into(), format!("__node:={name}")], &log);
+    let states = dds_states(domain, 200);
+    assert!(states.iter().all(|s| s.sim_time.is_finite()));
+    assert!(states.last().unwrap().sim_time > states[0].sim_time);
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        text.contains(&service) && text.contains("the zero-copy state stream is off"),
+        "the node's log: {text}"
+    );
+    eprintln!("{}", text.lines().find(|l| l.contains("stream is off")).unwrap());
+    std::fs::remove_file(&log).ok();
+}

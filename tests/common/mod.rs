@@ -65,6 +65,19 @@ impl NodeProcess {
         NodeProcess(child)
     }
 
+    /// Starts the node with the ROS arguments `ros_args`, its standard error into `log`.
+    pub fn spawn_logged(domain: u16, ros_args: &[String], log: &std::path::Path) -> Self {
+        let child = std::process::Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
+            .arg("--ros-args")
+            .args(ros_args)
+            .env("ROS_DOMAIN_ID", domain.to_string())
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+            .stderr(std::fs::File::create(log).expect("the log file"))
+            .spawn()
+            .expect("the node starts");
+        NodeProcess(child)
+    }
+
     /// Starts the node under the name `name`.
     pub fn named(domain: u16, name: &str) -> Self {
         Self::spawn(domain, &["-r".into(), format!("__node:={name}")])
