@@ -630,9 +630,11 @@ fn publish_step(stream: &mut Option<StatePublisher>, state: &StepState, log: &mu
     }
 }
 
-/// How often a publishing task with no subscriber looks again (a new subscriber's first
-/// message comes at most this late; discovery itself takes 0.15-0.25 s here).
-const UNHEARD_TOPIC_CHECK: Duration = Duration::from_millis(100);
+/// How often a publishing task with no subscriber looks again: a new subscriber's first
+/// message follows the node's discovery of it by at most this plus one publishing period
+/// (the README's 0.1 s with room: 25 + 33 ms at the centerline's 30 Hz). A look is a count
+/// of matched readers, nothing serialized.
+const UNHEARD_TOPIC_CHECK: Duration = Duration::from_millis(25);
 
 /// Longest wait of an idle realtime loop (ms); a command, reset or parameter change ends it
 /// at once.

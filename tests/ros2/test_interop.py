@@ -4,13 +4,16 @@ ROS 2 generators (tests/ros2/build-msgs). Each test is what a person on a ROS 2 
 would do: `ros2 topic pub`-style commands, a forward_command_controller-style array, the
 graph, parameters, the reset service, snap events, QoS defaults and use_sim_time.
 
-Every wait has a timeout; no wall-clock maximum is asserted.
+Every wait has a timeout; the one wall-clock maximum asserted is the README's 0.1 s to a new
+subscriber's first message.
 """
 
 import json
 import math
 import os
 import subprocess
+import sys
+import time
 
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -92,10 +95,23 @@ def test_float64_commands_move_each_stage(start_node, peer):
     # Each stage on its own: the left one first, then the right one to another angle.
     peer.spin_until(reached((0.3, 0.0)), 60, "the left stage at 0.3 rad")
     peer.spin_until(reached((0.3, -0.2)), 60, "the right stage at -0.2 rad")
-    # Velocities and efforts are numbers (torques of a twisted arch are not zero).
-    last = js.last
-    assert all(math.isfinite(x) for x in list(last.velocity) + list(last.effort))
-    assert any(abs(x) > 0 for x in last.effort)
+    # At rest there, the efforts are the stage torques of the equilibrium at (0.3, -0.2) rad,
+    # as the offline sweep finds it along that line (`--direction 0.3,-0.2`, the left stage
+    # turning by 0.3 rad): the same model and solver tolerance (1e-9), reached by another
+    # path (the node's stages move at their speed limit, so dynamically, then settle onto
+    # the followed equilibrium): held to 1e-6 relative.
+    reference = sweep("--direction", "0.3,-0.2", "--to-deg", repr(math.degrees(0.3)))["samples"][-1]
+    expected = [reference["tau_left"], reference["tau_right"]]
+
+    def at_rest():
+        left.publish(Float64(data=0.3))
+        right.publish(Float64(data=-0.2))
+        last = js.last
+        return list(last.velocity) == [0.0, 0.0] and all(
+            abs(e - x) < 1e-6 * abs(x) for e, x in zip(last.effort, expected)
+        )
+
+    peer.spin_until(at_rest, 60, f"the stages at rest with torques {expected}")
 
 
 def test_forward_command_controller_array(start_node, peer):
@@ -241,21 +257,29 @@ def test_reset_service(start_node, peer):
     assert list(state.last.active_terms) == ["stretch", "bend", "twist", "ribbon_stretch:saturating"]
 
 
-def sweep_phi_star(*args):
-    """phi* (deg) from `ribbon-sim sweep` of the default config: what the Rust tests compare with."""
+def sweep(*args):
+    """`ribbon-sim sweep --json` of the default config: what the Rust tests compare with."""
     out = subprocess.run(
         [os.environ["RIBBON_SIM_BIN"], "sweep", "--json", *args], check=True, capture_output=True, text=True, timeout=300
     ).stdout
-    return json.loads(out)["phi_star_deg"]
+    return json.loads(out)
 
 
 def test_snap_event_after_a_ramp(start_node, peer):
     # The default ribbon ramped to 180 deg by slow stages (the hybrid tracks the equilibrium
-    # to the fold; tests/node.rs does the same from Rust): one SnapEvent, a flip, within 1 deg
-    # of the offline sweep's phi* (the stage moves 0.5 rad/s x the settle time past the fold
-    # before the event's onset is detected: < 0.1 deg; 1 deg leaves room and still fails on
-    # any wrong snap, the next candidate angles differ by > 3 deg).
-    expected = sweep_phi_star()
+    # to the fold; tests/node.rs does the same from Rust): one SnapEvent, a flip, at the
+    # offline sweep's fold, with the sweep's jump. The onset is the fold of the followed
+    # equilibrium, located to 0.01 deg like the sweep's (tests/events.rs holds the two within
+    # 0.02 deg): held to 0.05 deg. The landing's y0 lies on a smooth branch (about 0.4 R per
+    # rad there): 0.05 deg moves it by 4e-4 R, held to 1e-3 R. The lost branch's y0 has a
+    # square-root singularity at the fold (y0_fold - y0 = c sqrt(phi_fold - phi), c = 1.25 R
+    # from the sweep's samples 0.5-3 deg before it): the last stable points of two
+    # continuations, each within 0.01 deg of the fold, differ by up to c sqrt(1.75e-4) =
+    # 1.7e-2 R (measured 8.2e-3 R), held to 2e-2 R. The energy is smooth to first order
+    # there: the released energy to 1 %.
+    reference = sweep()
+    expected = reference["phi_star_deg"]
+    (jump,) = reference["snaps"]
     start_node(["clock.mode:=fast", "stage.max_speed:=0.5", "damping.drag:=2.0"])
     events = Latest(peer, SnapEvent, "snap_events", QoSProfile(depth=10, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL))
     state = Latest(peer, RibbonState, "state")
@@ -270,16 +294,25 @@ def test_snap_event_after_a_ramp(start_node, peer):
     peer.spin_until(snapped, 180, "a snap event")
     e = events.messages[0]
     assert e.sequence == 1 and e.kind == "flip" and e.end == "settled"
-    assert abs(math.degrees(e.phi_left) - expected) < 1.0, (math.degrees(e.phi_left), expected)
-    # Inside out after it (y0 > 0: y0_after is the landing equilibrium's at the onset) and
-    # elastic energy released.
-    assert e.y0_after > 0.0 and e.energy_released > 0.0
-    assert all(math.isfinite(x) for x in [e.duration, e.duration_over_tb, e.peak_kinetic_energy])
+    assert abs(math.degrees(e.phi_left) - expected) < 0.05, (math.degrees(e.phi_left), expected)
+    assert e.phi_right == e.phi_left
+    r = 0.108
+    assert abs(e.y0_before / r - jump["y0_before_over_r"]) < 2e-2, (e.y0_before / r, jump)
+    assert abs(e.y0_after / r - jump["y0_after_over_r"]) < 1e-3, (e.y0_after / r, jump)
+    assert e.energy_released == pytest.approx(jump["energy_released"], rel=1e-2)
+    # The duration in bending times: t_b = R^2 / (h v_s) of the default ribbon, exactly.
+    t_b = r**2 / (2e-4 * math.sqrt(200e9 / 7900.0))
+    assert e.duration_over_tb == pytest.approx(e.duration / t_b, rel=1e-9)
+    assert e.duration > 0.0 and 0.0 < e.peak_kinetic_energy < e.energy_released
     # A late joiner gets it too: snap_events is transient local.
     late = Latest(peer, SnapEvent, "snap_events", QoSProfile(depth=10, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL))
     peer.spin_until(lambda: bool(late.messages), 30, "the latched snap event")
     assert late.messages[0].sequence == 1
-    peer.spin_for(1.0)
+    # No second event: the stages stop at 180 deg, 64 deg past the fold, and the flipped
+    # ribbon has no fold before 180 deg (the sweep's one snap). Waiting on simulated time
+    # (1 s of it after the event's end), not on the wall clock.
+    settled_at = e.stamp.sec + e.stamp.nanosec * 1e-9 + e.duration
+    peer.spin_until(lambda: state.last.sim_time > settled_at + 1.0, 60, "1 s of sim time after the snap")
     assert len(events.messages) == 1, [m.phi_left for m in events.messages]
 
 
@@ -366,3 +399,85 @@ def test_use_sim_time_follows_clock(start_node, make_peer):
     peer.spin_until(lambda: state.last is not None, 30, "state")
     s = state.last
     assert s.stamp.sec + s.stamp.nanosec * 1e-9 == pytest.approx(s.sim_time, abs=1e-6)
+
+
+def test_a_new_subscriber_gets_its_first_message_soon_after_discovery(start_node, peer):
+    # The README: a topic nobody subscribes to is not serialized, and a new subscriber's first
+    # message comes within 0.1 s of its discovery. The node's publishing task looks at a
+    # topic nobody hears every 25 ms, then publishes at its next tick (10 ms at 100 Hz, 33 ms
+    # at 30 Hz): at most 58 ms by design; measured 1-33 ms on a loaded 2-core machine, from
+    # the moment the subscription sees the node's publisher (rclpy's publisher count; the
+    # node's side of the same discovery exchange comes within milliseconds of it). The one
+    # wall-clock bound of this suite, because the README promises one: 0.1 s, under twice the
+    # design's worst case.
+    from geometry_msgs.msg import PoseArray
+
+    start_node()
+    peer.spin_until(lambda: peer.node.count_publishers("/centerline") > 0, 30, "the node in the graph")
+    for topic, ty in [("/state", RibbonState), ("/joint_states", JointState), ("/centerline", PoseArray)]:
+        sub = Latest(peer, ty, topic)
+        matched = None
+        deadline = time.monotonic() + 30
+        while not sub.messages and time.monotonic() < deadline:
+            if matched is None and sub.subscription.get_publisher_count() > 0:
+                matched = time.monotonic()
+            peer.executor.spin_once(timeout_sec=0.001)
+        assert sub.messages and matched is not None, topic
+        latency = time.monotonic() - matched
+        assert latency < 0.1, (topic, latency)
+
+
+SLOW_SUBSCRIBER = """
+import sys, rclpy
+from rclpy.qos import QoSProfile
+from geometry_msgs.msg import PoseArray
+from sensor_msgs.msg import JointState
+from ribbon_actuator.msg import RibbonState
+rclpy.init(domain_id=int(sys.argv[1]))
+node = rclpy.create_node("slow_subscriber")
+subs = [node.create_subscription(t, n, lambda m: None, QoSProfile(depth=10))
+        for t, n in [(RibbonState, "state"), (JointState, "joint_states"), (PoseArray, "centerline")]]
+print("ready", flush=True)
+rclpy.spin(node)
+"""
+
+
+def test_a_stopped_subscriber_does_not_stall_the_node(start_node, peer, domain):
+    # The README: outputs are snapshots published at their own rates, so a slow subscriber
+    # never stalls the simulation. The slowest there is: an rclpy subscriber (reliable, keep
+    # last 10, on state, joint_states and centerline) frozen by SIGSTOP for 3 s, so it
+    # acknowledges nothing. Meanwhile the node in realtime mode keeps its clock (simulated
+    # time advances with the wall clock: at least 80 % of it, the pacing's own slack on a
+    # loaded machine being under MAX_LAG = 0.25 s) and keeps publishing to a live subscriber
+    # (at least half of the 300 states of 3 s at 100 Hz arrive: a stall would deliver a
+    # history of 10, then nothing). Resumed, the frozen one is still matched.
+    import signal
+
+    start_node()
+    state = Latest(peer, RibbonState, "state")
+    peer.spin_until(lambda: state.last is not None, 30, "state")
+    slow = subprocess.Popen([sys.executable, "-c", SLOW_SUBSCRIBER, str(domain)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert slow.stdout.readline().strip() == "ready"
+
+        def matched():
+            subs = peer.node.get_subscriptions_info_by_topic("/centerline")
+            return any(i.node_name == "slow_subscriber" for i in subs)
+
+        peer.spin_until(matched, 30, "the slow subscriber in the graph")
+        peer.spin_for(0.5)
+        os.kill(slow.pid, signal.SIGSTOP)
+        before = len(state.messages)
+        wall0, sim0 = time.monotonic(), state.last.sim_time
+        peer.spin_for(3.0)
+        wall = time.monotonic() - wall0
+        sim = state.last.sim_time - sim0
+        received = len(state.messages) - before
+        os.kill(slow.pid, signal.SIGCONT)
+        assert sim > 0.8 * wall, (sim, wall)
+        assert received > 150, received
+        peer.spin_for(0.5)
+        assert matched()
+    finally:
+        slow.kill()
+        slow.wait(timeout=10)
