@@ -22,13 +22,22 @@ fn qos() -> QosProfile {
 }
 
 /// Reads joint_states until both positions are at `target` (each read within 10 s),
-/// checking every number is finite.
-async fn reached<S, E>(stream: &mut S, target: [f64; 2]) -> msg::JointState
+/// sending `command` on `publisher` before each read (latest wins: the first may go out
+/// before the node's reader is matched, so it is not sent once and hoped for), and checking
+/// every number is finite.
+async fn reached<S, E, M>(
+    stream: &mut S,
+    publisher: &ros2_client::Publisher<M>,
+    command: M,
+    target: [f64; 2],
+) -> msg::JointState
 where
     S: futures::Stream<Item = Result<(msg::JointState, ros2_client::MessageInfo), E>> + Unpin,
     E: std::fmt::Debug,
+    M: ros2_client::Message + Clone + std::fmt::Debug,
 {
     for _ in 0..2000 {
+        publisher.async_publish(command.clone()).await.unwrap();
         let Ok(Some(Ok((m, _)))) = tokio::time::timeout(Duration::from_secs(10), stream.next()).await else {
             panic!("no joint_states");
         };
@@ -64,12 +73,9 @@ fn stage_commands_move_the_stages_seen_in_joint_states() {
         let first = first.expect("joint_states arrive");
         let (m, _) = first.unwrap().unwrap();
         assert_eq!(m.name, vec!["left_stage", "right_stage"]);
-        // What `ros2 topic pub /left_stage/command std_msgs/msg/Float64 "{data: 0.2}"` does.
-        for _ in 0..5 {
-            left.async_publish(msg::Float64 { data: 0.2 }).await.unwrap();
-            tokio::time::sleep(Duration::from_millis(50)).await;
-        }
-        let m = reached(&mut stream, [0.2, 0.0]).await;
+        // What `ros2 topic pub /left_stage/command std_msgs/msg/Float64 "{data: 0.2}"` does
+        // (it publishes at 1 Hz until stopped).
+        let m = reached(&mut stream, &left, msg::Float64 { data: 0.2 }, [0.2, 0.0]).await;
         // A twisted stage holds a torque of the stage's sign.
         assert!(m.effort[0] > 0.0, "{m:?}");
         // forward_command_controller style.
@@ -77,11 +83,7 @@ fn stage_commands_move_the_stages_seen_in_joint_states() {
             layout: Default::default(),
             data: vec![0.3, 0.3],
         };
-        for _ in 0..5 {
-            cmd.async_publish(both.clone()).await.unwrap();
-            tokio::time::sleep(Duration::from_millis(50)).await;
-        }
-        reached(&mut stream, [0.3, 0.3]).await;
+        reached(&mut stream, &cmd, both, [0.3, 0.3]).await;
         // The quick move rings the ribbon (the hybrid integrates it); once it has settled
         // the two torques agree (mirror symmetry; 1e-6 is far above the solver's residual).
         let mut settled = false;
@@ -114,14 +116,14 @@ where
 fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
     // The default config (in-plane stretching included), slow stages (0.5 rad/s: 0.006 rad
     // per t_b) so the hybrid tracks the equilibrium to the fold, ramped to 180 deg: one snap,
-    // within 1 deg of the offline sweep's phi*, and the arch inside out at the end.
-    let expected = {
+    // at the offline sweep's fold with the sweep's jump, and the arch inside out at the end.
+    let (expected, jump) = {
         let cfg = ribbon_actuator::params::SimConfig::default_config();
         let model = ribbon_actuator::rod::RodModel::new(&cfg).unwrap();
         let mut s = ribbon_actuator::solver::Solver::new(model, cfg.solver);
         let opts = ribbon_actuator::solver::sweep::SweepOptions::default();
         let res = ribbon_actuator::solver::sweep::sweep(&mut s, opts, |_| {}).unwrap();
-        res.phi_star.unwrap().to_degrees()
+        (res.phi_star.unwrap().to_degrees(), res.snaps[0].jump.clone())
     };
     let domain = 62;
     let _node = NodeProcess::start(
@@ -130,6 +132,8 @@ fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
     );
     runtime().block_on(async {
         let mut c = controller(domain);
+        let spinner = c.spinner().unwrap();
+        tokio::spawn(spinner.spin());
         let latched = latched();
         let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &qos());
         let t_snaps = topic(&c, "/", "snap_events", "ribbon_actuator", "SnapEvent", &latched);
@@ -142,7 +146,13 @@ fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
         let mut states = Box::pin(state.async_stream());
         let first: msg::RibbonState = next(&mut states).await;
         assert_eq!(first.mode, "quasi-static");
-        // A barrage of bad commands: wrong lengths, non-finite values, beyond the limit.
+        // Both command readers of the node matched before anything is sent.
+        common::matched(&cmd, &c).await;
+        common::matched(&right, &c).await;
+        // A barrage of bad commands: wrong lengths, non-finite values, beyond the limit. Six a
+        // round, and the next round only when the node has counted this one (5 of the 6 at
+        // least: the clamped 1e6 one may be counted or not), so the keep-last-10 endpoints
+        // never hold more than they can and no command is lost to the scheduler.
         let bad = [
             vec![1.0],
             vec![f64::NAN, 0.0],
@@ -150,7 +160,7 @@ fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
             vec![1e6, 1e6],
             vec![],
         ];
-        for _ in 0..20 {
+        for round in 0..20u64 {
             for data in &bad {
                 let m = msg::Float64MultiArray {
                     layout: Default::default(),
@@ -159,6 +169,15 @@ fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
                 cmd.async_publish(m).await.unwrap();
             }
             right.async_publish(msg::Float64 { data: f64::NAN }).await.unwrap();
+            let mut counted = 0;
+            for _ in 0..2000 {
+                let s: msg::RibbonState = next(&mut states).await;
+                counted = s.rejected_commands;
+                if counted >= 5 * (round + 1) {
+                    break;
+                }
+            }
+            assert!(counted >= 5 * (round + 1), "round {round}: {counted} counted");
         }
         // The clamped 1e6 one moved the setpoints to the limit: send them back to 0 and
         // wait until the count of rejected commands shows the barrage.
@@ -204,12 +223,28 @@ fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
         };
         assert_eq!(e.sequence, 1);
         assert_eq!(e.kind, "flip");
-        assert!((e.phi_left.to_degrees() - expected).abs() < 1.0, "{e:?} vs {expected}");
-        assert!(e.y0_after > 0.0 && e.energy_released > 0.0);
-        // Exactly one: nothing more while the stages finish the ramp and the ribbon settles;
-        // then at 180 deg the arch is inside out: y0 and the torques back to zero.
-        let more = tokio::time::timeout(Duration::from_secs(3), events.next()).await;
-        assert!(more.is_err(), "a second snap event: {more:?}");
+        // At the sweep's fold (both located to 0.01 deg: 0.05), with its jump: the landing's
+        // y0 (a smooth branch, 4e-4 R per 0.05 deg) to 1e-3 R, the lost branch's (a
+        // square-root singularity at the fold, up to 1.7e-2 R between two points each within
+        // 0.01 deg of it: tests/ros2/test_interop.py) to 2e-2 R, the released energy to 1 %.
+        assert!((e.phi_left.to_degrees() - expected).abs() < 0.05, "{e:?} vs {expected}");
+        let r = 0.108;
+        assert!(
+            (e.y0_after - jump.after.y0).abs() < 1e-3 * r,
+            "{e:?} vs {:?}",
+            jump.after.y0
+        );
+        assert!(
+            (e.y0_before - jump.before.y0).abs() < 2e-2 * r,
+            "{e:?} vs {:?}",
+            jump.before.y0
+        );
+        let released = jump.before.energy.elastic() - jump.after.energy.elastic();
+        assert!((e.energy_released / released - 1.0).abs() < 1e-2, "{e:?} vs {released}");
+        // Exactly one: nothing more while the stages finish the ramp (64 deg past the fold,
+        // where the flipped branch has none) and the ribbon settles; then at 180 deg the arch
+        // is inside out: y0 and the torques back to zero. The state stream, not the wall
+        // clock, says when that is: the stages at 180 deg and the motion settled.
         let mut done = false;
         for _ in 0..20_000 {
             let s: msg::RibbonState = next(&mut states).await;
@@ -218,11 +253,17 @@ fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
                 // finds both at round-off level offline).
                 assert!(s.y0.abs() < 1e-3 * 0.108, "{s:?}");
                 assert!(s.torque_left.abs() < 1e-3 * 1.64e-3 / 0.108, "{s:?}");
+                assert!(!s.snapping, "{s:?}");
                 done = true;
                 break;
             }
         }
         assert!(done, "never settled at 180 deg");
+        // Snap events are reliable and transient local, published when a snap ends: any
+        // second one would have been sent before the state that says settled at 180 deg.
+        // Read what has come (a read of a present sample takes microseconds; 1 s is room).
+        let more = tokio::time::timeout(Duration::from_secs(1), events.next()).await;
+        assert!(more.is_err(), "a second snap event: {more:?}");
     });
 }
 
@@ -310,12 +351,14 @@ fn parameters_are_checked_and_reset_applies_them() {
         let reply = call(&reset, msg::TriggerRequest::default()).await;
         assert!(reply.success, "{}", reply.message);
         // The base arch's bending energy scales with w: 12/8 of the default's.
-        let mut after = next(&mut states).await;
+        let mut after: msg::RibbonState = next(&mut states).await;
+        let mut clock = vec![before.sim_time, after.sim_time];
         for _ in 0..200 {
             if (after.elastic_energy / before.elastic_energy - 1.5).abs() < 1e-3 {
                 break;
             }
             after = next(&mut states).await;
+            clock.push(after.sim_time);
         }
         assert!(
             (after.elastic_energy / before.elastic_energy - 1.5).abs() < 1e-3,
@@ -323,14 +366,19 @@ fn parameters_are_checked_and_reset_applies_them() {
             after.elastic_energy,
             before.elastic_energy
         );
-        assert!(after.sim_time >= before.sim_time, "the clock went back");
+        // A reset rebuilds the ribbon, not the clock: every state, through the reset, is
+        // later than the one before it.
+        assert!(
+            clock.windows(2).all(|w| w[1] > w[0]),
+            "the clock across the reset: {clock:?}"
+        );
     });
 }
 
 #[test]
 fn turning_through_three_half_turns_snaps_three_times_evenly() {
     // Inside out at 180 deg, the arch is the base state again with its frames turned by
-    // pi: the same snap recurs every 180 deg, at 119.06, 299.06 and 479.06 deg.
+    // pi: the same snap recurs every 180 deg, from the static fold on.
     let domain = 64;
     let _node = NodeProcess::start(
         domain,
@@ -373,11 +421,16 @@ fn turning_through_three_half_turns_snaps_three_times_evenly() {
             }
         }
         commander.abort();
-        // Evenly spaced by 180 deg within the 0.01 deg fold location and the quasi-static
-        // step; the first at the static phi*.
-        assert!((angles[0] - 119.06).abs() < 1.0, "{angles:?}");
+        // The first at the static fold of the same configuration (the Kirchhoff rod), both
+        // located to 0.01 deg: 0.05. Turning both clamps by pi maps the ribbon onto itself
+        // (its section is symmetric under a half turn), so the folds recur every 180 deg
+        // exactly, and the onsets, each located to 0.01 deg, are 180 deg apart within 0.03.
+        let mut cfg = ribbon_actuator::params::SimConfig::default_config();
+        cfg.ribbon_stretch = ribbon_actuator::params::RibbonStretchForm::Off;
+        let fold = common::run_sweep(&cfg, 125.0).phi_star.unwrap().to_degrees();
+        assert!((angles[0] - fold).abs() < 0.05, "{angles:?} vs {fold}");
         for k in 1..3 {
-            assert!((angles[k] - angles[k - 1] - 180.0).abs() < 0.1, "{angles:?}");
+            assert!((angles[k] - angles[k - 1] - 180.0).abs() < 0.03, "{angles:?}");
         }
     });
 }

@@ -171,3 +171,15 @@ pub fn topic(
 ) -> ros2_client::dds::rustdds::Topic {
     ribbon_actuator::ros::topic(c, ns, name, pkg, ty, q).unwrap()
 }
+
+/// Waits until `publisher` has a matched subscription (the node's reader), within 30 s. The
+/// controller `node` must be spinning (its spinner keeps the counts).
+pub async fn matched<M: ros2_client::Message>(publisher: &ros2_client::Publisher<M>, node: &ros2_client::Node) {
+    for _ in 0..3000 {
+        if publisher.get_subscription_count(node) > 0 {
+            return;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+    }
+    panic!("no subscription matched the publisher in 30 s");
+}
