@@ -32,14 +32,10 @@ fn collect(sub: &StateSubscriber, deadline: Duration, mut done: impl FnMut(&[Ste
     panic!("deadline: {} samples received", out.len());
 }
 
-/// [`collect`], while a controller on `domain` sends both stages the setpoint `target`
-/// over DDS every 100 ms (latest wins; the first may come before discovery).
-fn collect_commanding(
-    sub: &StateSubscriber,
-    domain: u16,
-    target: f64,
-    mut done: impl FnMut(&[StepState]) -> bool,
-) -> Vec<StepState> {
+/// A controller on `domain` and its publisher of both stages' setpoints. Made before a
+/// subscriber starts draining: creating a DDS participant can take longer than the 1 s the
+/// subscriber's queue holds, so it must not happen between two drains.
+fn commander(domain: u16) -> (ros2_client::Node, ros2_client::Publisher<msg::Float64MultiArray>) {
     let mut c = common::controller(domain);
     let t = common::topic(
         &c,
@@ -50,6 +46,17 @@ fn collect_commanding(
         &ribbon_actuator::ros::default_qos(),
     );
     let cmd = c.create_publisher::<msg::Float64MultiArray>(&t, None).unwrap();
+    (c, cmd)
+}
+
+/// [`collect`], while `cmd` sends both stages the setpoint `target` over DDS every 100 ms
+/// (latest wins; the first may come before discovery).
+fn collect_commanding(
+    sub: &StateSubscriber,
+    cmd: &ros2_client::Publisher<msg::Float64MultiArray>,
+    target: f64,
+    mut done: impl FnMut(&[StepState]) -> bool,
+) -> Vec<StepState> {
     let mut last_sent = Instant::now() - Duration::from_secs(1);
     collect(sub, Duration::from_secs(60), |s| {
         if last_sent.elapsed() > Duration::from_millis(100) {
@@ -97,6 +104,7 @@ fn every_step_arrives_in_order_and_follows_a_command() {
     let domain = 67;
     let name = unique("stream_test");
     let _node = NodeProcess::named(domain, &name);
+    let (_c, cmd) = commander(domain);
     let sub = StateSubscriber::open(&service_name("/", &name)).expect("subscriber");
     // Two seconds of steps at rest.
     let rest = collect(&sub, Duration::from_secs(60), |s| s.len() >= 2000);
@@ -117,7 +125,7 @@ fn every_step_arrives_in_order_and_follows_a_command() {
     // A command over DDS: the stream shows the stages moving at no more than their speed
     // limit (pi rad/s: 3.14e-3 rad per 1 ms step) to the setpoint, step by step, no gaps.
     let target = 0.1;
-    let moving = collect_commanding(&sub, domain, target, |s| {
+    let moving = collect_commanding(&sub, &cmd, target, |s| {
         s.last()
             .is_some_and(|x| (x.stage[0] - target).abs() < 1e-12 && x.speed[0] == 0.0)
     });
@@ -149,14 +157,14 @@ fn a_crashed_node_does_not_break_the_next_start() {
     }
     first.crash();
     // The next node of the same name opens the same service over the dead one's resources;
-    // a new subscriber gets its steps, numbered from the start again.
-    let _second = NodeProcess::named(domain, &name);
+    // a subscriber gets its steps, numbered from the start again. The subscriber opens the
+    // service first (over the dead node's resources too), so that it is there for the new
+    // node's very first step whatever the scheduler does: every sample it gets is the new
+    // node's (the dead one sends nothing), from sequence 1 on, without a gap.
     let sub = StateSubscriber::open(&service).expect("subscriber after the crash");
-    let samples = collect(&sub, Duration::from_secs(60), |s| {
-        s.iter().any(|x| x.sequence < 100) && s.len() >= 200
-    });
-    let fresh: Vec<StepState> = samples.iter().skip_while(|x| x.sequence >= 100).copied().collect();
-    assert!(fresh.len() >= 100, "{} samples of the new node", fresh.len());
+    let _second = NodeProcess::named(domain, &name);
+    let fresh = collect(&sub, Duration::from_secs(60), |s| s.len() >= 200);
+    assert_eq!(fresh[0].sequence, 1, "the new node's first step");
     assert_every_step(&fresh);
 }
 
@@ -174,11 +182,12 @@ fn the_step_in_which_a_snap_begins_says_so() {
     let domain = 95;
     let name = unique("stream_snap");
     let _node = NodeProcess::named(domain, &name);
+    let (_c, cmd) = commander(domain);
     let sub = StateSubscriber::open(&service_name("/", &name)).expect("subscriber");
     collect(&sub, Duration::from_secs(60), |s| !s.is_empty());
     // (The reader drains what has arrived before it looks: the onset's step may come with
     // the steps after it, so the first step that says so is searched for, not assumed last.)
-    let samples = collect_commanding(&sub, domain, 2.1, |s| s.iter().any(|x| x.snapping == 1));
+    let samples = collect_commanding(&sub, &cmd, 2.1, |s| s.iter().any(|x| x.snapping == 1));
     assert_every_step(&samples);
     let k = samples.iter().position(|s| s.snapping == 1).unwrap();
     let first = &samples[k];
