@@ -43,9 +43,15 @@ fn the_papers_narrow_ribbon_flips_and_the_wide_one_folds() {
     assert_eq!(narrow.transition, Transition::Flip);
     assert_eq!(narrow.snaps.len(), 1);
     assert_eq!(narrow.snaps[0].kind, SnapKind::Flip);
-    // The paper's 90-115 deg; this model gives 115.7 (README): 2 deg either way.
+    // No theory gives phi* here; the README's table quotes this model's 115.7 deg (and the
+    // dynamic ramps' 115.72), so that number is held at the digits quoted (0.05: the fold is
+    // located to 0.01 deg), and against the paper's "about 90-115 deg": the rod's
+    // discretization error at N = 50 is 0.3 deg (tests/snap.rs, N^-2 from N = 25, 50, 100),
+    // so the converged value lies within 1 deg of the paper's upper end.
     let phi = narrow.phi_star.unwrap().to_degrees();
-    assert!((phi - 115.7).abs() < 2.0, "{phi}");
+    eprintln!("narrow phi* {phi}");
+    assert!((phi - 115.72).abs() < 0.05, "{phi}");
+    assert!((phi - 0.3 - 115.0).abs() < 1.0, "{phi}");
     assert!(!narrow.m_shape && narrow.contact.is_none());
     assert!(all_finite(&narrow));
 
@@ -119,8 +125,12 @@ fn gravity_regimes_of_fig_4a() {
     assert_eq!(below.transition, Transition::Flip);
     assert_eq!(below.snaps.len(), 1);
     assert!(!below.m_shape);
+    // The README: below the M-shape threshold one jump, the flip, at 115.6-116.6 deg (the
+    // range over R/l_g from 0 to 1.15; this model's numbers, no theory): held to that range
+    // with the fold's 0.01 deg location (and so within the paper's "about 115").
     let phi = below.phi_star.unwrap().to_degrees();
-    assert!((phi - 115.0).abs() < 2.0, "{phi}");
+    eprintln!("below phi* {phi}");
+    assert!((115.59..116.61).contains(&phi), "{phi}");
 
     let between = run(1.3);
     let kinds: Vec<SnapKind> = between.snaps.iter().map(|s| s.kind).collect();
@@ -129,12 +139,16 @@ fn gravity_regimes_of_fig_4a() {
     // The M-shape: middle upright, sides inside out, the middle sagging.
     let m = &between.snaps[0].shape_after;
     assert!(m.omega2_r[1] > 0.0 && m.omega2_r[0] < 0.0 && m.omega2_r[2] < 0.0 && m.middle_dip_over_r > 0.1);
-    // phi* jumps: well above the no-gravity 115 deg (the paper's elastomer at 1.3: 150 deg).
+    // phi* jumps: into the README's 143-170 deg of the range between the thresholds (the
+    // flip from the M-shape; the paper's elastomer at 1.3: about 150 deg, 5 deg either way).
     let phi = between.phi_star.unwrap().to_degrees();
-    assert!(phi > 140.0 && phi < 165.0, "{phi}");
-    // The M-shape jump itself comes at the old angle, within 2 deg of 116.
+    eprintln!("between phi* {phi}");
+    assert!((143.0..170.0).contains(&phi) && (phi - 150.0).abs() < 5.0, "{phi}");
+    // The M-shape jump itself comes "at the old angle": within the range of the single flip
+    // below the threshold (115.6-116.6 deg, as above).
     let onset = between.snaps[0].jump.stage_at_fold[0].to_degrees();
-    assert!((onset - 116.0).abs() < 2.0, "{onset}");
+    eprintln!("between m-shape onset {onset}");
+    assert!((115.59..116.61).contains(&onset), "{onset}");
 
     let above = run(1.55);
     assert_eq!(above.transition, Transition::None);

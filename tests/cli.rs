@@ -182,7 +182,9 @@ fn json_run_follows_the_contract() {
     let fold = &sw["snaps"][0];
     let num = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
     assert!((num(s, "phi_deg") - num(fold, "phi_deg")).abs() < 0.02, "{s} vs {fold}");
-    assert!((num(s, "phi_deg") - 119.06).abs() < 0.05, "{s}");
+    // And the README's quoted Kirchhoff value (the sweep's), within the fold's 0.01 deg
+    // location.
+    assert!((num(s, "phi_deg") - 119.06).abs() < 0.01, "{s}");
     for key in ["y0_after_over_r", "energy_released"] {
         assert!(
             (num(s, key) / num(fold, key) - 1.0).abs() < 1e-3,
