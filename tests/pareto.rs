@@ -92,6 +92,23 @@ fn pareto_writes_its_chart_and_the_readme_reading_of_it_holds() {
         }
     }
 
+    // "The hybrid's phi* differs from the fully dynamic reference because its snap starts at
+    // the fold itself, where a dynamic ramp lags behind the branch": the direction, at
+    // N = 100 where the spatial error is small, for every hybrid run. A ramp through a
+    // saddle-node leaves it late (the slow passage's delay grows with the ramp rate as
+    // rate^(2/3)), so the hybrid's motion, started at rest at the fold, becomes visible
+    // earlier: measured 0.18-0.21 deg at 10 deg/s, held to 0.05-0.5 deg.
+    let reference_phi = num(reference, "phi_star_deg");
+    for name in ["hybrid", "hybrid-adaptive"] {
+        for r in runs(&table, name, 100) {
+            let lead = reference_phi - num(r, "phi_star_deg");
+            assert!(
+                (0.05..0.5).contains(&lead),
+                "{name} at N = 100 leads the reference by {lead} deg"
+            );
+        }
+    }
+
     // "Newmark fails in most runs": measured 14 of 15, each with the step's failure said.
     let newmark: Vec<&Value> = [25, 50, 100].iter().flat_map(|&n| runs(&table, "newmark", n)).collect();
     let failed = newmark.iter().filter(|r| !ok(r)).count();
