@@ -36,8 +36,12 @@ fn hybrid_and_dynamic_ramps_agree_with_the_statics() {
     // Kirchhoff rod, N = 50; drag 1 N s/m² so the ringing settles in ~0.1 s. A ramp of
     // 1 deg/s through the fold: both put the onset at the fold of the equilibrium they
     // follow alongside the motion, located to 0.005 deg like the static one.
-    let static_phi = run_sweep(&kirchhoff(|_| {}), 125.0).phi_star.unwrap().to_degrees();
+    let statics = run_sweep(&kirchhoff(|_| {}), 125.0);
+    let static_phi = statics.phi_star.unwrap().to_degrees();
+    let jump = statics.snaps[0].jump.clone();
+    let released = jump.before.energy.elastic() - jump.after.energy.elastic();
     let mut results = Vec::new();
+    let mut peaks = Vec::new();
     for integrator in ["hybrid", "bdf2"] {
         let cfg = kirchhoff(|c| {
             c.integrator = integrator.into();
@@ -47,8 +51,24 @@ fn hybrid_and_dynamic_ramps_agree_with_the_statics() {
         assert_eq!(sim.events.len(), 1, "{integrator}: {:?}", sim.events);
         let e = sim.events[0].clone();
         assert_eq!(e.kind, SnapKind::Flip);
-        assert!(e.energy_released > 0.0 && e.peak_kinetic_energy > 0.0 && e.duration > 0.0);
+        // The event's jump is the static one: the landing's y0 (a smooth branch, 4e-4 R per
+        // 0.05 deg) within 1e-3 R and the released energy within 1 % (the onset within 0.02
+        // deg of the static fold, below). The kinetic energy comes from the released elastic
+        // energy (the stages, at 1 deg/s, add little: an estimated 1 %), and the drag and the
+        // ribbon's own strain take their share: its peak is below it (measured 0.265 of it,
+        // the same for both integrators to 5e-4: compared below).
+        let r = cfg.ribbon.arch_radius;
+        assert!((e.y0_after - jump.after.y0).abs() < 1e-3 * r, "{integrator}: {e:?}");
+        assert!(
+            (e.energy_released / released - 1.0).abs() < 1e-2,
+            "{integrator}: {e:?} vs {released}"
+        );
+        assert!(
+            e.peak_kinetic_energy > 0.0 && e.peak_kinetic_energy < e.energy_released,
+            "{e:?}"
+        );
         let obs = sim.observe();
+        peaks.push(e.peak_kinetic_energy);
         results.push((
             integrator,
             e.stage_at_onset[0].to_degrees(),
@@ -73,6 +93,12 @@ fn hybrid_and_dynamic_ramps_agree_with_the_statics() {
     let r = kirchhoff(|_| {}).ribbon.arch_radius;
     assert!((y_h - y_d).abs() < 1e-3 * r, "y0 {y_h} vs {y_d}");
     assert!(f_h < 0.0 && f_d < 0.0);
+    // The same motion from the fold: the peak kinetic energies agree to 1 % (measured 5e-4;
+    // the dynamic run leaves the fold a little later and faster).
+    assert!(
+        (peaks[0] / peaks[1] - 1.0).abs() < 1e-2,
+        "peak kinetic energies {peaks:?}"
+    );
     assert_eq!(mode_h, Mode::QuasiStatic);
 }
 
