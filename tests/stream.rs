@@ -224,18 +224,7 @@ fn with_the_stream_disabled_the_node_runs_on_dds_alone() {
         ],
     );
     let sub = StateSubscriber::open(&service_name("/", &name)).expect("subscriber");
-    common::runtime().block_on(async {
-        use futures::StreamExt;
-        let mut c = common::controller(domain);
-        let q = ribbon_actuator::ros::default_qos();
-        let t = common::topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &q);
-        let states = c.create_subscription::<msg::RibbonState>(&t, None).unwrap();
-        let mut stream = Box::pin(states.async_stream());
-        for _ in 0..200 {
-            let next = tokio::time::timeout(Duration::from_secs(30), stream.next()).await;
-            next.expect("states arrive over DDS").unwrap().unwrap();
-        }
-    });
+    dds_states(domain, 200);
     assert!(sub.receive().unwrap().is_none(), "a sample on the disabled stream");
 }
 
