@@ -29,53 +29,49 @@ pub fn run_sweep(cfg: &SimConfig, to_deg: f64) -> SweepResult {
     sweep(&mut s, opts, |_| {}).expect("sweep succeeds")
 }
 
+/// `-p name:=value` for each parameter.
+fn param_args(params: &[&str]) -> Vec<String> {
+    params.iter().flat_map(|p| ["-p".to_string(), p.to_string()]).collect()
+}
+
 /// The node binary on ROS `domain` with the ROS arguments `ros_args` (after `--ros-args`),
 /// loopback only; killed (SIGKILL) when dropped, also on a panic.
 pub struct NodeProcess(std::process::Child);
 
 impl NodeProcess {
-    /// Starts the node with `ros_args`.
-    pub fn spawn(domain: u16, ros_args: &[String]) -> Self {
-        let child = std::process::Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
+    /// The node binary with the ROS arguments `ros_args`, its standard error into `log` if
+    /// given (else inherited).
+    fn launch(domain: u16, ros_args: &[String], log: Option<&std::path::Path>) -> Self {
+        let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"));
+        command
             .arg("--ros-args")
             .args(ros_args)
             .env("ROS_DOMAIN_ID", domain.to_string())
-            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-            .spawn()
-            .expect("the node starts");
-        NodeProcess(child)
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST");
+        if let Some(log) = log {
+            command.stderr(std::fs::File::create(log).expect("the log file"));
+        }
+        NodeProcess(command.spawn().expect("the node starts"))
+    }
+
+    /// Starts the node with `ros_args`.
+    pub fn spawn(domain: u16, ros_args: &[String]) -> Self {
+        Self::launch(domain, ros_args, None)
     }
 
     /// Starts the node with parameters `name:=value`.
     pub fn start(domain: u16, params: &[&str]) -> Self {
-        let args: Vec<String> = params.iter().flat_map(|p| ["-p".to_string(), p.to_string()]).collect();
-        Self::spawn(domain, &args)
+        Self::spawn(domain, &param_args(params))
     }
 
     /// Starts the node with parameters `name:=value`, its standard error into `log`.
     pub fn start_logged(domain: u16, params: &[&str], log: &std::path::Path) -> Self {
-        let child = std::process::Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
-            .arg("--ros-args")
-            .args(params.iter().flat_map(|p| ["-p".to_string(), p.to_string()]))
-            .env("ROS_DOMAIN_ID", domain.to_string())
-            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-            .stderr(std::fs::File::create(log).expect("the log file"))
-            .spawn()
-            .expect("the node starts");
-        NodeProcess(child)
+        Self::launch(domain, &param_args(params), Some(log))
     }
 
     /// Starts the node with the ROS arguments `ros_args`, its standard error into `log`.
     pub fn spawn_logged(domain: u16, ros_args: &[String], log: &std::path::Path) -> Self {
-        let child = std::process::Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
-            .arg("--ros-args")
-            .args(ros_args)
-            .env("ROS_DOMAIN_ID", domain.to_string())
-            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-            .stderr(std::fs::File::create(log).expect("the log file"))
-            .spawn()
-            .expect("the node starts");
-        NodeProcess(child)
+        Self::launch(domain, ros_args, Some(log))
     }
 
     /// Starts the node under the name `name`.
