@@ -366,10 +366,12 @@ fn parameters_are_checked_and_reset_applies_them() {
             after.elastic_energy,
             before.elastic_energy
         );
-        // A reset rebuilds the ribbon, not the clock: every state, through the reset, is
-        // later than the one before it.
+        // A reset rebuilds the ribbon, not the clock: no state, through the reset, is earlier
+        // than the one before it (a snapshot may be published twice when the simulation has
+        // not stepped between two publishing ticks, on a loaded machine: seen in
+        // tests/flake-check), and the clock went on.
         assert!(
-            clock.windows(2).all(|w| w[1] > w[0]),
+            clock.windows(2).all(|w| w[1] >= w[0]) && clock.last() > clock.first(),
             "the clock across the reset: {clock:?}"
         );
     });
