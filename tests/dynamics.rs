@@ -527,3 +527,76 @@ fn an_adaptive_snap_keeps_its_transit_time_to_the_readmes_precision() {
         assert!(error.abs() < bound, "tolerance {tolerance:e}: {t} vs {reference}");
     }
 }
+
+#[test]
+fn the_explicit_integrator_keeps_its_fixed_step_with_adaptive_control_on() {
+    // The README: adaptive steps are for the implicit integrators; the symplectic one keeps
+    // its fixed step, bound by its stability limit (an error controller would lengthen it
+    // past the limit). With `adaptive` on and the explicit integrator, `advance_adaptive`
+    // takes exactly one step of `dt` per call: the same steps as with adaptive control off,
+    // to the bit.
+    use ribbon_actuator::dynamics::{StagePath, StepControl};
+    let (cfg, mut s, mut st) = twisted(20);
+    let (_, mode) = s.lowest_mode(&mut st);
+    let dt = 0.9 * s.model.rest_length / cfg.ribbon.sound_speed();
+    let control = |adaptive| StepControl {
+        adaptive,
+        tolerance: 1e-4,
+        max_dt: dt,
+    };
+    let path = StagePath {
+        t0: 0.0,
+        t1: 1.0,
+        from: st.stage,
+        to: st.stage,
+    };
+    let mut runs = Vec::new();
+    for adaptive in [true, false] {
+        let mut dy = Dynamics::with_control(Integrator::Symplectic, cfg.damping, control(adaptive));
+        assert!(!dy.adaptive());
+        let mut d = displaced(&s, &st, &mode, 1e-3);
+        let mut steps = Vec::new();
+        for _ in 0..200 {
+            steps.push(dy.advance_adaptive(&mut s, &mut d, &path, 1.0).unwrap().dt);
+        }
+        assert!(steps.iter().all(|&h| h == dt), "steps {:?}", &steps[..5]);
+        runs.push(d.rod.q);
+    }
+    assert_eq!(runs[0], runs[1]);
+}
+
+#[test]
+fn the_clamped_twists_move_with_the_stages() {
+    // theta = -phi at each clamp (PHYSICS.md), so the clamped twist rates are minus the stage
+    // speeds: after adaptive BDF2 steps along a linear stage path, the state's velocities of
+    // the two clamped twists are -dphi/dt of each stage, to round-off (1e-9 relative).
+    use ribbon_actuator::dynamics::{StagePath, StepControl};
+    let (cfg, mut s, st) = twisted(20);
+    let control = StepControl {
+        adaptive: true,
+        tolerance: 1e-4,
+        max_dt: 2e-3,
+    };
+    let mut dy = Dynamics::with_control(Integrator::Bdf2, cfg.damping, control);
+    let mut d = DynState::at_rest(st.clone(), 0.0);
+    let (t1, turn) = (0.02, [0.01, -0.02]);
+    let path = StagePath {
+        t0: 0.0,
+        t1,
+        from: st.stage,
+        to: [st.stage[0] + turn[0], st.stage[1] + turn[1]],
+    };
+    while d.time < 0.5 * t1 {
+        dy.advance_adaptive(&mut s, &mut d, &path, 0.5 * t1).unwrap();
+    }
+    let [il, ir] = s.model.clamp_theta_indices();
+    for (k, i) in [il, ir].into_iter().enumerate() {
+        let rate = turn[k] / t1;
+        assert!(
+            (d.v[i] + rate).abs() < 1e-9 * rate.abs(),
+            "clamp {k}: {} vs {}",
+            d.v[i],
+            -rate
+        );
+    }
+}
