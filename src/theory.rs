@@ -164,6 +164,9 @@ mod tests {
                 "{gamma}: {lr:?} {flat:?}"
             );
         }
+        // At Gamma = 0 itself the general form is 0 x infinity (tan(pi/2)); the paper's forms
+        // hold there, exactly.
+        assert_eq!(flat_ribbon_response(0.0), g0);
         // The closed form is continuous at Gamma = 0.
         let small = flat_ribbon_response(1e-7);
         assert!((small.y0_slope / g0.y0_slope - 1.0).abs() < 1e-5);
