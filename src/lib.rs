@@ -12,7 +12,10 @@
 //!
 //! # Layout
 //! - [`ribbon`]: geometry, material, stiffnesses and scales.
-//! - [`params`]: the declared parameters, ROS 2 parameter files, validation.
+//! - [`config`]: the core's configuration, plain data.
+//! - [`params`]: the declared parameters, ROS 2 parameter files, validation: builds a
+//!   [`config::SimConfig`].
+//! - [`scene`]: which energy terms a scene needs, and the `auto` rules that choose them.
 //! - [`rod`]: the discrete elastic rod: discretization, frames, strains, energy terms.
 //! - [`linalg`]: banded symmetric matrices and their `L D Lᵀ` factorization.
 //! - [`solver`]: Newton equilibrium, stability, continuation in the stage angles, the snap.
@@ -25,6 +28,7 @@
 // Numerical kernels index several arrays with one loop variable; iterators would obscure them.
 #![allow(clippy::needless_range_loop)]
 
+pub mod config;
 pub mod dynamics;
 pub mod linalg;
 pub mod observe;

@@ -15,13 +15,15 @@
 //! Every key must be declared in [`PARAMETERS`]; values are checked against their declared
 //! type and range when the [`SimConfig`] is built.
 
-use crate::Real;
 use crate::ribbon::Ribbon;
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 use std::fmt;
 use thiserror::Error;
 use yaml_rust2::{Yaml, YamlLoader};
+
+pub use crate::config::{BendingStiffness, DampingParams, RibbonStretchForm, SimConfig, SolverParams, StageParams};
+use crate::scene::{resolve_bending_stiffness, resolve_ribbon_stretch};
 
 /// The name of the node, and so of the top-level key of its parameter files.
 pub const NODE_NAME: &str = "ribbon_actuator";
@@ -683,177 +685,6 @@ impl ParamMap {
             Some(ParamKind::Bool) => self.boolean(key).map(|_| ()),
         }
     }
-}
-
-/// Which ribbon in-plane stretching energy a scene uses (see [`crate::rod::energy`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum RibbonStretchForm {
-    /// No in-plane stretching term.
-    Off,
-    /// `E h w⁵ tau⁴ / 1440` per unit length.
-    Quartic,
-    /// `E (1 - nu) h w⁵ tau⁴ / 1440` per unit length.
-    Quartic1MinusNu,
-    /// `(A2 / 2) tau⁴ / (zeta⁻² + kappa²)` per unit length.
-    Saturating,
-}
-
-impl RibbonStretchForm {
-    /// The parameter value naming this form.
-    pub fn name(self) -> &'static str {
-        match self {
-            RibbonStretchForm::Off => "off",
-            RibbonStretchForm::Quartic => "quartic",
-            RibbonStretchForm::Quartic1MinusNu => "quartic-1mnu",
-            RibbonStretchForm::Saturating => "saturating",
-        }
-    }
-}
-
-/// Share of the in-plane stretching energy in the twist energy at twist density `1/R`,
-/// `(1 + nu) w⁴ / (120 R² h²)` (the ratio of `E h w⁵ tau⁴ / 1440` to `C tau² / 2`).
-pub fn ribbon_stretch_share(r: &Ribbon) -> Real {
-    (1.0 + r.poisson_ratio) * r.width.powi(4) / (120.0 * (r.arch_radius * r.thickness).powi(2))
-}
-
-/// Share below which `auto` leaves the in-plane stretching term out.
-pub const RIBBON_STRETCH_AUTO_SHARE: Real = 0.01;
-
-/// Resolves `auto`: the saturating form where [`ribbon_stretch_share`] exceeds
-/// [`RIBBON_STRETCH_AUTO_SHARE`], otherwise off.
-pub fn resolve_ribbon_stretch(choice: &str, r: &Ribbon) -> RibbonStretchForm {
-    match choice {
-        "off" => RibbonStretchForm::Off,
-        "quartic" => RibbonStretchForm::Quartic,
-        "quartic-1mnu" => RibbonStretchForm::Quartic1MinusNu,
-        "saturating" => RibbonStretchForm::Saturating,
-        _ if ribbon_stretch_share(r) > RIBBON_STRETCH_AUTO_SHARE => RibbonStretchForm::Saturating,
-        _ => RibbonStretchForm::Off,
-    }
-}
-
-/// The easy-axis bending stiffness of the section.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum BendingStiffness {
-    /// `A2 = E h³ w / 12` (the paper's): a narrow strip, free to curve anticlastically.
-    Rod,
-    /// `D w = E h³ w / (12 (1 - nu²))`: a wide strip whose anticlastic curvature is
-    /// suppressed (Searle's parameter `w² / (R h)` large).
-    Plate,
-}
-
-impl BendingStiffness {
-    /// The parameter value naming this choice.
-    pub fn name(self) -> &'static str {
-        match self {
-            BendingStiffness::Rod => "rod",
-            BendingStiffness::Plate => "plate",
-        }
-    }
-
-    /// `A2 / (E h³ w / 12)`.
-    pub fn factor(self, r: &Ribbon) -> Real {
-        match self {
-            BendingStiffness::Rod => 1.0,
-            BendingStiffness::Plate => 1.0 / (1.0 - r.poisson_ratio * r.poisson_ratio),
-        }
-    }
-}
-
-/// Searle's parameter `w² / (R h)`: how far the anticlastic curvature of the bent arch is
-/// suppressed (about 1 at the crossover from rod to plate behaviour).
-pub fn searle_parameter(r: &Ribbon) -> Real {
-    r.width * r.width / (r.arch_radius * r.thickness)
-}
-
-/// Searle's parameter above which `auto` takes the plate stiffness: the anticlastic
-/// curvature is then confined to edge layers of width ~ sqrt(R h), a third of the width or
-/// less, and most of the section bends as a plate.
-pub const BENDING_AUTO_SEARLE: Real = 10.0;
-
-/// The smallest change of `A2` that `auto` lets through: below it (`1/(1 - nu²) - 1 < 5 %`,
-/// i.e. `|nu| < 0.21`) rod and plate are the same model within the scenes' tolerance.
-pub const BENDING_AUTO_CHANGE: Real = 0.05;
-
-/// Resolves `auto`: the plate stiffness where the section is wide against the arch
-/// (`w² / (R h) >` [`BENDING_AUTO_SEARLE`]) and the plate factor changes `A2` by more than
-/// [`BENDING_AUTO_CHANGE`]; the rod's otherwise.
-pub fn resolve_bending_stiffness(choice: &str, r: &Ribbon) -> BendingStiffness {
-    match choice {
-        "rod" => BendingStiffness::Rod,
-        "plate" => BendingStiffness::Plate,
-        _ if searle_parameter(r) > BENDING_AUTO_SEARLE
-            && BendingStiffness::Plate.factor(r) - 1.0 > BENDING_AUTO_CHANGE =>
-        {
-            BendingStiffness::Plate
-        }
-        _ => BendingStiffness::Rod,
-    }
-}
-
-/// Newton solver settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SolverParams {
-    /// Convergence: the largest component of the last Newton step, relative to `R` for
-    /// positions and in rad for twist angles (default: 1e-9). Newton converges
-    /// quadratically here, so the error left after that step is far smaller.
-    pub tolerance: Real,
-    /// Most Newton iterations for one equilibrium (default: 200).
-    pub max_iterations: usize,
-}
-
-/// Damping of the dynamics.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DampingParams {
-    /// Isotropic drag, force per unit length per unit velocity (N s/m², default 0.1).
-    pub drag: Real,
-    /// Kelvin–Voigt relaxation time of the strains (s, default 0).
-    pub kelvin_voigt: Real,
-}
-
-/// Limits of the motorized stages.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StageParams {
-    /// Largest angular speed (rad/s, default pi).
-    pub max_speed: Real,
-    /// Largest angular acceleration (rad/s², default 20 pi).
-    pub max_acceleration: Real,
-}
-
-/// Everything the simulation core needs, validated.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SimConfig {
-    /// Geometry and material.
-    pub ribbon: Ribbon,
-    /// Number `N` of segments of the arch between the clamp centres.
-    pub segments: usize,
-    /// Gravitational acceleration in use, lab frame (m/s², default zero): the requested one,
-    /// or zero where its share is below [`crate::scene::GRAVITY_MIN_SHARE`].
-    pub gravity: Vector3<Real>,
-    /// Gravitational acceleration as requested (`model.gravity`).
-    pub gravity_requested: Vector3<Real>,
-    /// The requested in-plane stretching form (`auto` unresolved).
-    pub ribbon_stretch_choice: String,
-    /// The in-plane stretching form in use.
-    pub ribbon_stretch: RibbonStretchForm,
-    /// The requested bending stiffness (`auto` unresolved).
-    pub bending_stiffness_choice: String,
-    /// The bending stiffness in use.
-    pub bending_stiffness: BendingStiffness,
-    /// Solver settings.
-    pub solver: SolverParams,
-    /// Damping.
-    pub damping: DampingParams,
-    /// Stage limits.
-    pub stage: StageParams,
-    /// Time integrator name (one of [`INTEGRATORS`]).
-    pub integrator: String,
-    /// The longest (adaptive) or fixed time step of the implicit integrators (s).
-    pub dt: Real,
-    /// Adaptive, error-controlled steps.
-    pub adaptive: bool,
-    /// Local error allowed per adaptive step (relative to R, rad).
-    pub tolerance: Real,
 }
 
 impl SimConfig {

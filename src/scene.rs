@@ -5,17 +5,15 @@
 //! tolerance:
 //! - in-plane stretching of the twisted ribbon (`model.ribbon_stretch = auto`): its share of
 //!   the twist energy at twist density `1/R`, `(1 + nu) w⁴ / (120 R² h²)`
-//!   ([`crate::params::ribbon_stretch_share`]), above 1 %;
+//!   ([`ribbon_stretch_share`]), above 1 %;
 //! - the plate's bending stiffness (`model.bending_stiffness = auto`): Searle's parameter
 //!   `w² / (R h)` above 10 and the factor `1 / (1 - nu²)` above 1.05;
 //! - gravity (`model.gravity` non-zero): its share of the bending energy, the gravity
 //!   number `rho g w h R³ / A2` ([`gravity_share`]), above [`GRAVITY_MIN_SHARE`].
 
 use crate::Real;
-use crate::params::{
-    BENDING_AUTO_SEARLE, BendingStiffness, RIBBON_STRETCH_AUTO_SHARE, RibbonStretchForm, SimConfig,
-    ribbon_stretch_share, searle_parameter,
-};
+use crate::config::{BendingStiffness, RibbonStretchForm, SimConfig};
+use crate::ribbon::Ribbon;
 
 /// Gravity's share below which it is left out (0.1 %: the response then moves by less than
 /// that fraction of the bending scale).
@@ -112,4 +110,57 @@ pub fn terms(cfg: &SimConfig) -> (Vec<Term>, Vec<Term>) {
         }
     }
     (used, left_out)
+}
+
+/// Share of the in-plane stretching energy in the twist energy at twist density `1/R`,
+/// `(1 + nu) w⁴ / (120 R² h²)` (the ratio of `E h w⁵ tau⁴ / 1440` to `C tau² / 2`).
+pub fn ribbon_stretch_share(r: &Ribbon) -> Real {
+    (1.0 + r.poisson_ratio) * r.width.powi(4) / (120.0 * (r.arch_radius * r.thickness).powi(2))
+}
+
+/// Share below which `auto` leaves the in-plane stretching term out.
+pub const RIBBON_STRETCH_AUTO_SHARE: Real = 0.01;
+
+/// Resolves `auto`: the saturating form where [`ribbon_stretch_share`] exceeds
+/// [`RIBBON_STRETCH_AUTO_SHARE`], otherwise off.
+pub fn resolve_ribbon_stretch(choice: &str, r: &Ribbon) -> RibbonStretchForm {
+    match choice {
+        "off" => RibbonStretchForm::Off,
+        "quartic" => RibbonStretchForm::Quartic,
+        "quartic-1mnu" => RibbonStretchForm::Quartic1MinusNu,
+        "saturating" => RibbonStretchForm::Saturating,
+        _ if ribbon_stretch_share(r) > RIBBON_STRETCH_AUTO_SHARE => RibbonStretchForm::Saturating,
+        _ => RibbonStretchForm::Off,
+    }
+}
+
+/// Searle's parameter `w² / (R h)`: how far the anticlastic curvature of the bent arch is
+/// suppressed (about 1 at the crossover from rod to plate behaviour).
+pub fn searle_parameter(r: &Ribbon) -> Real {
+    r.width * r.width / (r.arch_radius * r.thickness)
+}
+
+/// Searle's parameter above which `auto` takes the plate stiffness: the anticlastic
+/// curvature is then confined to edge layers of width ~ sqrt(R h), a third of the width or
+/// less, and most of the section bends as a plate.
+pub const BENDING_AUTO_SEARLE: Real = 10.0;
+
+/// The smallest change of `A2` that `auto` lets through: below it (`1/(1 - nu²) - 1 < 5 %`,
+/// i.e. `|nu| < 0.21`) rod and plate are the same model within the scenes' tolerance.
+pub const BENDING_AUTO_CHANGE: Real = 0.05;
+
+/// Resolves `auto`: the plate stiffness where the section is wide against the arch
+/// (`w² / (R h) >` [`BENDING_AUTO_SEARLE`]) and the plate factor changes `A2` by more than
+/// [`BENDING_AUTO_CHANGE`]; the rod's otherwise.
+pub fn resolve_bending_stiffness(choice: &str, r: &Ribbon) -> BendingStiffness {
+    match choice {
+        "rod" => BendingStiffness::Rod,
+        "plate" => BendingStiffness::Plate,
+        _ if searle_parameter(r) > BENDING_AUTO_SEARLE
+            && BendingStiffness::Plate.factor(r) - 1.0 > BENDING_AUTO_CHANGE =>
+        {
+            BendingStiffness::Plate
+        }
+        _ => BendingStiffness::Rod,
+    }
 }

@@ -45,8 +45,8 @@
 use super::stage::StageDrive;
 use super::{DynState, Dynamics, DynamicsError, Integrator, StagePath, StepControl, StepStats};
 use crate::Real;
+use crate::config::SimConfig;
 use crate::observe::{Observables, Shape};
-use crate::params::SimConfig;
 use crate::ribbon::RangeError;
 use crate::rod::{RodModel, RodState};
 use crate::solver::continuation::{ContinuationOptions, Jump, Tracker};

@@ -61,8 +61,8 @@ pub mod hybrid;
 pub mod stage;
 
 use crate::Real;
+use crate::config::DampingParams;
 use crate::linalg::BandMatrix;
-use crate::params::DampingParams;
 use crate::rod::energy::{Level, viscous_matrix};
 use crate::rod::{RodModel, RodState};
 use crate::solver::{Quadratic, SolveError, Solver};

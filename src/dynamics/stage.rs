@@ -2,7 +2,7 @@
 //! acceleration limits allow (a trapezoidal velocity profile), like a real stage.
 
 use crate::Real;
-use crate::params::StageParams;
+use crate::config::StageParams;
 
 /// Both stages' motion: angles (rad), angular speeds (rad/s), setpoints (rad).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -26,8 +26,8 @@ use super::frames::Kinematics;
 use super::stencil::{Mat8, Vec8, VertexFrames, vertex_strains, vertex_values};
 use super::{RodModel, RodState};
 use crate::Real;
+use crate::config::RibbonStretchForm;
 use crate::linalg::BandMatrix;
-use crate::params::RibbonStretchForm;
 use nalgebra::{Matrix3, Vector3};
 
 /// Energy of each term (J).

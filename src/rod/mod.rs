@@ -26,7 +26,7 @@ pub mod frames;
 pub mod stencil;
 
 use crate::Real;
-use crate::params::{RibbonStretchForm, SimConfig};
+use crate::config::{RibbonStretchForm, SimConfig};
 use crate::ribbon::{RangeError, Ribbon};
 use nalgebra::Vector3;
 use std::f64::consts::PI;
@@ -52,7 +52,7 @@ pub struct RodModel {
     /// Easy bending stiffness `A2` (N m²): the rod's or the plate's (`model.bending_stiffness`).
     pub a2: Real,
     /// The bending stiffness in use.
-    pub bending_stiffness: crate::params::BendingStiffness,
+    pub bending_stiffness: crate::config::BendingStiffness,
     /// Twist stiffness `C` (N m²).
     pub c: Real,
     /// Axial stiffness `E w h` (N).

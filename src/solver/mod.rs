@@ -24,9 +24,9 @@ pub mod map;
 pub mod sweep;
 
 use crate::Real;
+use crate::config::SolverParams;
 use crate::linalg::{BandLdlt, BandMatrix};
 use crate::observe::{Observables, observe};
-use crate::params::SolverParams;
 use crate::rod::energy::{Evaluation, Level, evaluate};
 use crate::rod::{RodModel, RodState};
 use thiserror::Error;

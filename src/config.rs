@@ -1,0 +1,125 @@
+//! The simulation core's configuration: plain data, checked once where it is built (the
+//! ROS parameter layer, [`crate::params`], builds it from declared parameters; a program can
+//! build it directly). The core (rod, solver, dynamics) reads only these types.
+
+use crate::Real;
+use crate::ribbon::Ribbon;
+use nalgebra::Vector3;
+
+/// Which ribbon in-plane stretching energy a scene uses (see [`crate::rod::energy`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RibbonStretchForm {
+    /// No in-plane stretching term.
+    Off,
+    /// `E h w⁵ tau⁴ / 1440` per unit length.
+    Quartic,
+    /// `E (1 - nu) h w⁵ tau⁴ / 1440` per unit length.
+    Quartic1MinusNu,
+    /// `(A2 / 2) tau⁴ / (zeta⁻² + kappa²)` per unit length.
+    Saturating,
+}
+
+impl RibbonStretchForm {
+    /// The parameter value naming this form.
+    pub fn name(self) -> &'static str {
+        match self {
+            RibbonStretchForm::Off => "off",
+            RibbonStretchForm::Quartic => "quartic",
+            RibbonStretchForm::Quartic1MinusNu => "quartic-1mnu",
+            RibbonStretchForm::Saturating => "saturating",
+        }
+    }
+}
+
+/// The easy-axis bending stiffness of the section.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BendingStiffness {
+    /// `A2 = E h³ w / 12` (the paper's): a narrow strip, free to curve anticlastically.
+    Rod,
+    /// `D w = E h³ w / (12 (1 - nu²))`: a wide strip whose anticlastic curvature is
+    /// suppressed (Searle's parameter `w² / (R h)` large).
+    Plate,
+}
+
+impl BendingStiffness {
+    /// The parameter value naming this choice.
+    pub fn name(self) -> &'static str {
+        match self {
+            BendingStiffness::Rod => "rod",
+            BendingStiffness::Plate => "plate",
+        }
+    }
+
+    /// `A2 / (E h³ w / 12)`.
+    pub fn factor(self, r: &Ribbon) -> Real {
+        match self {
+            BendingStiffness::Rod => 1.0,
+            BendingStiffness::Plate => 1.0 / (1.0 - r.poisson_ratio * r.poisson_ratio),
+        }
+    }
+}
+
+/// Newton solver settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverParams {
+    /// Convergence: the largest component of the last Newton step, relative to `R` for
+    /// positions and in rad for twist angles (default: 1e-9). Newton converges
+    /// quadratically here, so the error left after that step is far smaller.
+    pub tolerance: Real,
+    /// Most Newton iterations for one equilibrium (default: 200).
+    pub max_iterations: usize,
+}
+
+/// Damping of the dynamics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DampingParams {
+    /// Isotropic drag, force per unit length per unit velocity (N s/m², default 0.1).
+    pub drag: Real,
+    /// Kelvin–Voigt relaxation time of the strains (s, default 0).
+    pub kelvin_voigt: Real,
+}
+
+/// Limits of the motorized stages.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StageParams {
+    /// Largest angular speed (rad/s, default pi).
+    pub max_speed: Real,
+    /// Largest angular acceleration (rad/s², default 20 pi).
+    pub max_acceleration: Real,
+}
+
+/// Everything the simulation core needs, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimConfig {
+    /// Geometry and material.
+    pub ribbon: Ribbon,
+    /// Number `N` of segments of the arch between the clamp centres.
+    pub segments: usize,
+    /// Gravitational acceleration in use, lab frame (m/s², default zero): the requested one,
+    /// or zero where its share is below [`crate::scene::GRAVITY_MIN_SHARE`].
+    pub gravity: Vector3<Real>,
+    /// Gravitational acceleration as requested (`model.gravity`).
+    pub gravity_requested: Vector3<Real>,
+    /// The requested in-plane stretching form (`auto` unresolved).
+    pub ribbon_stretch_choice: String,
+    /// The in-plane stretching form in use.
+    pub ribbon_stretch: RibbonStretchForm,
+    /// The requested bending stiffness (`auto` unresolved).
+    pub bending_stiffness_choice: String,
+    /// The bending stiffness in use.
+    pub bending_stiffness: BendingStiffness,
+    /// Solver settings.
+    pub solver: SolverParams,
+    /// Damping.
+    pub damping: DampingParams,
+    /// Stage limits.
+    pub stage: StageParams,
+    /// Time integrator name (one of [`crate::params::INTEGRATORS`]).
+    pub integrator: String,
+    /// The longest (adaptive) or fixed time step of the implicit integrators (s).
+    pub dt: Real,
+    /// Adaptive, error-controlled steps.
+    pub adaptive: bool,
+    /// Local error allowed per adaptive step (relative to R, rad).
+    pub tolerance: Real,
+}
