@@ -41,7 +41,7 @@ fn run(n: usize, adaptive: bool, dt: f64, tolerance: f64) -> Run {
     cfg.segments = n;
     cfg.ribbon_stretch = RibbonStretchForm::Off;
     cfg.damping.drag = 0.1;
-    cfg.integrator = "bdf2".into();
+    cfg.integrator = "bdf2".parse().unwrap();
     cfg.adaptive = adaptive;
     cfg.dt = dt;
     cfg.tolerance = tolerance;

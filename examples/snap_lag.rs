@@ -30,7 +30,7 @@ fn main() {
     for rate in [1.0f64, 10.0, 60.0, 180.0] {
         for integrator in ["hybrid", "bdf2", "implicit-euler"] {
             let mut c = cfg.clone();
-            c.integrator = integrator.into();
+            c.integrator = integrator.parse().unwrap();
             c.stage.max_speed = rate.to_radians();
             c.dt = t_b / 25.0;
             let span = if rate < 5.0 { 0.3 } else { 3.0 };

@@ -18,7 +18,7 @@ fn snap_time(integrator: &str, dt: f64) -> (f64, f64) {
     cfg.ribbon_stretch = RibbonStretchForm::Off;
     cfg.damping.drag = 0.1;
     cfg.dt = dt;
-    cfg.integrator = integrator.into();
+    cfg.integrator = integrator.parse().unwrap();
     let mut s = Solver::new(RodModel::new(&cfg).unwrap(), cfg.solver);
     let mut st = s.model.base_state();
     s.newton(&mut st).unwrap();

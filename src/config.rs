@@ -114,12 +114,92 @@ pub struct SimConfig {
     pub damping: DampingParams,
     /// Stage limits.
     pub stage: StageParams,
-    /// Time integrator name (one of [`crate::params::INTEGRATORS`]).
-    pub integrator: String,
+    /// How the simulation integrates (`dynamics.integrator`).
+    pub integrator: Method,
     /// The longest (adaptive) or fixed time step of the implicit integrators (s).
     pub dt: Real,
     /// Adaptive, error-controlled steps.
     pub adaptive: bool,
     /// Local error allowed per adaptive step (relative to R, rad).
     pub tolerance: Real,
+}
+
+/// A time integrator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Integrator {
+    /// Backward Euler.
+    ImplicitEuler,
+    /// Second-order backward differences.
+    Bdf2,
+    /// Newmark average acceleration (trapezoidal).
+    Newmark,
+    /// Symplectic (semi-implicit) Euler, explicit.
+    Symplectic,
+}
+
+impl Integrator {
+    /// Parses a `dynamics.integrator` value other than `hybrid`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "implicit-euler" => Some(Self::ImplicitEuler),
+            "bdf2" => Some(Self::Bdf2),
+            "newmark" => Some(Self::Newmark),
+            "symplectic" => Some(Self::Symplectic),
+            _ => None,
+        }
+    }
+
+    /// The parameter value naming this integrator.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::ImplicitEuler => "implicit-euler",
+            Self::Bdf2 => "bdf2",
+            Self::Newmark => "newmark",
+            Self::Symplectic => "symplectic",
+        }
+    }
+}
+
+/// How the simulation integrates: the hybrid (quasi-static tracking, time integration by
+/// BDF2 through snaps and fast stage motion) or one time integrator throughout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Quasi-static tracking with BDF2 dynamics where needed (`hybrid`).
+    Hybrid,
+    /// One integrator throughout.
+    Integrator(Integrator),
+}
+
+impl Method {
+    /// Parses a `dynamics.integrator` value.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "hybrid" => Some(Self::Hybrid),
+            _ => Integrator::from_name(name).map(Self::Integrator),
+        }
+    }
+
+    /// The parameter value naming this method.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Hybrid => "hybrid",
+            Self::Integrator(i) => i.name(),
+        }
+    }
+
+    /// Whether this is the explicit integrator (bound by its stability limit).
+    pub fn is_explicit(self) -> bool {
+        self == Self::Integrator(Integrator::Symplectic)
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+
+    fn from_str(name: &str) -> Result<Self, String> {
+        Self::from_name(name).ok_or_else(|| {
+            format!("unknown integrator `{name}`: one of implicit-euler, bdf2, newmark, symplectic, hybrid")
+        })
+    }
 }

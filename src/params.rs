@@ -22,7 +22,9 @@ use std::fmt;
 use thiserror::Error;
 use yaml_rust2::{Yaml, YamlLoader};
 
-pub use crate::config::{BendingStiffness, DampingParams, RibbonStretchForm, SimConfig, SolverParams, StageParams};
+pub use crate::config::{
+    BendingStiffness, DampingParams, Method, RibbonStretchForm, SimConfig, SolverParams, StageParams,
+};
 use crate::scene::{resolve_bending_stiffness, resolve_ribbon_stretch};
 
 /// The name of the node, and so of the top-level key of its parameter files.
@@ -726,7 +728,16 @@ impl SimConfig {
                 max_speed: p.double("stage.max_speed")?,
                 max_acceleration: p.double("stage.max_acceleration")?,
             },
-            integrator: p.choice("dynamics.integrator")?.to_string(),
+            integrator: {
+                let name = p.choice("dynamics.integrator")?;
+                // The choice is one of INTEGRATORS, each a Method (tested below).
+                Method::from_name(name).ok_or_else(|| ConfigError::Invalid {
+                    origin: "dynamics.integrator".into(),
+                    key: "dynamics.integrator".into(),
+                    value: name.into(),
+                    expected: format!("one of {}", INTEGRATORS.join(", ")),
+                })?
+            },
             dt: p.double("dynamics.dt")?,
             adaptive: p.boolean("dynamics.adaptive")?,
             tolerance: p.double("dynamics.tolerance")?,
@@ -742,6 +753,22 @@ impl SimConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_integrator_name_is_a_method_and_back() {
+        for name in INTEGRATORS {
+            let m = Method::from_name(name).expect(name);
+            assert_eq!(m.name(), *name);
+            assert_eq!(name.parse::<Method>(), Ok(m));
+        }
+        assert!("hybird".parse::<Method>().unwrap_err().contains("hybird"));
+        let mut p = ParamMap::defaults();
+        p.set_from_str("dynamics.integrator=bdf2", "--set").unwrap();
+        assert_eq!(
+            SimConfig::from_params(&p).unwrap().integrator,
+            Method::Integrator(crate::config::Integrator::Bdf2)
+        );
+    }
 
     #[test]
     fn defaults_are_the_narrow_steel_ribbon() {

@@ -84,7 +84,7 @@ pub fn scene(segments: usize, integrator: &str, dt: Real) -> SimConfig {
     cfg.ribbon_stretch = RibbonStretchForm::Off;
     cfg.segments = segments;
     cfg.damping.drag = 1.0;
-    cfg.integrator = integrator.to_string();
+    cfg.integrator = integrator.parse().expect("a study integrator");
     cfg.dt = dt;
     cfg.adaptive = false;
     cfg

@@ -508,7 +508,7 @@ fn an_adaptive_snap_keeps_its_transit_time_to_the_readmes_precision() {
         .unwrap();
     let transit = |adaptive: bool, dt: f64, tolerance: f64| {
         let mut cfg = base.clone();
-        cfg.integrator = "bdf2".into();
+        cfg.integrator = "bdf2".parse().unwrap();
         (cfg.adaptive, cfg.dt, cfg.tolerance) = (adaptive, dt, tolerance);
         let mut sim = Simulation::from_equilibrium(&cfg, start.clone()).unwrap();
         sim.command([fold + 0.3f64.to_radians(); 2]).unwrap();

@@ -86,7 +86,7 @@ fn drive_legs(
     dwell: f64,
 ) -> (Vec<SnapEvent>, bool) {
     let mut cfg = cfg.clone();
-    cfg.integrator = integrator.into();
+    cfg.integrator = integrator.parse().unwrap();
     let t_b = cfg.ribbon.bending_time();
     // BDF2 at t_b/25 has a snap-time error well below 1 % (docs/BENCHMARKS.md).
     cfg.dt = t_b / 25.0;
@@ -367,7 +367,7 @@ fn one_stage_alone_snaps_where_the_sweep_and_the_map_put_the_fold() {
             cells.push(Box::new(move || {
                 let label = format!("left alone, {rate} deg/s, {integrator}");
                 let mut c = cfg.clone();
-                c.integrator = integrator.into();
+                c.integrator = integrator.parse().unwrap();
                 c.stage.max_speed = rate.to_radians();
                 let t_b = c.ribbon.bending_time();
                 c.dt = t_b / 25.0;

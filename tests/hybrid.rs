@@ -44,7 +44,7 @@ fn hybrid_and_dynamic_ramps_agree_with_the_statics() {
     let mut peaks = Vec::new();
     for integrator in ["hybrid", "bdf2"] {
         let cfg = kirchhoff(|c| {
-            c.integrator = integrator.into();
+            c.integrator = integrator.parse().unwrap();
             c.damping.drag = 1.0;
         });
         let mut sim = ramp(&cfg, 118.5, 120.0, 1.0, 3.0);
@@ -165,7 +165,7 @@ fn a_dynamic_run_does_not_take_the_ramp_for_a_snap() {
     let cfg = {
         let mut c = SimConfig::default_config();
         c.ribbon.arch_radius = 0.115;
-        c.integrator = "bdf2".into();
+        c.integrator = "bdf2".parse().unwrap();
         c.damping.drag = 1.0;
         c
     };

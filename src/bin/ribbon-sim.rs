@@ -251,20 +251,19 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     return Err(InputError(format!("--rate = {rate}: must be finite and > 0 (deg/s)")));
                 }
                 if let Some(name) = integrator {
-                    if !ribbon_actuator::params::INTEGRATORS.contains(&name.as_str()) {
-                        return Err(InputError(format!(
+                    cfg.integrator = ribbon_actuator::config::Method::from_name(&name).ok_or_else(|| {
+                        InputError(format!(
                             "--integrator = {name}: must be one of {}",
                             ribbon_actuator::params::INTEGRATORS.join(" | ")
-                        )));
-                    }
-                    cfg.integrator = name;
+                        ))
+                    })?;
                 }
                 match dt {
                     Some(dt) if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) => {
                         return Err(InputError(format!("--dt = {dt}: must be finite and in (0, 1] (s)")));
                     }
                     Some(dt) => cfg.dt = dt,
-                    None if cfg.integrator == "symplectic" => {
+                    None if cfg.integrator.is_explicit() => {
                         let model = RodModel::new(&cfg).map_err(|e| InputError(e.to_string()))?;
                         cfg.dt = 0.9 * model.rest_length / cfg.ribbon.sound_speed();
                     }
@@ -347,7 +346,7 @@ fn run_dynamic(cfg: &SimConfig, to_deg: f64, rate_deg: f64, dir: [f64; 2], json:
         println!(
             "{}",
             json!({
-                "integrator": cfg.integrator,
+                "integrator": cfg.integrator.name(),
                 "dt": cfg.dt,
                 "t_b": t_b,
                 "snaps": snaps,
@@ -355,7 +354,7 @@ fn run_dynamic(cfg: &SimConfig, to_deg: f64, rate_deg: f64, dir: [f64; 2], json:
                 "quasi_static_updates": c.quasi_static_updates,
                 "newton_iterations": c.newton_iterations,
                 "retries": c.retries,
-                "adaptive": cfg.adaptive && cfg.integrator != "symplectic",
+                "adaptive": cfg.adaptive && !cfg.integrator.is_explicit(),
                 "tolerance": cfg.tolerance,
                 "dynamic_steps": c.dynamic_steps,
                 "rejected_steps": c.rejected_steps,
@@ -371,7 +370,8 @@ fn run_dynamic(cfg: &SimConfig, to_deg: f64, rate_deg: f64, dir: [f64; 2], json:
     } else {
         println!(
             "{} run to {to_deg} deg at {rate_deg} deg/s, dt = {:.3e} s, t_b = {t_b:.4e} s",
-            cfg.integrator, cfg.dt
+            cfg.integrator.name(),
+            cfg.dt
         );
         for e in &sim.events {
             println!(

@@ -45,7 +45,7 @@
 use super::stage::StageDrive;
 use super::{DynState, Dynamics, DynamicsError, Integrator, StagePath, StepControl, StepStats};
 use crate::Real;
-use crate::config::SimConfig;
+use crate::config::{Method, SimConfig};
 use crate::observe::{Observables, Shape};
 use crate::ribbon::RangeError;
 use crate::rod::{RodModel, RodState};
@@ -278,9 +278,9 @@ impl Simulation {
         let mut solver = Solver::new(model, cfg.solver);
         solver.newton(&mut rod).map_err(SimError::Base)?;
         let stage = rod.stage;
-        let (integrator, hybrid) = match Integrator::from_name(&cfg.integrator) {
-            Some(i) => (i, false),
-            None => (Integrator::Bdf2, true),
+        let (integrator, hybrid) = match cfg.integrator {
+            Method::Integrator(i) => (i, false),
+            Method::Hybrid => (Integrator::Bdf2, true),
         };
         let elastic = solver.eval.energy.elastic();
         let options = ContinuationOptions {

@@ -77,42 +77,7 @@ pub const IMPLICIT_ITERATIONS: usize = 60;
 /// How many times a failing implicit step is halved before the step fails.
 pub const MAX_HALVINGS: usize = 8;
 
-/// A time integrator.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Integrator {
-    /// Backward Euler.
-    ImplicitEuler,
-    /// Second-order backward differences.
-    Bdf2,
-    /// Newmark average acceleration (trapezoidal).
-    Newmark,
-    /// Symplectic (semi-implicit) Euler, explicit.
-    Symplectic,
-}
-
-impl Integrator {
-    /// Parses a `dynamics.integrator` value other than `hybrid`.
-    pub fn from_name(name: &str) -> Option<Self> {
-        match name {
-            "implicit-euler" => Some(Self::ImplicitEuler),
-            "bdf2" => Some(Self::Bdf2),
-            "newmark" => Some(Self::Newmark),
-            "symplectic" => Some(Self::Symplectic),
-            _ => None,
-        }
-    }
-
-    /// The parameter value naming this integrator.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::ImplicitEuler => "implicit-euler",
-            Self::Bdf2 => "bdf2",
-            Self::Newmark => "newmark",
-            Self::Symplectic => "symplectic",
-        }
-    }
-}
+pub use crate::config::Integrator;
 
 /// The dynamic state: the rod, velocities and accelerations of all DOFs, time.
 #[derive(Debug, Clone, PartialEq)]
