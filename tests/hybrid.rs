@@ -128,15 +128,36 @@ fn non_finite_commands_are_refused_and_change_nothing() {
 #[test]
 fn fast_stages_switch_to_dynamics_and_back() {
     // A 30 deg step command: the stages move at their 180 deg/s limit, i.e. 2 deg per t_b
-    // (fast), so the hybrid integrates in time, then settles back to tracking.
+    // (fast), so the hybrid integrates in time, then settles back to tracking. With adaptive
+    // steps (the default) and with fixed ones (`dynamics.adaptive = false`, `dt` = 1e-4 s):
+    // the same settled state.
+    for adaptive in [true, false] {
+        switch_to_dynamics_and_back(adaptive);
+    }
+}
+
+fn switch_to_dynamics_and_back(adaptive: bool) {
     let cfg = kirchhoff(|c| {
         c.segments = 30;
         c.damping.drag = 2.0;
+        c.adaptive = adaptive;
+        c.dt = if adaptive { c.dt } else { 1e-4 };
     });
     let mut sim = Simulation::new(&cfg).unwrap();
     sim.command([30f64.to_radians(); 2]).unwrap();
     sim.advance(0.05).unwrap();
     assert_eq!(sim.mode, Mode::Dynamic);
+    // The clock: adaptive steps land on the requested time; fixed ones stay within one dt
+    // behind it, in whole steps (the README).
+    if adaptive {
+        assert!((sim.time() - 0.05).abs() < 1e-12, "t = {}", sim.time());
+    } else {
+        assert!(
+            sim.time() <= 0.05 + 1e-12 && sim.time() > 0.05 - cfg.dt,
+            "t = {}",
+            sim.time()
+        );
+    }
     assert!(sim.kinetic_energy() > 0.0);
     sim.advance(1.0).unwrap();
     assert_eq!(sim.mode, Mode::QuasiStatic, "{:?}", sim.counters);
