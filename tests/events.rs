@@ -265,13 +265,18 @@ fn reversals_before_the_ringing_has_died_report_every_flip_at_its_fold() {
 fn stages_sent_back_before_the_ribbon_leaves_report_a_return_not_a_flip() {
     // 0.05 deg past the fold and straight back at the speed limit: the ribbon, slow to
     // leave a fold (the departure grows from rest along the critical mode), is still on the
-    // lost branch when it exists again, and stays. 3 deg past: it has left, and flips.
+    // lost branch when it exists again, and stays. 3 deg past: it has left, and flips. 0.5
+    // deg past: it is leaving, still near the lost branch for a while after the stages are
+    // back (the boundary lies near 0.3 deg, where the hybrid and BDF2 part ways), and flips:
+    // only the dwell (RETURN_DWELL, longer than the slowest mode's period) tells this
+    // passage from a stay; without it the event would say returned with the ribbon inside
+    // out (a mutant the mutation campaign found missed).
     let cfg = config(None, &[]);
     let (up, _) = static_folds(&cfg, 125.0);
     let fold = up[0].0;
     let mut cells: Vec<Box<dyn Fn() -> Vec<String> + Send + Sync>> = Vec::new();
     for integrator in INTEGRATORS {
-        for (past, kind) in [(0.05, SnapKind::Returned), (3.0, SnapKind::Flip)] {
+        for (past, kind) in [(0.05, SnapKind::Returned), (0.5, SnapKind::Flip), (3.0, SnapKind::Flip)] {
             let cfg = cfg.clone();
             cells.push(Box::new(move || {
                 let label = format!("{past} deg past, {integrator}");
