@@ -1074,6 +1074,9 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
     let js_task = async {
         let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / rate_js));
         tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        // /clock only moves forward: a tick that finds the simulation where the last one
+        // left it (a starved simulation thread on a loaded machine) publishes no clock.
+        let mut last_clock = Real::NEG_INFINITY;
         loop {
             tick.tick().await;
             // Nothing is serialized for a topic nobody subscribes to (the spinner keeps the
@@ -1095,7 +1098,8 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
                 if js_live {
                     let _ = pub_js.async_publish(m).await;
                 }
-                if clock_live {
+                if clock_live && s.time > last_clock {
+                    last_clock = s.time;
                     let _ = pub_clock.async_publish(msg::Clock { clock: stamp(s.time) }).await;
                 }
             }
