@@ -45,6 +45,17 @@ pub struct Observables {
     pub end_twist_fractions: [Real; 2],
 }
 
+/// The width direction `d2` at the midpoint `s = 0` of an arch of `n` segments, from the
+/// edges' `d2`: edge `j` is centred at `s = -L/2 + j L/n`, so for even `n` edge `n/2` is
+/// there, and for odd `n` the midpoint lies between edges `(n-1)/2` and `(n+1)/2`.
+pub fn mid_width_direction(n: usize, d2: &[Vector3<Real>]) -> Vector3<Real> {
+    if n % 2 == 0 {
+        d2[n / 2]
+    } else {
+        (d2[n / 2] + d2[n / 2 + 1]).normalize()
+    }
+}
+
 /// Computes the observables of `state`, given an evaluation at `state.q` of level
 /// [`crate::rod::energy::Level::Gradient`] or more.
 pub fn observe(model: &RodModel, state: &RodState, eval: &Evaluation) -> Observables {
@@ -66,13 +77,13 @@ pub fn observe(model: &RodModel, state: &RodState, eval: &Evaluation) -> Observa
             torque: m.into(),
         }
     };
-    let (y0, mid_d2) = if n % 2 == 0 {
+    let y0 = if n % 2 == 0 {
         let e = n / 2;
-        (0.5 * (state.node(e)[1] + state.node(e + 1)[1]), kin.d2[e])
+        0.5 * (state.node(e)[1] + state.node(e + 1)[1])
     } else {
-        let k = n.div_ceil(2);
-        (state.node(k)[1], (kin.d2[k - 1] + kin.d2[k]).normalize())
+        state.node(n.div_ceil(2))[1]
     };
+    let mid_d2 = mid_width_direction(n, &kin.d2);
     // Vertex i (1..=N) sits at s = -L_d/2 + (i - 1/2) l; the outer fifths are |s| > 0.3 L_d.
     let (mut ends, mut all) = ([0.0; 2], 0.0);
     for v in 0..n {

@@ -130,17 +130,20 @@ fn after_the_flip_the_arch_is_inside_out_at_180_deg() {
 
 #[test]
 fn nearly_square_section_flips_continuously_at_90_deg() {
-    // The symmetry argument below holds whatever nu: at nu = 0, 0.3 and 0.5.
+    // The symmetry argument below holds whatever nu: at nu = 0, 0.3 and 0.5; and for an odd
+    // N, whose midpoint lies between two edges.
     for nu in [0.0, 0.3, 0.5] {
-        square_section_at_90_deg(nu);
+        square_section_at_90_deg(nu, 50);
     }
+    square_section_at_90_deg(0.3, 51);
 }
 
-fn square_section_at_90_deg(nu: f64) {
+fn square_section_at_90_deg(nu: f64, segments: usize) {
     let eps = 0.05;
     let cfg = kirchhoff(|c| {
         c.ribbon.width = (1.0 + eps) * c.ribbon.thickness;
         c.ribbon.poisson_ratio = nu;
+        c.segments = segments;
     });
     let res = run_sweep(&cfg, 180.0);
     assert_eq!(res.transition, Transition::Continuous);
@@ -151,7 +154,7 @@ fn square_section_at_90_deg(nu: f64) {
     // the plane at 90 deg exactly; measured 90.000000000004, the crossing interpolated
     // between samples. 1e-6 deg allows the solver tolerance (1e-9) and fails on any
     // asymmetry of the model.
-    assert!((p - 90.0).abs() < 1e-6, "nu {nu}: phi* = {p}");
+    assert!((p - 90.0).abs() < 1e-6, "nu {nu}, N = {segments}: phi* = {p}");
     // Every sample stable: a continuous transition.
     assert!(res.samples.iter().all(|s| s.negative_eigenvalues == 0));
 }

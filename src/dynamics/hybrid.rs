@@ -867,13 +867,8 @@ impl Simulation {
     }
 }
 
-/// `d2(s = 0) · y` from the kinematics of the solver's last evaluation.
+/// `d2(s = 0) · y` from the kinematics of the solver's last evaluation (the observables'
+/// flip indicator without the rest of them).
 fn mid_flip_indicator(solver: &Solver) -> Real {
-    let n = solver.model.segments;
-    let kin = &solver.eval.kin;
-    if n % 2 == 0 {
-        kin.d2[n / 2][1]
-    } else {
-        (kin.d2[n / 2] + kin.d2[n / 2 + 1]).normalize()[1]
-    }
+    crate::observe::mid_width_direction(solver.model.segments, &solver.eval.kin.d2)[1]
 }
