@@ -1,5 +1,6 @@
-//! Time integration of the rod: implicit Euler, Newmark's average-acceleration rule, and
-//! symplectic Euler, with drag and Kelvin–Voigt damping and prescribed stage motion.
+//! Time integration of the rod: implicit Euler, BDF2 (fixed or adaptive, error-controlled
+//! steps), Newmark's average-acceleration rule, and symplectic Euler, with drag and
+//! Kelvin–Voigt damping and prescribed stage motion.
 //!
 //! ## Equations
 //! `M qddot + D(q) qdot + dE/dq = 0` on the free DOFs, with the lumped mass `M`

@@ -4,9 +4,10 @@
 //! stages. Two Newton variants share the banded `L D Lᵀ` factorization of the free-DOF
 //! Hessian ([`crate::linalg`]):
 //!
-//! - [`Solver::newton`] (corrector): plain Newton steps, which must stay on a stable branch
-//!   (positive definite Hessian) and contract; it fails fast otherwise, which is how
-//!   continuation detects the loss of the followed equilibrium.
+//! - [`Solver::newton`] and the continuation's corrector ([`Solver::descend_within`] with a
+//!   bound on the distance travelled): the shifted Newton below from a nearby start, ended
+//!   by chord steps with the last factorization; a corrector that travels too far fails,
+//!   which is how continuation detects the loss of the followed equilibrium.
 //! - [`Solver::descend`]: Levenberg–Marquardt-shifted Newton, `(H + mu M) dq = -g`, with an
 //!   energy-decrease test and a trust region: a descent method that finds a stable minimum
 //!   from anywhere, used after a snap.
@@ -424,46 +425,6 @@ impl Solver {
     /// bound on the distance).
     pub fn newton(&mut self, state: &mut RodState) -> Result<SolveReport, SolveError> {
         self.descend_within(state, Real::INFINITY, self.params.max_iterations)
-    }
-
-    /// Chord iterations: Newton steps with the current factorization (of a nearby state)
-    /// and only gradient evaluations. Converges linearly at the rate of the Hessian's
-    /// change, which for a continuation step is small; fails as soon as a step is not
-    /// below half the previous one. Does not check stability: callers do.
-    pub fn chord(&mut self, state: &mut RodState, max_iterations: usize) -> Result<SolveReport, SolveError> {
-        if !self.factor_current {
-            return Err(SolveError::NoFactorization);
-        }
-        let free = self.model.free_range();
-        let mut last = Real::INFINITY;
-        for it in 0..max_iterations {
-            self.evaluate(state, Level::Gradient);
-            self.newton_step();
-            let size = self.step_size(&self.step);
-            if !size.is_finite() {
-                return Err(SolveError::NonFinite { what: "chord step" });
-            }
-            if size > 0.5 * last {
-                return Err(SolveError::LeftBranch {
-                    iteration: it,
-                    travel: size,
-                });
-            }
-            for (q, s) in state.q[free.clone()].iter_mut().zip(&self.step) {
-                *q += s;
-            }
-            if size < self.params.tolerance {
-                return Ok(SolveReport {
-                    iterations: it + 1,
-                    negative_eigenvalues: 0,
-                });
-            }
-            last = size;
-        }
-        Err(SolveError::MaxIterations {
-            iterations: max_iterations,
-            step: last,
-        })
     }
 
     /// Chord steps from `state` with the current factorization, while each is below a
