@@ -3,8 +3,8 @@
 //! An elastic ribbon is bent into a semicircular arch between two rotary stages; turning the
 //! stages twists it until a narrow ribbon snaps inside out (Sano & Wada). This crate is the
 //! simulation core: a discrete elastic rod of the clamped arch, static equilibrium tracking
-//! with stability, the snap, and the linear theory it is checked against. It imports no
-//! middleware.
+//! with stability, the snap, and the linear theory it is checked against; the middleware
+//! lives at its edge, in [`ros`] and [`stream`].
 //!
 //! Conventions (frames, stage angles, signs) are those of `../shared/PHYSICS.md`: lab `x`
 //! from the left clamp to the right one, `z` to the apex; stage angles `phi_left`,
@@ -23,7 +23,10 @@
 //! - [`dynamics`]: time integrators, damping, the stages, the hybrid simulation and snap
 //!   events.
 //! - [`study`]: the speed-against-accuracy study of the integrators.
+//! - [`phase`]: the paper's phase diagrams (flip against fold, phi* against eps, gravity).
 //! - [`theory`]: the linearized Kirchhoff theory of the arch and the paper's closed forms.
+//! - [`ros`]: the ROS 2 node over ros2-client (the middleware edge).
+//! - [`stream`]: the zero-copy state stream over iceoryx2 (the node's other edge).
 
 // Numerical kernels index several arrays with one loop variable; iterators would obscure them.
 #![allow(clippy::needless_range_loop)]
