@@ -54,9 +54,6 @@ pub enum SolveError {
     /// No step length decreased the energy.
     #[error("line search found no decrease of the energy")]
     LineSearch,
-    /// A chord iteration was asked for without a factorization.
-    #[error("no factorization to iterate with")]
-    NoFactorization,
     /// The iteration limit was reached.
     #[error("no convergence in {iterations} iterations (last step {step:.3e})")]
     MaxIterations {
