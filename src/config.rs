@@ -172,6 +172,9 @@ pub enum Method {
 }
 
 impl Method {
+    /// Every `dynamics.integrator` value, each parsed by [`Method::from_name`].
+    pub const NAMES: [&'static str; 5] = ["implicit-euler", "bdf2", "newmark", "symplectic", "hybrid"];
+
     /// Parses a `dynamics.integrator` value.
     pub fn from_name(name: &str) -> Option<Self> {
         match name {
@@ -198,8 +201,6 @@ impl std::str::FromStr for Method {
     type Err = String;
 
     fn from_str(name: &str) -> Result<Self, String> {
-        Self::from_name(name).ok_or_else(|| {
-            format!("unknown integrator `{name}`: one of implicit-euler, bdf2, newmark, symplectic, hybrid")
-        })
+        Self::from_name(name).ok_or_else(|| format!("unknown integrator `{name}`: one of {}", Self::NAMES.join(", ")))
     }
 }

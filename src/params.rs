@@ -130,7 +130,7 @@ fn rate(x: f64) -> bool {
 pub const CLOCK_MODES: &[&str] = &["realtime", "fast"];
 
 /// The names of the time integrators (see [`crate::dynamics`]).
-pub const INTEGRATORS: &[&str] = &["implicit-euler", "bdf2", "newmark", "symplectic", "hybrid"];
+pub const INTEGRATORS: &[&str] = &Method::NAMES;
 
 /// The names of the section's bending stiffness choices (see [`BendingStiffness`]).
 pub const BENDING_STIFFNESSES: &[&str] = &["rod", "plate", "auto"];
@@ -728,16 +728,11 @@ impl SimConfig {
                 max_speed: p.double("stage.max_speed")?,
                 max_acceleration: p.double("stage.max_acceleration")?,
             },
-            integrator: {
-                let name = p.choice("dynamics.integrator")?;
-                // The choice is one of INTEGRATORS, each a Method (tested below).
-                Method::from_name(name).ok_or_else(|| ConfigError::Invalid {
-                    origin: "dynamics.integrator".into(),
-                    key: "dynamics.integrator".into(),
-                    value: name.into(),
-                    expected: format!("one of {}", INTEGRATORS.join(", ")),
-                })?
-            },
+            // The choice was checked against INTEGRATORS, which is Method::NAMES.
+            integrator: p
+                .choice("dynamics.integrator")?
+                .parse()
+                .expect("every name in INTEGRATORS is a Method"),
             dt: p.double("dynamics.dt")?,
             adaptive: p.boolean("dynamics.adaptive")?,
             tolerance: p.double("dynamics.tolerance")?,
