@@ -8,6 +8,7 @@
 use ribbon_actuator::params::SimConfig;
 use ribbon_actuator::rod::RodModel;
 use ribbon_actuator::solver::Solver;
+use ribbon_actuator::solver::continuation::LANDING_NUDGE;
 use ribbon_actuator::solver::sweep::{SweepOptions, sweep};
 
 fn main() {
@@ -30,7 +31,7 @@ fn main() {
         let mut st = jump.state_before.clone();
         let (_, mode) = d.lowest_mode(&mut st);
         st.set_stage(&d.model, jump.stage_after);
-        d.advance(&mut st, &mode, 1e-3 / d.size_of(&mode));
+        d.nudge_downhill(&mut st, &mode, LANDING_NUDGE);
         let before = d.stats;
         let wall = std::time::Instant::now();
         let report = d.descend(&mut st).unwrap();

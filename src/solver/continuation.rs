@@ -33,6 +33,10 @@ use crate::observe::Observables;
 use crate::rod::RodState;
 use thiserror::Error;
 
+/// How far a landing descent starts from the lost equilibrium: a nudge along its softest
+/// mode, downhill, of this size (relative to R and in rad).
+pub const LANDING_NUDGE: Real = 1e-3;
+
 /// Settings of a continuation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContinuationOptions {
@@ -402,13 +406,7 @@ impl<'a> Continuation<'a> {
         let stage_after = [stage_before[0] + h * dir[0], stage_before[1] + h * dir[1]];
         let mut next = state.clone();
         next.set_stage(&model, stage_after);
-        // Nudge along the softest mode, downhill, by 1e-3 R at most.
-        self.solver.evaluate(&mut next, crate::rod::energy::Level::Gradient);
-        let free = model.free_range();
-        let slope: Real = mode.iter().zip(&self.solver.eval.grad[free]).map(|(v, g)| v * g).sum();
-        let size = self.solver.size_of(&mode).max(Real::MIN_POSITIVE);
-        let amp = -slope.signum() * 1e-3 / size;
-        self.solver.advance(&mut next, &mode, amp);
+        self.solver.nudge_downhill(&mut next, &mode, LANDING_NUDGE);
         let landing_error = |source| ContinuationError::NoLanding {
             phi_deg: stage_after[0].to_degrees(),
             source,

@@ -906,6 +906,16 @@ impl Solver {
         Ok((trial, report))
     }
 
+    /// Moves `state` along `mode` by `distance` (its largest component, relative to R and in
+    /// rad), in the direction in which the energy falls at `state`.
+    pub fn nudge_downhill(&mut self, state: &mut RodState, mode: &[Real], distance: Real) {
+        self.evaluate(state, Level::Gradient);
+        let free = self.model.free_range();
+        let slope: Real = mode.iter().zip(&self.eval.grad[free]).map(|(v, g)| v * g).sum();
+        let size = self.size_of(mode).max(Real::MIN_POSITIVE);
+        self.advance(state, mode, -slope.signum() * distance / size);
+    }
+
     /// Moves the free DOFs of `state` by `t * dq`.
     pub fn advance(&self, state: &mut RodState, dq: &[Real], t: Real) {
         let free = self.model.free_range();
