@@ -20,6 +20,8 @@
 //! - [`linalg`]: banded symmetric matrices and their `L D Lᵀ` factorization.
 //! - [`solver`]: Newton equilibrium, stability, continuation in the stage angles, the snap.
 //! - [`observe`]: observables of a state (centerline, `y0`, torques, wrenches, ...).
+//! - [`actuator`]: the virtual actuator a controller drives: the hybrid simulation one
+//!   control period at a time, with the distance to the next snap.
 //! - [`dynamics`]: time integrators, damping, the stages, the hybrid simulation and snap
 //!   events.
 //! - [`study`]: the speed-against-accuracy study of the integrators.
@@ -31,6 +33,7 @@
 // Numerical kernels index several arrays with one loop variable; iterators would obscure them.
 #![allow(clippy::needless_range_loop)]
 
+pub mod actuator;
 pub mod config;
 pub mod dynamics;
 pub mod linalg;

@@ -125,6 +125,54 @@ pub fn centerline(model: &RodModel, state: &RodState) -> Vec<Vector3<Real>> {
     pts
 }
 
+/// A pose of the centerline: a position (m) and the material frame `(d1, d2, d3)` as a unit
+/// quaternion `[x, y, z, w]` (lab frame).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct Pose {
+    /// Position (m).
+    pub position: [Real; 3],
+    /// Orientation `[x, y, z, w]`.
+    pub orientation: [Real; 4],
+}
+
+/// The poses of the centerline: the clamp centres and nodes of [`centerline`], oriented by
+/// the material frames of `kin` (evaluated at `state`), averaged over the two edges at a
+/// node; a clamp centre takes its clamped edge's frame.
+pub fn poses(model: &RodModel, state: &RodState, kin: &crate::rod::frames::Kinematics) -> Vec<Pose> {
+    let pts = centerline(model, state);
+    let n = model.segments;
+    let frame = |d1: Vector3<Real>, d3: Vector3<Real>| {
+        let d3 = d3.normalize();
+        let d1 = (d1 - d3 * d3.dot(&d1)).normalize();
+        let d2 = d3.cross(&d1);
+        let rotation = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[d1, d2, d3]));
+        let q = nalgebra::UnitQuaternion::from_rotation_matrix(&rotation);
+        [q.i, q.j, q.k, q.w]
+    };
+    (0..pts.len())
+        .map(|k| {
+            let orientation = if k == 0 || k == n + 1 || kin.d1.len() <= n {
+                let e = if k == 0 {
+                    0
+                } else {
+                    n.min(kin.d1.len().saturating_sub(1))
+                };
+                frame(
+                    kin.d1.get(e).copied().unwrap_or_default(),
+                    kin.tangent.get(e).copied().unwrap_or_else(Vector3::z),
+                )
+            } else {
+                frame(kin.d1[k - 1] + kin.d1[k], kin.tangent[k - 1] + kin.tangent[k])
+            };
+            let p = pts[k];
+            Pose {
+                position: [p.x, p.y, p.z],
+                orientation,
+            }
+        })
+        .collect()
+}
+
 /// Closest distance between centerline nodes more than `gap` nodes apart, relative to `w`.
 pub fn min_distance_over_width(model: &RodModel, state: &RodState, gap: usize) -> Real {
     let n = model.segments;

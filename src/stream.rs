@@ -108,6 +108,37 @@ impl Default for StepState {
     }
 }
 
+impl StepState {
+    /// Copies `view` of a rod of `segments` segments after `snaps` snaps (the sequence
+    /// number and send time are the publisher's).
+    pub fn fill(&mut self, view: &crate::actuator::View, segments: usize, snaps: u32) {
+        self.sim_time = view.time;
+        self.stage = view.stage;
+        self.setpoint = view.setpoint;
+        self.speed = view.speed;
+        self.torque = view.torque;
+        self.y0 = view.y0;
+        self.elastic_energy = view.energy.elastic();
+        self.kinetic_energy = view.kinetic;
+        self.mode = match view.mode {
+            crate::dynamics::hybrid::Mode::QuasiStatic => MODE_QUASI_STATIC,
+            crate::dynamics::hybrid::Mode::Dynamic => MODE_DYNAMIC,
+        };
+        self.snaps = snaps;
+        self.snapping = u32::from(view.snapping.is_some());
+        self.snap_onset = view
+            .snapping
+            .map_or([0.0; 2], |p| p.map(|x| if x.is_finite() { x } else { 0.0 }));
+        self.segments = segments as u32;
+        let count = view.poses.len().min(MAX_POSES);
+        self.pose_count = count as u32;
+        for (k, p) in view.poses.iter().take(count).enumerate() {
+            self.positions[k] = p.position;
+            self.orientations[k] = p.orientation;
+        }
+    }
+}
+
 /// A failure of the state stream, with iceoryx2's reason.
 #[derive(Debug, Error)]
 pub enum StreamError {
