@@ -29,6 +29,13 @@ impl RibbonStretchForm {
             RibbonStretchForm::Saturating => "saturating",
         }
     }
+
+    /// The form named `name`, if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Self::Off, Self::Quartic, Self::Quartic1MinusNu, Self::Saturating]
+            .into_iter()
+            .find(|f| f.name() == name)
+    }
 }
 
 /// The easy-axis bending stiffness of the section.
@@ -48,6 +55,11 @@ impl BendingStiffness {
             BendingStiffness::Rod => "rod",
             BendingStiffness::Plate => "plate",
         }
+    }
+
+    /// The stiffness named `name`, if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Self::Rod, Self::Plate].into_iter().find(|b| b.name() == name)
     }
 
     /// `A2 / (E h³ w / 12)`.
@@ -100,12 +112,14 @@ pub struct SimConfig {
     pub gravity: Vector3<Real>,
     /// Gravitational acceleration as requested (`model.gravity`).
     pub gravity_requested: Vector3<Real>,
-    /// The requested in-plane stretching form (`auto` unresolved).
-    pub ribbon_stretch_choice: String,
+    /// The requested in-plane stretching form; `None` is `auto` (chosen by
+    /// [`crate::scene::resolve_ribbon_stretch`]).
+    pub ribbon_stretch_choice: Option<RibbonStretchForm>,
     /// The in-plane stretching form in use.
     pub ribbon_stretch: RibbonStretchForm,
-    /// The requested bending stiffness (`auto` unresolved).
-    pub bending_stiffness_choice: String,
+    /// The requested bending stiffness; `None` is `auto` (chosen by
+    /// [`crate::scene::resolve_bending_stiffness`]).
+    pub bending_stiffness_choice: Option<BendingStiffness>,
     /// The bending stiffness in use.
     pub bending_stiffness: BendingStiffness,
     /// Solver settings.
@@ -122,6 +136,74 @@ pub struct SimConfig {
     pub adaptive: bool,
     /// Local error allowed per adaptive step (relative to R, rad).
     pub tolerance: Real,
+}
+
+impl Default for SimConfig {
+    /// The paper's narrow steel ribbon (8 x 0.2 mm, R = 108 mm) at N = 50, every `auto` rule
+    /// applied ([`crate::scene::resolve`]): the declared parameters' defaults
+    /// (`crate::params`; a test holds the two equal).
+    fn default() -> Self {
+        let mut cfg = Self {
+            ribbon: Ribbon::narrow_steel(),
+            segments: 50,
+            gravity: Vector3::zeros(),
+            gravity_requested: Vector3::zeros(),
+            ribbon_stretch_choice: None,
+            ribbon_stretch: RibbonStretchForm::Off,
+            bending_stiffness_choice: None,
+            bending_stiffness: BendingStiffness::Rod,
+            solver: SolverParams {
+                tolerance: 1e-9,
+                max_iterations: 200,
+            },
+            damping: DampingParams {
+                drag: 0.1,
+                kelvin_voigt: 0.0,
+            },
+            // Half a turn a second, reached in 50 ms.
+            stage: StageParams {
+                max_speed: std::f64::consts::PI,
+                max_acceleration: 20.0 * std::f64::consts::PI,
+            },
+            integrator: Method::Hybrid,
+            dt: 2e-3,
+            adaptive: true,
+            tolerance: 1e-4,
+        };
+        crate::scene::resolve(&mut cfg);
+        cfg
+    }
+}
+
+impl SimConfig {
+    /// This configuration for `ribbon`, the `auto` rules applied anew.
+    pub fn with_ribbon(mut self, ribbon: Ribbon) -> Self {
+        self.ribbon = ribbon;
+        crate::scene::resolve(&mut self);
+        self
+    }
+
+    /// This configuration with gravity `g` requested (m/s², lab frame), the `auto` rules
+    /// applied anew.
+    pub fn with_gravity(mut self, g: Vector3<Real>) -> Self {
+        self.gravity_requested = g;
+        crate::scene::resolve(&mut self);
+        self
+    }
+
+    /// This configuration with the in-plane stretching `choice` (`None`: `auto`), resolved.
+    pub fn with_ribbon_stretch(mut self, choice: Option<RibbonStretchForm>) -> Self {
+        self.ribbon_stretch_choice = choice;
+        crate::scene::resolve(&mut self);
+        self
+    }
+
+    /// This configuration with the bending stiffness `choice` (`None`: `auto`), resolved.
+    pub fn with_bending_stiffness(mut self, choice: Option<BendingStiffness>) -> Self {
+        self.bending_stiffness_choice = choice;
+        crate::scene::resolve(&mut self);
+        self
+    }
 }
 
 /// A time integrator.

@@ -25,7 +25,6 @@ use yaml_rust2::{Yaml, YamlLoader};
 pub use crate::config::{
     BendingStiffness, DampingParams, Method, RibbonStretchForm, SimConfig, SolverParams, StageParams,
 };
-use crate::scene::{resolve_bending_stiffness, resolve_ribbon_stretch};
 
 /// The name of the node, and so of the top-level key of its parameter files.
 pub const NODE_NAME: &str = "ribbon_actuator";
@@ -700,22 +699,16 @@ impl SimConfig {
             poisson_ratio: p.double("ribbon.poisson_ratio")?,
             density: p.double("ribbon.density")?,
         };
-        let choice = p.choice("model.ribbon_stretch")?.to_string();
-        let bending = p.choice("model.bending_stiffness")?.to_string();
-        let gravity = p.vector3("model.gravity")?;
-        Ok(Self {
+        let mut cfg = Self {
             ribbon,
             segments: p.integer("model.segments")? as usize,
-            gravity: if crate::scene::gravity_share(&ribbon, gravity.norm()) > crate::scene::GRAVITY_MIN_SHARE {
-                gravity
-            } else {
-                Vector3::zeros()
-            },
-            gravity_requested: gravity,
-            ribbon_stretch: resolve_ribbon_stretch(&choice, &ribbon),
-            ribbon_stretch_choice: choice,
-            bending_stiffness: resolve_bending_stiffness(&bending, &ribbon),
-            bending_stiffness_choice: bending,
+            gravity: Vector3::zeros(),
+            gravity_requested: p.vector3("model.gravity")?,
+            ribbon_stretch: RibbonStretchForm::Off,
+            // A checked choice: `auto` or one of the names.
+            ribbon_stretch_choice: RibbonStretchForm::from_name(p.choice("model.ribbon_stretch")?),
+            bending_stiffness: crate::config::BendingStiffness::Rod,
+            bending_stiffness_choice: crate::config::BendingStiffness::from_name(p.choice("model.bending_stiffness")?),
             solver: SolverParams {
                 tolerance: p.double("solver.tolerance")?,
                 max_iterations: p.integer("solver.max_iterations")? as usize,
@@ -736,7 +729,9 @@ impl SimConfig {
             dt: p.double("dynamics.dt")?,
             adaptive: p.boolean("dynamics.adaptive")?,
             tolerance: p.double("dynamics.tolerance")?,
-        })
+        };
+        crate::scene::resolve(&mut cfg);
+        Ok(cfg)
     }
 
     /// The defaults of [`PARAMETERS`].
@@ -766,10 +761,26 @@ mod tests {
     }
 
     #[test]
-    fn defaults_are_the_narrow_steel_ribbon() {
+    fn every_declared_choice_of_form_and_stiffness_is_a_value_or_auto() {
+        for name in RIBBON_STRETCH_FORMS {
+            let form = RibbonStretchForm::from_name(name);
+            assert_eq!(form.is_none(), *name == "auto", "{name}");
+            assert!(form.is_none_or(|f| f.name() == *name));
+        }
+        for name in BENDING_STIFFNESSES {
+            let b = crate::config::BendingStiffness::from_name(name);
+            assert_eq!(b.is_none(), *name == "auto", "{name}");
+            assert!(b.is_none_or(|b| b.name() == *name));
+        }
+    }
+
+    #[test]
+    fn defaults_are_the_narrow_steel_ribbon_and_the_cores_default() {
         let c = SimConfig::default_config();
         assert_eq!(c.ribbon, Ribbon::narrow_steel());
         assert_eq!(c.segments, 50);
+        // The declared defaults and the core's own are one configuration.
+        assert_eq!(c, SimConfig::default());
     }
 
     #[test]

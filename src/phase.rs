@@ -12,7 +12,8 @@
 //!   ([`crate::ribbon::Ribbon::gravito_bending_length`]).
 
 use crate::Real;
-use crate::params::{ParamMap, SimConfig};
+use crate::config::SimConfig;
+use crate::ribbon::Ribbon;
 use crate::rod::RodModel;
 use crate::solver::Solver;
 use crate::solver::sweep::{SnapKind, SweepOptions, SweepResult, Transition, sweep};
@@ -59,41 +60,33 @@ pub struct Point {
     pub error: Option<String>,
 }
 
-/// The default parameters with `settings` (`KEY=VALUE`) and then `extra` applied.
-fn config_with(settings: &[String], extra: &[String]) -> Result<SimConfig, String> {
-    let mut p = ParamMap::defaults();
-    for a in settings.iter().chain(extra) {
-        p.set_from_str(a, "phase").map_err(|e| e.to_string())?;
-    }
-    SimConfig::from_params(&p).map_err(|e| e.to_string())
+/// `base` with the experiments' steel (`base`'s material) at geometry `(h, w, R)`.
+pub fn steel(h: Real, w: Real, r: Real, base: &SimConfig) -> SimConfig {
+    base.clone().with_ribbon(Ribbon {
+        thickness: h,
+        width: w,
+        arch_radius: r,
+        ..base.ribbon
+    })
 }
 
-/// The steel of the experiments with the default model, for geometry `(h, w, R)`.
-fn steel(h: Real, w: Real, r: Real, extra: &[String]) -> Result<SimConfig, String> {
-    let geometry = [
-        format!("ribbon.thickness={h}"),
-        format!("ribbon.width={w}"),
-        format!("ribbon.arch_radius={r}"),
-    ];
-    config_with(&geometry, extra)
-}
-
-/// The gravity study's ribbon at `R/l_g = x` (gravity along -z).
-pub fn gravity_config(x: Real, extra: &[String]) -> Result<SimConfig, String> {
+/// `base` with the gravity study's ribbon at `R/l_g = x` (gravity along -z).
+pub fn gravity_config(x: Real, base: &SimConfig) -> SimConfig {
     let r = 0.240 / std::f64::consts::PI;
     let (h, e, rho) = (1e-3, 20e6, 1100.0);
     // l_g = (E h² / (12 rho g))^(1/3) = R / x.
     let g = e * h * h / (12.0 * rho * (r / x).powi(3));
-    let settings = [
-        "ribbon.thickness=0.001".to_string(),
-        "ribbon.width=0.004".into(),
-        format!("ribbon.arch_radius={r}"),
-        format!("ribbon.young_modulus={e}"),
-        "ribbon.poisson_ratio=0.5".into(),
-        format!("ribbon.density={rho}"),
-        format!("model.gravity=[0, 0, {}]", -g),
-    ];
-    config_with(&settings, extra)
+    let ribbon = Ribbon {
+        thickness: h,
+        width: 4e-3,
+        arch_radius: r,
+        young_modulus: e,
+        poisson_ratio: 0.5,
+        density: rho,
+    };
+    base.clone()
+        .with_ribbon(ribbon)
+        .with_gravity(nalgebra::Vector3::new(0.0, 0.0, -g))
 }
 
 /// Runs the paper's protocol on `cfg` (0 to 180 deg, 0.5 deg samples).
@@ -168,8 +161,8 @@ pub fn run_all(configs: &[SimConfig], threads: usize, progress: &(dyn Fn(usize, 
         .collect()
 }
 
-/// The configurations of a diagram.
-pub fn configs(kind: PhaseKind) -> Result<Vec<SimConfig>, String> {
+/// The configurations of a diagram, each `base` with the diagram's ribbon.
+pub fn configs(kind: PhaseKind, base: &SimConfig) -> Vec<SimConfig> {
     match kind {
         PhaseKind::FlipFold => {
             let r = 0.1;
@@ -178,10 +171,10 @@ pub fn configs(kind: PhaseKind) -> Result<Vec<SimConfig>, String> {
                 let h = (1.0 + 0.5 * k as Real) * 1e-4;
                 for j in 0..15 {
                     let w = (4.0 + j as Real) * 1e-3;
-                    v.push(steel(h, w, r, &[])?);
+                    v.push(steel(h, w, r, base));
                 }
             }
-            Ok(v)
+            v
         }
         PhaseKind::PhiEps => {
             // eps from 0.02 to 80, log-spaced.
@@ -189,20 +182,22 @@ pub fn configs(kind: PhaseKind) -> Result<Vec<SimConfig>, String> {
             (0..25)
                 .map(|k| {
                     let eps = 0.02 * (4000.0 as Real).powf(k as Real / 24.0);
-                    steel(h, h * (1.0 + eps), 0.108, &[])
+                    steel(h, h * (1.0 + eps), 0.108, base)
                 })
                 .collect()
         }
-        PhaseKind::Gravity => (0..=44).map(|k| gravity_config(0.5 + 0.025 * k as Real, &[])).collect(),
+        PhaseKind::Gravity => (0..=44)
+            .map(|k| gravity_config(0.5 + 0.025 * k as Real, base))
+            .collect(),
     }
 }
 
-/// The flip/fold boundary in width at `(h, R)` with `extra` settings: the widest width found
+/// The flip/fold boundary in width at `(h, R)` of [`steel`] on `base`: the widest width found
 /// to flip and the narrowest found to fold, bisected from `[lo, hi]` to `tol` (m). `None` if
 /// the ends do not bracket a boundary.
-pub fn critical_width(h: Real, r: Real, lo: Real, hi: Real, tol: Real, extra: &[String]) -> Option<(Real, Real)> {
+pub fn critical_width(h: Real, r: Real, lo: Real, hi: Real, tol: Real, base: &SimConfig) -> Option<(Real, Real)> {
     let flips = |w: Real| -> Option<bool> {
-        let cfg = steel(h, w, r, extra).ok()?;
+        let cfg = steel(h, w, r, base);
         match run_sweep(&cfg).ok()?.transition {
             Transition::Flip | Transition::Continuous => Some(true),
             Transition::Fold => Some(false),

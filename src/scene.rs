@@ -25,6 +25,22 @@ pub fn gravity_share(r: &crate::ribbon::Ribbon, g: Real) -> Real {
     r.density * g * r.area() * r.arch_radius.powi(3) / r.a2()
 }
 
+/// Applies every `auto` rule to `cfg`: the in-plane form and the bending stiffness from
+/// their choices, gravity from the requested vector (left out below
+/// [`GRAVITY_MIN_SHARE`]), all for `cfg.ribbon`. Call it after changing the ribbon or a
+/// choice.
+pub fn resolve(cfg: &mut SimConfig) {
+    let ribbon = cfg.ribbon;
+    cfg.ribbon_stretch = resolve_ribbon_stretch(cfg.ribbon_stretch_choice, &ribbon);
+    cfg.bending_stiffness = resolve_bending_stiffness(cfg.bending_stiffness_choice, &ribbon);
+    let g = cfg.gravity_requested;
+    cfg.gravity = if gravity_share(&ribbon, g.norm()) > GRAVITY_MIN_SHARE {
+        g
+    } else {
+        nalgebra::Vector3::zeros()
+    };
+}
+
 /// One energy term in use.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Term {
@@ -49,18 +65,15 @@ pub fn terms(cfg: &SimConfig) -> (Vec<Term>, Vec<Term>) {
     ];
     let mut left_out = Vec::new();
     let share = ribbon_stretch_share(r);
-    let how = |choice: &str, auto_reason: String| {
-        if choice == "auto" {
-            auto_reason
-        } else {
-            format!("requested ({choice})")
-        }
+    let how = |choice: Option<&'static str>, auto_reason: String| match choice {
+        None => auto_reason,
+        Some(name) => format!("requested ({name})"),
     };
     match cfg.ribbon_stretch {
         RibbonStretchForm::Off => left_out.push(term(
             "ribbon_stretch",
             how(
-                &cfg.ribbon_stretch_choice,
+                cfg.ribbon_stretch_choice.map(RibbonStretchForm::name),
                 format!(
                     "share (1 + nu) w^4/(120 R^2 h^2) = {:.2} % <= {:.0} %",
                     100.0 * share,
@@ -71,7 +84,7 @@ pub fn terms(cfg: &SimConfig) -> (Vec<Term>, Vec<Term>) {
         form => used.push(term(
             &format!("ribbon_stretch:{}", form.name()),
             how(
-                &cfg.ribbon_stretch_choice,
+                cfg.ribbon_stretch_choice.map(RibbonStretchForm::name),
                 format!(
                     "share (1 + nu) w^4/(120 R^2 h^2) = {:.2} % > {:.0} %",
                     100.0 * share,
@@ -89,11 +102,11 @@ pub fn terms(cfg: &SimConfig) -> (Vec<Term>, Vec<Term>) {
     match cfg.bending_stiffness {
         BendingStiffness::Plate => used.push(term(
             "bending:plate",
-            how(&cfg.bending_stiffness_choice, bending_reason),
+            how(cfg.bending_stiffness_choice.map(BendingStiffness::name), bending_reason),
         )),
         BendingStiffness::Rod => left_out.push(term(
             "bending:plate",
-            how(&cfg.bending_stiffness_choice, bending_reason),
+            how(cfg.bending_stiffness_choice.map(BendingStiffness::name), bending_reason),
         )),
     }
     let g = cfg.gravity_requested.norm();
@@ -121,16 +134,13 @@ pub fn ribbon_stretch_share(r: &Ribbon) -> Real {
 /// Share below which `auto` leaves the in-plane stretching term out.
 pub const RIBBON_STRETCH_AUTO_SHARE: Real = 0.01;
 
-/// Resolves `auto`: the saturating form where [`ribbon_stretch_share`] exceeds
-/// [`RIBBON_STRETCH_AUTO_SHARE`], otherwise off.
-pub fn resolve_ribbon_stretch(choice: &str, r: &Ribbon) -> RibbonStretchForm {
+/// The form requested, or for `auto` (`None`) the saturating form where
+/// [`ribbon_stretch_share`] exceeds [`RIBBON_STRETCH_AUTO_SHARE`], otherwise off.
+pub fn resolve_ribbon_stretch(choice: Option<RibbonStretchForm>, r: &Ribbon) -> RibbonStretchForm {
     match choice {
-        "off" => RibbonStretchForm::Off,
-        "quartic" => RibbonStretchForm::Quartic,
-        "quartic-1mnu" => RibbonStretchForm::Quartic1MinusNu,
-        "saturating" => RibbonStretchForm::Saturating,
-        _ if ribbon_stretch_share(r) > RIBBON_STRETCH_AUTO_SHARE => RibbonStretchForm::Saturating,
-        _ => RibbonStretchForm::Off,
+        Some(form) => form,
+        None if ribbon_stretch_share(r) > RIBBON_STRETCH_AUTO_SHARE => RibbonStretchForm::Saturating,
+        None => RibbonStretchForm::Off,
     }
 }
 
@@ -149,18 +159,17 @@ pub const BENDING_AUTO_SEARLE: Real = 10.0;
 /// i.e. `|nu| < 0.21`) rod and plate are the same model within the scenes' tolerance.
 pub const BENDING_AUTO_CHANGE: Real = 0.05;
 
-/// Resolves `auto`: the plate stiffness where the section is wide against the arch
-/// (`w² / (R h) >` [`BENDING_AUTO_SEARLE`]) and the plate factor changes `A2` by more than
-/// [`BENDING_AUTO_CHANGE`]; the rod's otherwise.
-pub fn resolve_bending_stiffness(choice: &str, r: &Ribbon) -> BendingStiffness {
+/// The stiffness requested, or for `auto` (`None`) the plate's where the section is wide
+/// against the arch (`w² / (R h) >` [`BENDING_AUTO_SEARLE`]) and the plate factor changes
+/// `A2` by more than [`BENDING_AUTO_CHANGE`]; the rod's otherwise.
+pub fn resolve_bending_stiffness(choice: Option<BendingStiffness>, r: &Ribbon) -> BendingStiffness {
     match choice {
-        "rod" => BendingStiffness::Rod,
-        "plate" => BendingStiffness::Plate,
-        _ if searle_parameter(r) > BENDING_AUTO_SEARLE
+        Some(b) => b,
+        None if searle_parameter(r) > BENDING_AUTO_SEARLE
             && BendingStiffness::Plate.factor(r) - 1.0 > BENDING_AUTO_CHANGE =>
         {
             BendingStiffness::Plate
         }
-        _ => BendingStiffness::Rod,
+        None => BendingStiffness::Rod,
     }
 }

@@ -17,8 +17,8 @@
 //!   `R`.
 
 use crate::Real;
+use crate::config::{DampingParams, RibbonStretchForm, SimConfig};
 use crate::dynamics::hybrid::Simulation;
-use crate::params::{RibbonStretchForm, SimConfig};
 use crate::rod::RodModel;
 use crate::solver::Solver;
 use crate::solver::continuation::{Continuation, ContinuationOptions};
@@ -80,14 +80,19 @@ pub struct Scored {
 
 /// The scene's configuration for `segments`, at fixed steps `dt`.
 pub fn scene(segments: usize, integrator: &str, dt: Real) -> SimConfig {
-    let mut cfg = SimConfig::default_config();
-    cfg.ribbon_stretch = RibbonStretchForm::Off;
-    cfg.segments = segments;
-    cfg.damping.drag = 1.0;
-    cfg.integrator = integrator.parse().expect("a study integrator");
-    cfg.dt = dt;
-    cfg.adaptive = false;
-    cfg
+    let base = SimConfig::default();
+    SimConfig {
+        segments,
+        damping: DampingParams {
+            drag: 1.0,
+            ..base.damping
+        },
+        integrator: integrator.parse().expect("a study integrator"),
+        dt,
+        adaptive: false,
+        ..base
+    }
+    .with_ribbon_stretch(Some(RibbonStretchForm::Off))
 }
 
 /// Runs the scene once at fixed steps `dt`.
@@ -99,7 +104,7 @@ pub fn run(segments: usize, integrator: &str, dt: Real) -> Run {
 /// local-error `tolerance`, steps up to the default `dynamics.dt` (its `dt`); named
 /// `<integrator>-adaptive`.
 pub fn run_adaptive(segments: usize, integrator: &str, tolerance: Real) -> Run {
-    let mut cfg = scene(segments, integrator, SimConfig::default_config().dt);
+    let mut cfg = scene(segments, integrator, SimConfig::default().dt);
     cfg.adaptive = true;
     cfg.tolerance = tolerance;
     let mut run = run_config(&cfg, format!("{integrator}-adaptive"));
@@ -240,8 +245,8 @@ pub fn grid(segments: &[usize], divisions: &[Real], explicit_segments: &[usize])
     for &n in explicit_segments {
         let cfg = scene(n, "symplectic", 1e-6);
         let model = RodModel::new(&cfg).expect("valid scene");
-        let limit = model.rest_length / cfg.ribbon.sound_speed();
-        for f in [0.9, 0.45] {
+        let limit = crate::dynamics::explicit_limit(&model);
+        for f in [crate::dynamics::EXPLICIT_SHARE, crate::dynamics::EXPLICIT_SHARE / 2.0] {
             out.push((n, "symplectic".to_string(), f * limit));
         }
     }

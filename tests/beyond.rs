@@ -99,10 +99,10 @@ fn only_the_saturating_stretch_folds_and_its_critical_width_is_near_the_papers()
     // must be the same at both (the sqrt(R h) scaling; the brackets' width, 0.1 mm, is 1 %
     // of w_c at 0.2 mm and 0.7 % at 0.4 mm) and lie within the paper's 2.3 less the 5-10 %
     // that the discretization at N = 50 and the paper's own fit leave (2.10-2.20).
-    let extra = ["model.ribbon_stretch=saturating".to_string()];
+    let base = SimConfig::default().with_ribbon_stretch(Some(ribbon_actuator::config::RibbonStretchForm::Saturating));
     let mut scaled = Vec::new();
     for (h, lo, hi) in [(2e-4, 0.006, 0.020), (4e-4, 0.009, 0.028)] {
-        let (a, b) = phase::critical_width(h, 0.115, lo, hi, 1e-4, &extra).expect("a boundary");
+        let (a, b) = phase::critical_width(h, 0.115, lo, hi, 1e-4, &base).expect("a boundary");
         let c = 0.5 * (a + b) / (0.115 * h).sqrt();
         eprintln!("h = {h}: w_c in [{a:.5}, {b:.5}] m, {c:.4} sqrt(R h)");
         if h == 2e-4 {
@@ -120,7 +120,7 @@ fn gravity_regimes_of_fig_4a() {
     // phi* about 115 deg below R/l_g = 1.16; an M-shape and a jump of phi* above; no flip
     // above 1.43. With l_g = (E h²/(12 rho g))^(1/3) this model has its thresholds at
     // 1.15-1.175 and 1.425-1.45 (README): each case here is 0.1 from a threshold.
-    let run = |x: f64| common::run_sweep(&phase::gravity_config(x, &[]).unwrap(), 180.0);
+    let run = |x: f64| common::run_sweep(&phase::gravity_config(x, &SimConfig::default()), 180.0);
     let below = run(1.05);
     assert_eq!(below.transition, Transition::Flip);
     assert_eq!(below.snaps.len(), 1);
@@ -299,7 +299,8 @@ fn gravity_acts_in_any_direction_and_its_direction_matters() {
     // phi* lies between; the difference (about 3 deg each way) is far above the 0.01 deg fold
     // location.
     let sweep_with = |g: [f64; 3]| {
-        let mut cfg = phase::gravity_config(0.8, &["model.bending_stiffness=rod".into()]).unwrap();
+        let rod = SimConfig::default().with_bending_stiffness(Some(ribbon_actuator::config::BendingStiffness::Rod));
+        let mut cfg = phase::gravity_config(0.8, &rod);
         let norm = cfg.gravity.norm();
         cfg.gravity = nalgebra::Vector3::new(g[0], g[1], g[2]) * norm;
         common::run_sweep(&cfg, 180.0)
@@ -367,8 +368,11 @@ fn the_gravity_thresholds_lie_in_the_readmes_brackets() {
     let flips = |r: &ribbon_actuator::solver::sweep::SweepResult| r.snaps.iter().any(|s| s.kind == SnapKind::Flip);
     for (n, lost) in [(50, (1.425, 1.45)), (100, (1.40, 1.425))] {
         let run = |x: f64| {
-            let segments = [format!("model.segments={n}")];
-            common::run_sweep(&phase::gravity_config(x, &segments).unwrap(), 180.0)
+            let base = SimConfig {
+                segments: n,
+                ..SimConfig::default()
+            };
+            common::run_sweep(&phase::gravity_config(x, &base), 180.0)
         };
         let a = run(1.15);
         assert!(!a.m_shape && a.snaps.len() == 1, "N = {n}, 1.15: {:?}", a.transition);

@@ -80,6 +80,16 @@ pub const MAX_HALVINGS: usize = 8;
 
 pub use crate::config::Integrator;
 
+/// The explicit integrator's stability limit on `model`: the time sound takes along one
+/// segment, `l / v_s` (s).
+pub fn explicit_limit(model: &RodModel) -> Real {
+    model.rest_length / model.ribbon.sound_speed()
+}
+
+/// The share of [`explicit_limit`] the explicit integrator steps at when no step is given
+/// (10 % below the limit: the limit itself is the edge of stability).
+pub const EXPLICIT_SHARE: Real = 0.9;
+
 /// The dynamic state: the rod, velocities and accelerations of all DOFs, time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DynState {
