@@ -4,7 +4,7 @@
 //! stages twists it until a narrow ribbon snaps inside out (Sano & Wada). This crate is the
 //! simulation core: a discrete elastic rod of the clamped arch, static equilibrium tracking
 //! with stability, the snap, and the linear theory it is checked against; the middleware
-//! lives at its edge, in [`ros`] and [`stream`].
+//! lives at its edge, in `ros` and `stream` (feature `middleware`).
 //!
 //! Conventions (frames, stage angles, signs) are those of `../shared/PHYSICS.md`: lab `x`
 //! from the left clamp to the right one, `z` to the apex; stage angles `phi_left`,
@@ -27,8 +27,10 @@
 //! - [`study`]: the speed-against-accuracy study of the integrators.
 //! - [`phase`]: the paper's phase diagrams (flip against fold, phi* against eps, gravity).
 //! - [`theory`]: the linearized Kirchhoff theory of the arch and the paper's closed forms.
-//! - [`ros`]: the ROS 2 node over ros2-client (the middleware edge).
-//! - [`stream`]: the zero-copy state stream over iceoryx2 (the node's other edge).
+//! - `ros`: the ROS 2 node over ros2-client (the middleware edge; feature `middleware`, on
+//!   by default).
+//! - `stream`: the zero-copy state stream over iceoryx2 (the node's other edge; feature
+//!   `middleware`).
 
 // Numerical kernels index several arrays with one loop variable; iterators would obscure them.
 #![allow(clippy::needless_range_loop)]
@@ -42,9 +44,11 @@ pub mod params;
 pub mod phase;
 pub mod ribbon;
 pub mod rod;
+#[cfg(feature = "middleware")]
 pub mod ros;
 pub mod scene;
 pub mod solver;
+#[cfg(feature = "middleware")]
 pub mod stream;
 pub mod study;
 pub mod theory;

@@ -215,7 +215,7 @@ pub const PARAMETERS: &[ParamSpec] = &[
         name: "model.bending_stiffness",
         kind: ParamKind::Choice(BENDING_STIFFNESSES),
         default: "auto",
-        doc: "easy-axis bending stiffness: rod (E h^3 w / 12) | plate (E h^3 w / (12 (1 - nu^2))) | auto (plate where w^2/(R h) > 10 and nu > 0.21, see README)",
+        doc: "easy-axis bending stiffness: rod (E h^3 w / 12) | plate (E h^3 w / (12 (1 - nu^2))) | auto (plate where w^2/(R h) > 10 and nu > 0.21, see docs/model.md)",
     },
     ParamSpec {
         name: "damping.drag",

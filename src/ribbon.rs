@@ -138,7 +138,7 @@ impl Ribbon {
 
     /// The gravito-bending length `l_g = (A2 / (rho g w h))^(1/3) = (E h² / (12 rho g))^(1/3)`
     /// (m), with the rod's `A2`: the definition that places the paper's thresholds
-    /// `R/l_g = 1.16` (M-shape) and `1.43` (no flip) where the rod model finds them (README,
+    /// `R/l_g = 1.16` (M-shape) and `1.43` (no flip) where the rod model finds them (docs/results.md,
     /// "Gravity").
     pub fn gravito_bending_length(&self, g: Real) -> Real {
         (self.young_modulus * self.thickness.powi(2) / (12.0 * self.density * g)).cbrt()

@@ -43,7 +43,7 @@ fn the_papers_narrow_ribbon_flips_and_the_wide_one_folds() {
     assert_eq!(narrow.transition, Transition::Flip);
     assert_eq!(narrow.snaps.len(), 1);
     assert_eq!(narrow.snaps[0].kind, SnapKind::Flip);
-    // No theory gives phi* here; the README's table quotes this model's 115.7 deg (and the
+    // No theory gives phi* here; docs/results.md's table quotes this model's 115.7 deg (and the
     // dynamic ramps' 115.72), so that number is held at the digits quoted (0.05: the fold is
     // located to 0.01 deg), and against the paper's "about 90-115 deg": the rod's
     // discretization error at N = 50 is 0.3 deg (tests/snap.rs, N^-2 from N = 25, 50, 100),
@@ -94,7 +94,7 @@ fn only_the_saturating_stretch_folds_and_its_critical_width_is_near_the_papers()
         );
         assert_eq!(res.transition, Transition::Flip, "{form}");
     }
-    // The saturating form's boundary, bracketed to 0.1 mm at h = 0.2 mm (the README's
+    // The saturating form's boundary, bracketed to 0.1 mm at h = 0.2 mm (docs/results.md's
     // 10.21-10.27 mm at N = 50, w_c = 2.13 sqrt(R h)) and at h = 0.4 mm: w_c / sqrt(R h)
     // must be the same at both (the sqrt(R h) scaling; the brackets' width, 0.1 mm, is 1 %
     // of w_c at 0.2 mm and 0.7 % at 0.4 mm) and lie within the paper's 2.3 less the 5-10 %
@@ -119,13 +119,13 @@ fn gravity_regimes_of_fig_4a() {
     // The paper's gravity study (h = 1 mm, L = 240 mm, nu = 0.5, bending plane vertical):
     // phi* about 115 deg below R/l_g = 1.16; an M-shape and a jump of phi* above; no flip
     // above 1.43. With l_g = (E h²/(12 rho g))^(1/3) this model has its thresholds at
-    // 1.15-1.175 and 1.425-1.45 (README): each case here is 0.1 from a threshold.
+    // 1.15-1.175 and 1.425-1.45 (docs/results.md): each case here is 0.1 from a threshold.
     let run = |x: f64| common::run_sweep(&phase::gravity_config(x, &SimConfig::default()), 180.0);
     let below = run(1.05);
     assert_eq!(below.transition, Transition::Flip);
     assert_eq!(below.snaps.len(), 1);
     assert!(!below.m_shape);
-    // The README: below the M-shape threshold one jump, the flip, at 115.6-116.6 deg (the
+    // docs/results.md: below the M-shape threshold one jump, the flip, at 115.6-116.6 deg (the
     // range over R/l_g from 0 to 1.15; this model's numbers, no theory): held to that range
     // with the fold's 0.01 deg location (and so within the paper's "about 115").
     let phi = below.phi_star.unwrap().to_degrees();
@@ -139,7 +139,7 @@ fn gravity_regimes_of_fig_4a() {
     // The M-shape: middle upright, sides inside out, the middle sagging.
     let m = &between.snaps[0].shape_after;
     assert!(m.omega2_r[1] > 0.0 && m.omega2_r[0] < 0.0 && m.omega2_r[2] < 0.0 && m.middle_dip_over_r > 0.1);
-    // phi* jumps: into the README's 143-170 deg of the range between the thresholds (the
+    // phi* jumps: into docs/results.md's 143-170 deg of the range between the thresholds (the
     // flip from the M-shape; the paper's elastomer at 1.3: about 150 deg, 5 deg either way).
     let phi = between.phi_star.unwrap().to_degrees();
     eprintln!("between phi* {phi}");
@@ -163,10 +163,10 @@ fn gravity_regimes_of_fig_4a() {
 fn the_elastomer_case_needs_the_plate_stiffness() {
     // (1, 4, 76) mm, E = 20 MPa, rho = 1100, nu = 0.5 under gravity: the paper has
     // phi* about 150 deg at R/l_g about 1.3. The plate's stiffness (R/l_g = 1.29 with D)
-    // gives the README's 153.1 deg, the rod's (R/l_g = 1.42) 167.2 deg: held to 0.02 and
-    // 0.05 deg (the folds are located to 0.01 deg; the README quotes them to 0.1), and the
+    // gives docs/results.md's 153.1 deg, the rod's (R/l_g = 1.42) 167.2 deg: held to 0.02 and
+    // 0.05 deg (the folds are located to 0.01 deg; docs/results.md quotes them to 0.1), and the
     // paper's pair separates the two by 5 deg either way.
-    // On the default ribbon (Searle's parameter 3.0) the README says rod and plate differ
+    // On the default ribbon (Searle's parameter 3.0) docs/model.md says rod and plate differ
     // by 0.5 deg in phi* (115.59 -> 116.05) and 0.5 % in the linear slope: measured 0.460
     // deg and 0.474 %; held to the quoted digits.
     let mut p = ParamMap::defaults();
@@ -256,7 +256,7 @@ fn each_scene_reports_its_terms_and_why() {
 #[test]
 fn gravity_at_its_threshold_moves_the_response_by_less_than_the_readme_says() {
     // Gravity is left out below the share rho g w h R³/A2 = 1e-3. What it would do there,
-    // applied anyway (the configuration's threshold bypassed): the README says the default
+    // applied anyway (the configuration's threshold bypassed): docs/model.md says the default
     // ribbon's linear slope changes by 1e-5 (relative) and phi* by less than 0.01 deg. Both
     // are measured against the same ribbon without gravity, on the same discretization, so
     // the difference is gravity's alone (the sweep's solver tolerance, 1e-9, is 1e4 times
@@ -326,7 +326,7 @@ fn gravity_acts_in_any_direction_and_its_direction_matters() {
 
 #[test]
 fn the_in_plane_stretching_forms_give_the_readmes_angles() {
-    // The README's table at R = 115 mm (N = 50, the default bending stiffness): each form's
+    // docs/results.md's table at R = 115 mm (N = 50, the default bending stiffness): each form's
     // phi* at w = 8 and 15 mm, quoted to 0.1 deg; the folds are located to 0.01 deg, so each
     // must lie within 0.06 deg of the quoted value (0.05 of rounding, 0.01 of location).
     // The forms differ by 1-15 deg, so a coefficient off by a factor (1 - nu, w⁵, 1440) shows.
@@ -360,7 +360,7 @@ fn the_in_plane_stretching_forms_give_the_readmes_angles() {
 
 #[test]
 fn the_gravity_thresholds_lie_in_the_readmes_brackets() {
-    // The README's brackets: at N = 50 the M-shape appears between R/l_g = 1.15 and 1.175
+    // docs/results.md's brackets: at N = 50 the M-shape appears between R/l_g = 1.15 and 1.175
     // (the paper: 1.16) and the flip by 180 deg is lost between 1.425 and 1.45 (the paper:
     // 1.43); at N = 100 the same M-shape bracket, and no flip from 1.40-1.425. Each end of
     // each bracket is checked, so a threshold that moved by more than the bracket's 0.025
@@ -414,12 +414,12 @@ fn the_self_contact_detector_fires_where_the_ribbon_touches_itself() {
 
 #[test]
 fn the_elastomers_lowest_mode_periods() {
-    // The README: the elastomer arch's lowest mode (2 pi / sqrt(lowest eigenvalue)) has a
+    // docs/results.md: the elastomer arch's lowest mode (2 pi / sqrt(lowest eigenvalue)) has a
     // period of 5.0 t_b at rest and 4.4 t_b at the first sample past the flip, rising to
     // 4.8 t_b by 164 deg. No closed form holds for a gravity-loaded twisted arch, so the
     // reference is the converged one: the rod's error falls as N^-2, so N = 50 and 100
     // differ by 3/4 of N = 50's error; measured 4.9818 / 4.9868 at rest (0.1 %), so each is
-    // within 0.1 % of the limit and the README's two digits hold at either N (held to 0.03
+    // within 0.1 % of the limit and docs/results.md's two digits hold at either N (held to 0.03
     // t_b, under half the last digit, with the N = 50 / 100 difference under 0.2 %).
     let mut p = ParamMap::defaults();
     p.load_file(std::path::Path::new("config/elastomer.yaml")).unwrap();

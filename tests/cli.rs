@@ -182,7 +182,7 @@ fn json_run_follows_the_contract() {
     let fold = &sw["snaps"][0];
     let num = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
     assert!((num(s, "phi_deg") - num(fold, "phi_deg")).abs() < 0.02, "{s} vs {fold}");
-    // And the README's quoted Kirchhoff value (the sweep's), within the fold's 0.01 deg
+    // And docs/cli.md's quoted Kirchhoff value (the sweep's), within the fold's 0.01 deg
     // location.
     assert!((num(s, "phi_deg") - 119.06).abs() < 0.01, "{s}");
     for key in ["y0_after_over_r", "energy_released"] {
@@ -293,7 +293,7 @@ fn node_refuses_bad_start_up_input() {
 
 #[test]
 fn json_sweep_reports_snaps_shape_and_terms() {
-    // The fields beyond the snap angle (README, `ribbon-sim sweep`): every jump with its kind,
+    // The fields beyond the snap angle (docs/cli.md, `ribbon-sim sweep`): every jump with its kind,
     // the closest approach, the end's twist fraction, the M-shape, the terms in use and why.
     let out = sim(&["sweep", "--config", "config/wide.yaml", "--json"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -444,7 +444,7 @@ fn map_prints_json_rays_and_draws_the_chart() {
 
 #[test]
 fn the_wide_ribbon_turned_to_400_deg_stays_clear_of_itself() {
-    // The README: turned to 400 deg the wide ribbon's centerline stays 1.3 w from itself
+    // docs/node.md: turned to 400 deg the wide ribbon's centerline stays 1.3 w from itself
     // (its non-neighbouring parts; measured 1.326 w), so no contact is reported. 1.3-1.35
     // holds the quoted figure; a detector that measured neighbours, or a wrong width, fails.
     let out = sim(&["sweep", "--config", "config/wide.yaml", "--to-deg", "400", "--json"]);
@@ -457,7 +457,7 @@ fn the_wide_ribbon_turned_to_400_deg_stays_clear_of_itself() {
 
 #[test]
 fn the_wide_ribbon_follows_its_fold_in_a_slow_dynamic_ramp() {
-    // The README: w = 15 mm at R = 115 mm folds instead of snapping; a slow damped ramp
+    // docs/results.md: w = 15 mm at R = 115 mm folds instead of snapping; a slow damped ramp
     // (2 deg/s to 180 deg, drag 1) tracks the fold without a snap to the state the statics
     // reach (y0 = -0.1772 R both; measured 1.5e-12 R apart: held to 1e-8, ten times the
     // solver tolerance, as the run ends tracking the equilibrium). A

@@ -160,7 +160,7 @@ fn energy_over_ten_thousand_steps() {
 fn explicit_integrator_is_stable_below_its_limit_and_detected_above() {
     // The axial wave sets the limit: dt_c = l / v_s (the lumped chain's 2/omega_max);
     // the bending estimate l² sqrt(rho h w / A2) is 100 times larger. Measured: stable at
-    // 1.0 l/v_s, unstable and detected at 1.1 l/v_s: the README's bracket, tested as it
+    // 1.0 l/v_s, unstable and detected at 1.1 l/v_s: docs/dynamics.md's bracket, tested as it
     // says (the lumped chain's exact limit, 2/omega_max, lies between).
     let (cfg, mut s, mut st) = twisted(50);
     let (_, mode) = s.lowest_mode(&mut st);
@@ -268,9 +268,9 @@ fn snap_time_scales_with_the_bending_time() {
     // 11x. Each starts at rest at its own last stable state before the fold, with the
     // stages moved 0.2 deg past the fold, undamped, BDF2 at dt = t_b/50; the snap time is
     // the time until the midpoint's width direction passes through the plane. Its ratio
-    // to t_b must agree within the README's 2 % across the six (measured 12.50-12.70 t_b:
+    // to t_b must agree within docs/dynamics.md's 2 % across the six (measured 12.50-12.70 t_b:
     // 1.6 %, the thicker ribbons 1.4 % faster, their twist-to-bend ratio being different),
-    // and lie in the README's 12.5-12.7 t_b (detected at the step after the passage: t_b/50,
+    // and lie in docs/dynamics.md's 12.5-12.7 t_b (detected at the step after the passage: t_b/50,
     // 0.16 %, late at most). A time scale off by any other combination of R, h and E than
     // R²/(h v_s) spreads the six by their 11x.
     let mut ratios = Vec::new();
@@ -489,10 +489,10 @@ fn variable_step_bdf2_is_second_order_with_changing_steps() {
 
 #[test]
 fn an_adaptive_snap_keeps_its_transit_time_to_the_readmes_precision() {
-    // The README's snap table (`examples/adaptive_snap.rs`, N = 50): BDF2 from 0.5 deg below
+    // docs/dynamics.md's snap table (`examples/adaptive_snap.rs`, N = 50): BDF2 from 0.5 deg below
     // the fold, the stages sent 0.3 deg past it; the transit (onset to the midpoint's passage,
     // interpolated between steps) against fixed steps of t_b/160 (whose transit agrees with
-    // t_b/320's to 1e-5 relative). The README says within 1 % at every tolerance: measured +0.5 % at the
+    // t_b/320's to 1e-5 relative). docs/dynamics.md says within 1 % at every tolerance: measured +0.5 % at the
     // default 1e-4 and -0.03 % at 1e-6, so the bounds are 1 % and 0.1 %; a wrong error
     // constant or a step allowed to grow through the departure from the fold shows here.
     use ribbon_actuator::dynamics::hybrid::Simulation;
@@ -530,7 +530,7 @@ fn an_adaptive_snap_keeps_its_transit_time_to_the_readmes_precision() {
 
 #[test]
 fn the_explicit_integrator_keeps_its_fixed_step_with_adaptive_control_on() {
-    // The README: adaptive steps are for the implicit integrators; the symplectic one keeps
+    // docs/dynamics.md: adaptive steps are for the implicit integrators; the symplectic one keeps
     // its fixed step, bound by its stability limit (an error controller would lengthen it
     // past the limit). With `adaptive` on and the explicit integrator, `advance_adaptive`
     // takes exactly one step of `dt` per call: the same steps as with adaptive control off,

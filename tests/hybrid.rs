@@ -148,7 +148,7 @@ fn switch_to_dynamics_and_back(adaptive: bool) {
     sim.advance(0.05).unwrap();
     assert_eq!(sim.mode, Mode::Dynamic);
     // The clock: adaptive steps land on the requested time; fixed ones stay within one dt
-    // behind it, in whole steps (the README).
+    // behind it, in whole steps (docs/dynamics.md).
     if adaptive {
         assert!((sim.time() - 0.05).abs() < 1e-12, "t = {}", sim.time());
     } else {

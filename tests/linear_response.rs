@@ -40,7 +40,7 @@ fn matches_general_theory_at_n100_for_thin_and_thick_sections() {
     // At nu = 0, 0.3 and 0.5 (nu sets C = E J / (2 (1 + nu)) against A2, so Gamma = A2/C
     // spans 0.54-0.81 for the thin section): the discretization error at N = 100 is O(N⁻²),
     // measured 2.6-2.7e-4 (y0) and 3e-6-3.7e-5 (torque) over these nu and sections, the
-    // README's 0.03 % and 0.004 %. The bounds, 4e-4 and 1e-4, hold those figures (the
+    // docs/model.md's 0.03 % and 0.004 %. The bounds, 4e-4 and 1e-4, hold those figures (the
     // computation is deterministic: no noise to allow for); the paper's quoted equation (last
     // coefficient 1 instead of 1 - Gamma) would be 1.7 % off in y0 and 4 % in the torque at
     // nu = 0.3, and a wrong nu in C moves both by several per cent.

@@ -1,5 +1,5 @@
 //! `ribbon-sim pareto`, run whole (about a minute of release time): it writes the chart and
-//! its tables, and the README's reading of the chart holds on the numbers it writes. Only the
+//! its tables, and docs/dynamics.md's reading of the chart holds on the numbers it writes. Only the
 //! errors are asserted, against the converged reference the command itself computes (BDF2,
 //! N = 100, `dt = t_b/160`); the wall times are measurements for docs/, never assertions.
 
@@ -124,7 +124,7 @@ fn pareto_writes_its_chart_and_the_readme_reading_of_it_holds() {
             .all(|r| r["failure"].as_str().unwrap().contains("time step failed"))
     );
 
-    // The adaptive runs (README): at N = 100, BDF2 at tolerance 1e-5 within the y0(t) error
+    // The adaptive runs (docs/dynamics.md): at N = 100, BDF2 at tolerance 1e-5 within the y0(t) error
     // of fixed steps at t_b/20 (measured 9.3e-4 R against 1.3e-3 R, and t_b/40's 7.4e-4 R),
     // and at the default 1e-4 within twice t_b/20's (2.0e-3 R). A tolerance ten times
     // tighter gives a smaller error. Every adaptive run completes.

@@ -35,7 +35,7 @@ fn thin_ribbon_snaps_near_115_deg_independent_of_r_e_and_n() {
     assert!((base - 115.0).abs() < 5.0, "phi* = {base}");
     // R changes only the (huge) axial stiffness relative to bending, a share of order
     // (h/R)²: measured 1.2e-5 and -3.0e-5 deg at R = 65 and 178 mm. E scales every term
-    // alike: measured 3e-9 deg (round-off and the solver tolerance). The README's 1e-4 deg
+    // alike: measured 3e-9 deg (round-off and the solver tolerance). docs/results.md's 1e-4 deg
     // holds both; a length or modulus entering a term wrongly moves phi* by degrees.
     for r in [0.065, 0.178] {
         let p = thin_phi_star(|c| c.ribbon.arch_radius = r);
@@ -43,7 +43,7 @@ fn thin_ribbon_snaps_near_115_deg_independent_of_r_e_and_n() {
     }
     let p = thin_phi_star(|c| c.ribbon.young_modulus = 70e9);
     assert!((p - base).abs() < 1e-4, "E: {p} vs {base}");
-    // Converged as N⁻² (the README): with N = 25, 50, 100 the successive differences fall by
+    // Converged as N⁻² (docs/results.md): with N = 25, 50, 100 the successive differences fall by
     // 4 when N doubles, within 20 % (the next order, N⁻⁴, and the fold's 0.01 deg location
     // at N = 100, 0.04 of the last difference; measured 3.88), and N = 50 lies 0.25 deg from
     // N = 100.
@@ -149,7 +149,7 @@ fn square_section_at_90_deg(nu: f64, segments: usize) {
     assert_eq!(res.transition, Transition::Continuous);
     assert!(res.snaps.is_empty());
     let p = res.phi_star.unwrap().to_degrees();
-    // The README's 90.00 deg: by the mirror symmetry of the stage path (the state at
+    // docs/results.md's 90.00 deg: by the mirror symmetry of the stage path (the state at
     // 180 - phi is the mirror image of the one at phi) the width direction passes through
     // the plane at 90 deg exactly; measured 90.000000000004, the crossing interpolated
     // between samples. 1e-6 deg allows the solver tolerance (1e-9) and fails on any

@@ -248,7 +248,7 @@ fn dds_states(domain: u16, count: usize) -> Vec<msg::RibbonState> {
 
 #[test]
 fn a_subscriber_that_falls_behind_loses_the_oldest_steps_and_the_node_goes_on() {
-    // The README: a subscriber's queue holds 1000 samples (1 s of steps); the node never
+    // docs/node.md: a subscriber's queue holds 1000 samples (1 s of steps); the node never
     // waits for a subscriber, and one that falls further behind loses the oldest. Here the
     // subscriber reads one sample, then nothing for 2.5 s of wall time (2500 steps in
     // realtime mode), then drains: what it gets is one unbroken run of sequence numbers,
@@ -292,7 +292,7 @@ fn a_subscriber_that_falls_behind_loses_the_oldest_steps_and_the_node_goes_on() 
 
 #[test]
 fn a_stream_that_cannot_open_is_reported_and_the_node_runs_without_it() {
-    // The README: if the stream cannot be opened, the node says why and runs without it. The
+    // docs/node.md: if the stream cannot be opened, the node says why and runs without it. The
     // service name is taken first by a service of another payload type, so the node's
     // open-or-create fails (incompatible types); the node must say so on standard error,
     // naming the service, and serve DDS as ever (200 states: 2 s of simulated time).

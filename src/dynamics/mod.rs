@@ -49,7 +49,7 @@
 //! [`StepControl::tolerance`]: the error is estimated from the distance to the Taylor
 //! predictor, filtered through the step's iteration matrix (Shampine), measured on the node
 //! positions ([`error_norm`]); rejected steps are retried shorter, failed ones halved, and
-//! the next step follows the usual `(tolerance / error)^(1/(p+1))` rule (README, "The
+//! the next step follows the usual `(tolerance / error)^(1/(p+1))` rule (docs/dynamics.md, "The
 //! dynamics").
 //!
 //! ## References

@@ -4,7 +4,7 @@ ROS 2 generators (tests/ros2/build-msgs). Each test is what a person on a ROS 2 
 would do: `ros2 topic pub`-style commands, a forward_command_controller-style array, the
 graph, parameters, the reset service, snap events, QoS defaults and use_sim_time.
 
-Every wait has a timeout; the one wall-clock maximum asserted is the README's 0.1 s to a new
+Every wait has a timeout; the one wall-clock maximum asserted is docs/node.md's 0.1 s to a new
 subscriber's first message.
 """
 
@@ -156,7 +156,7 @@ def test_graph_shows_node_topics_and_services(start_node, peer):
     for name, ty in {**PUBLISHED, **SUBSCRIBED}.items():
         if name == "/clock":
             # ros2-client's parameter spinner always opens a /clock reader of type
-            # builtin_interfaces/msg/Time, attributed to no node (README, "Known limits").
+            # builtin_interfaces/msg/Time, attributed to no node (docs/node.md, "Known limits").
             assert ty in topics[name] and set(topics[name]) <= {ty, "builtin_interfaces/msg/Time"}, topics[name]
             continue
         assert topics[name] == [ty], name
@@ -402,13 +402,13 @@ def test_use_sim_time_follows_clock(start_node, make_peer):
 
 
 def test_a_new_subscriber_gets_its_first_message_soon_after_discovery(start_node, peer):
-    # The README: a topic nobody subscribes to is not serialized, and a new subscriber's first
+    # docs/node.md: a topic nobody subscribes to is not serialized, and a new subscriber's first
     # message comes within 0.1 s of its discovery. The node's publishing task looks at a
     # topic nobody hears every 25 ms, then publishes at its next tick (10 ms at 100 Hz, 33 ms
     # at 30 Hz): at most 58 ms by design; measured 1-33 ms on a loaded 2-core machine, from
     # the moment the subscription sees the node's publisher (rclpy's publisher count; the
     # node's side of the same discovery exchange comes within milliseconds of it). The one
-    # wall-clock bound of this suite, because the README promises one: 0.1 s, under twice the
+    # wall-clock bound of this suite, because docs/node.md promises one: 0.1 s, under twice the
     # design's worst case.
     from geometry_msgs.msg import PoseArray
 
@@ -443,7 +443,7 @@ rclpy.spin(node)
 
 
 def test_a_stopped_subscriber_does_not_stall_the_node(start_node, peer, domain):
-    # The README: outputs are snapshots published at their own rates, so a slow subscriber
+    # docs/node.md: outputs are snapshots published at their own rates, so a slow subscriber
     # never stalls the simulation. The slowest there is: an rclpy subscriber (reliable, keep
     # last 10, on state, joint_states and centerline) frozen by SIGSTOP for 3 s, so it
     # acknowledges nothing. Meanwhile the node in realtime mode keeps its clock (simulated

@@ -13,7 +13,7 @@ use std::time::Duration;
 
 /// How often a publishing task with no subscriber looks again: a new subscriber's first
 /// message follows the node's discovery of it by at most this plus one publishing period
-/// (the README's 0.1 s with room: 25 + 33 ms at the centerline's 30 Hz). A look is a count
+/// (docs/node.md's 0.1 s with room: 25 + 33 ms at the centerline's 30 Hz). A look is a count
 /// of matched readers, nothing serialized.
 const UNHEARD_TOPIC_CHECK: Duration = Duration::from_millis(25);
 
