@@ -68,7 +68,7 @@ pub fn observe(model: &RodModel, state: &RodState, eval: &Evaluation) -> Observa
         let mut f = Vector3::zeros();
         let mut m = kin.tangent[edge] * g[theta];
         for k in nodes {
-            let gk = Vector3::new(g[4 * k], g[4 * k + 1], g[4 * k + 2]);
+            let gk = Vector3::from_fn(|c, _| g[crate::rod::position_index(k, c)]);
             f += gk;
             m += (state.node(k) - c).cross(&gk);
         }
@@ -87,7 +87,8 @@ pub fn observe(model: &RodModel, state: &RodState, eval: &Evaluation) -> Observa
     // Vertex i (1..=N) sits at s = -L_d/2 + (i - 1/2) l; the outer fifths are |s| > 0.3 L_d.
     let (mut ends, mut all) = ([0.0; 2], 0.0);
     for v in 0..n {
-        let m = (eval.kin.ref_twist[v] + state.q[4 * (v + 1) + 3] - state.q[4 * v + 3]).abs();
+        let m = (eval.kin.ref_twist[v] + state.q[crate::rod::twist_index(v + 1)] - state.q[crate::rod::twist_index(v)])
+            .abs();
         let s = (v as Real + 0.5) / n as Real - 0.5;
         all += m;
         if s < -0.3 {

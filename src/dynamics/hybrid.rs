@@ -86,6 +86,15 @@ pub const RETURN_BAND: Real = 0.1;
 /// Bending times a ribbon must stay near the lost branch to count as returned (the arch's
 /// slowest mode has a period of about 4.5 t_b).
 pub const RETURN_DWELL: Real = 6.0;
+/// Share of a snap's peak kinetic energy below which it counts as past its peak (with
+/// [`SNAP_END_KINETIC`]).
+pub const SNAP_END_PEAK: Real = 1e-3;
+/// Longest quasi-static step, in `dt`: tracking costs little per step, and the stages move
+/// slowly there.
+pub const QS_STEP_DTS: Real = 10.0;
+/// Round-off allowance of the simulation clock, relative to `dt`: a remaining time below
+/// it is no time at all.
+const CLOCK_SLACK: Real = 1e-9;
 
 /// What the simulation is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -390,11 +399,11 @@ impl Simulation {
         loop {
             let remaining = self.requested_time - self.state.time;
             let h = match self.mode {
-                Mode::QuasiStatic if remaining > 1e-9 * self.dt => remaining.min(10.0 * self.dt),
-                Mode::Dynamic if self.dynamics.adaptive() && remaining > 1e-9 * self.dt => {
+                Mode::QuasiStatic if remaining > CLOCK_SLACK * self.dt => remaining.min(QS_STEP_DTS * self.dt),
+                Mode::Dynamic if self.dynamics.adaptive() && remaining > CLOCK_SLACK * self.dt => {
                     remaining.min(self.track_period())
                 }
-                Mode::Dynamic if remaining >= self.dt * (1.0 - 1e-9) => self.dt,
+                Mode::Dynamic if remaining >= self.dt * (1.0 - CLOCK_SLACK) => self.dt,
                 _ => break,
             };
             self.step(h)?;
@@ -467,7 +476,7 @@ impl Simulation {
         let v = self.drive.speed;
         let reversed = (0..2).any(|i| speed_before[i] * v[i] < 0.0 || (speed_before[i] != 0.0 && v[i] == 0.0));
         let period = self.track_period();
-        if reversed || self.state.time - self.trace[0].0 >= period * (1.0 - 1e-9) {
+        if reversed || self.state.time - self.trace[0].0 >= period * (1.0 - CLOCK_SLACK) {
             self.update_tracker();
         }
         Ok(())
@@ -484,7 +493,7 @@ impl Simulation {
         self.dynamics.reset_budget();
         self.kinetic_envelope = 0.0;
         let rest = t_end - t_on;
-        if rest > 1e-9 * self.dt {
+        if rest > CLOCK_SLACK * self.dt {
             self.dynamic_steps(fold, end, rest)
         } else {
             self.state.time = t_end;
@@ -503,7 +512,7 @@ impl Simulation {
             to: end,
         };
         // Fixed steps: `count` equal sub-steps of at most dt; adaptive ones to the path's end.
-        let fixed = (!self.dynamics.adaptive()).then(|| (h / self.dt * (1.0 - 1e-9)).ceil().max(1.0) as usize);
+        let fixed = (!self.dynamics.adaptive()).then(|| (h / self.dt * (1.0 - CLOCK_SLACK)).ceil().max(1.0) as usize);
         let mut k = 0;
         loop {
             let stats = match fixed {
@@ -528,7 +537,7 @@ impl Simulation {
             if self.mode == Mode::QuasiStatic {
                 // Settled within this step: track the rest quasi-statically.
                 let rest = t_start + h - self.state.time;
-                if rest > 1e-9 * self.dt {
+                if rest > CLOCK_SLACK * self.dt {
                     self.trace.push((t_start + h, end));
                     match self.update_tracker() {
                         None => {
@@ -837,7 +846,7 @@ impl Simulation {
         let snap_over = self
             .pending
             .as_ref()
-            .is_some_and(|p| envelope < 1e-3 * p.peak_kinetic && envelope < SNAP_END_KINETIC * elastic);
+            .is_some_and(|p| envelope < SNAP_END_PEAK * p.peak_kinetic && envelope < SNAP_END_KINETIC * elastic);
         // (The followed equilibrium is first brought to the stages: a fold crossed since its
         // last update begins the next snap instead.)
         if snap_over && self.update_tracker().is_none() {

@@ -250,7 +250,7 @@ pub fn error_norm(model: &RodModel, e: &[Real]) -> Real {
     let lo = model.free_range().start;
     e.iter()
         .enumerate()
-        .filter(|(k, _)| (lo + k) % 4 != 3)
+        .filter(|(k, _)| !crate::rod::is_twist(lo + k))
         .map(|(_, x)| x.abs())
         .fold(0.0, Real::max)
         / model.ribbon.arch_radius
@@ -628,10 +628,13 @@ impl Dynamics {
         let nf = free.len();
         let (gamma, eta) = (self.damping.drag, self.damping.kelvin_voigt);
         self.drag_free.clear();
-        self.drag_free.extend(
-            free.clone()
-                .map(|k| if k % 4 == 3 { 0.0 } else { gamma * model.rest_length }),
-        );
+        self.drag_free.extend(free.clone().map(|k| {
+            if crate::rod::is_twist(k) {
+                0.0
+            } else {
+                gamma * model.rest_length
+            }
+        }));
         if eta == 0.0 {
             return false;
         }

@@ -24,7 +24,7 @@
 
 use super::frames::Kinematics;
 use super::stencil::{Mat8, Vec8, VertexFrames, vertex_strains, vertex_values};
-use super::{RodModel, RodState};
+use super::{RodModel, RodState, position_index};
 use crate::Real;
 use crate::config::RibbonStretchForm;
 use crate::linalg::BandMatrix;
@@ -178,7 +178,7 @@ fn vertex_frames<'a>(kin: &'a Kinematics, q: &[Real], v: usize) -> VertexFrames<
         d1: [&kin.d1[v], &kin.d1[v + 1]],
         d2: [&kin.d2[v], &kin.d2[v + 1]],
         kb: &kin.kb[v],
-        twist: q[4 * (v + 1) + 3] - q[4 * v + 3] + kin.ref_twist[v],
+        twist: q[super::twist_index(v + 1)] - q[super::twist_index(v)] + kin.ref_twist[v],
     }
 }
 
@@ -267,8 +267,8 @@ pub fn evaluate_terms(
             let t = &kin.tangent[j];
             let g = t * (model.ea * strain);
             for k in 0..3 {
-                out.grad[4 * j + k] -= g[k];
-                out.grad[4 * j + 4 + k] += g[k];
+                out.grad[position_index(j, k)] -= g[k];
+                out.grad[position_index(j + 1, k)] += g[k];
             }
             if want_hess {
                 let tt = t * t.transpose();
@@ -347,7 +347,7 @@ pub fn evaluate_terms(
             en.gravity -= m * model.gravity.dot(&x);
             if want_grad {
                 for c in 0..3 {
-                    out.grad[4 * k + c] -= m * model.gravity[c];
+                    out.grad[position_index(k, c)] -= m * model.gravity[c];
                 }
             }
         }

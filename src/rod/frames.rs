@@ -90,7 +90,7 @@ impl Kinematics {
             // Re-orthonormalise against round-off accumulated over many updates.
             let a1 = (a1 - t * t.dot(&a1)).normalize();
             let a2 = t.cross(&a1);
-            let (s, c) = q[4 * j + 3].sin_cos();
+            let (s, c) = q[super::twist_index(j)].sin_cos();
             self.edge[j] = e;
             self.len[j] = n;
             self.tangent[j] = t;
@@ -111,5 +111,6 @@ impl Kinematics {
 /// Position of node `i` in the interleaved degrees of freedom.
 #[inline]
 pub fn node(q: &[Real], i: usize) -> Vector3<Real> {
-    Vector3::new(q[4 * i], q[4 * i + 1], q[4 * i + 2])
+    let k = super::position_index(i, 0);
+    Vector3::new(q[k], q[k + 1], q[k + 2])
 }

@@ -34,6 +34,25 @@ use std::f64::consts::PI;
 /// Half-bandwidth of the rod's Hessian in the interleaved ordering.
 pub const BANDWIDTH: usize = 10;
 
+/// Degrees of freedom per block of the interleaved layout: a node's `x, y, z`, then the twist
+/// of the edge that starts at it (the last block, node `N + 1`, has no twist).
+pub const DOF_BLOCK: usize = 4;
+
+/// Index of coordinate `c` (0 `x`, 1 `y`, 2 `z`) of node `i`.
+pub const fn position_index(i: usize, c: usize) -> usize {
+    DOF_BLOCK * i + c
+}
+
+/// Index of the twist angle of edge `j`.
+pub const fn twist_index(j: usize) -> usize {
+    DOF_BLOCK * j + 3
+}
+
+/// Whether degree of freedom `k` is a twist angle (the last of its block).
+pub const fn is_twist(k: usize) -> bool {
+    k % DOF_BLOCK == 3
+}
+
 /// The rod model: discretization, stiffnesses, masses and the active energy terms.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RodModel {
@@ -118,12 +137,12 @@ impl RodModel {
 
     /// Number of degrees of freedom, `4 N + 7`.
     pub fn dofs(&self) -> usize {
-        4 * self.edges() + 3
+        DOF_BLOCK * self.edges() + 3
     }
 
     /// Index of the twist angle of edge `j`.
     pub fn theta_index(&self, j: usize) -> usize {
-        4 * j + 3
+        twist_index(j)
     }
 
     /// The contiguous range of free degrees of freedom: nodes `2..=N-1`, twists `1..=N-1`.
@@ -148,11 +167,11 @@ impl RodModel {
         let floor = self.node_mass[1];
         for i in 0..self.nodes() {
             for k in 0..3 {
-                m[4 * i + k] = self.node_mass[i].max(floor);
+                m[position_index(i, k)] = self.node_mass[i].max(floor);
             }
         }
         for j in 0..self.edges() {
-            m[4 * j + 3] = self.edge_inertia[j];
+            m[twist_index(j)] = self.edge_inertia[j];
         }
         m
     }
@@ -165,7 +184,10 @@ impl RodModel {
         let rv = r / (PI / (2.0 * n as Real)).cos();
         let half = 0.5 * self.rest_length;
         let point = |beta: Real, radius: Real| Vector3::new(-radius * beta.cos(), 0.0, radius * beta.sin());
-        let mut set = |i: usize, p: Vector3<Real>| q[4 * i..4 * i + 3].copy_from_slice(p.as_slice());
+        let mut set = |i: usize, p: Vector3<Real>| {
+            let k = position_index(i, 0);
+            q[k..k + 3].copy_from_slice(p.as_slice())
+        };
         set(0, Vector3::new(-r, 0.0, -half));
         set(n + 1, Vector3::new(r, 0.0, -half));
         for k in 1..=n {

@@ -35,7 +35,8 @@ use thiserror::Error;
 /// Why an equilibrium solve stopped without an equilibrium.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SolveError {
-    /// The Hessian had negative eigenvalues where a stable branch was followed.
+    /// The matrix of a Newton step (the Hessian on a followed stable branch, or an implicit
+    /// step's iteration matrix) had negative eigenvalues.
     #[error("Hessian indefinite ({negative} negative eigenvalues) at Newton iteration {iteration}")]
     Indefinite {
         /// Negative eigenvalues.
@@ -154,6 +155,55 @@ pub const IMPLICIT_REUSE_SCALE: Real = 0.3;
 /// third of a Hessian and its factorization (`docs/BENCHMARKS.md`), so a chord iteration
 /// at this rate gains as much per unit of work as a fresh Newton iteration.
 pub const IMPLICIT_RATE: Real = 0.3;
+
+/// Armijo's sufficient decrease: a step is accepted when the energy falls by at least this
+/// fraction of the linear model's decrease (the usual 1e-4: almost any decrease).
+const ARMIJO: Real = 1e-4;
+
+/// Halvings of the step the line search tries before it gives up (2^-30: below round-off).
+const LINE_SEARCH_HALVINGS: usize = 30;
+
+/// Room for round-off in the energy near convergence, relative to the energy (or its scale):
+/// a few hundred ulps of a sum of some 10^3 terms.
+const ENERGY_ROUNDOFF: Real = 1e-13;
+
+/// The first Levenberg–Marquardt shift, relative to `A2 / (rho A R⁴)` (the arch's bending
+/// stiffness per unit mass, the scale of the mass-weighted Hessian's soft end).
+const SHIFT_SCALE: Real = 1e-2;
+
+/// Factor by which the shift grows after a failed factorization, step or search, and
+/// shrinks after a successful one.
+const SHIFT_FACTOR: Real = 4.0;
+
+/// A shift this many times its first value (or 1) means nothing can be factorized.
+const SHIFT_GIVE_UP: Real = 1e30;
+
+/// The trust region: the largest Newton step (relative to `R`, rad), a tenth of the arch.
+const TRUST_STEP: Real = 0.1;
+
+/// An unshifted Newton step shorter than this (relative to `R`, rad) is taken whole, without
+/// a line search: the quadratic model is exact to 1e-2 of itself there (the soft modes
+/// change by ~1e4 times the distance).
+const EXACT_STEP: Real = 1e-6;
+
+/// A full unshifted Newton step shorter than this (relative to `R`, rad) is followed by
+/// chord steps ([`Solver::finish_with_chords`]).
+const CHORD_START: Real = 1e-3;
+
+/// Chord steps continue while each is below this fraction of the one before (a quarter:
+/// fast enough that a gradient and a solve beat a fresh Hessian).
+const CHORD_CONTRACTION: Real = 0.25;
+
+/// Most chord steps after one Newton step (0.25^6 ≈ 2e-4: from `CHORD_START` to the
+/// default tolerance).
+const CHORD_STEPS: usize = 6;
+
+/// Relative change of the lowest eigenvalue's estimate between inverse iterations that
+/// ends them ([`Solver::lowest_mode`]).
+const LOWEST_MODE_TOLERANCE: Real = 1e-6;
+
+/// Most inverse iterations of [`Solver::lowest_mode`] (a warm start needs a few).
+const LOWEST_MODE_ITERATIONS: usize = 30;
 
 /// What [`Solver::implicit_newton`] did.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -343,7 +393,7 @@ impl Solver {
         dq.iter()
             .enumerate()
             .map(|(k, d)| {
-                if (lo + k) % 4 == 3 {
+                if crate::rod::is_twist(lo + k) {
                     d.abs() * twist_weight
                 } else {
                     d.abs() / r
@@ -365,7 +415,7 @@ impl Solver {
             .free_range()
             .map(|k| {
                 let d = (a.q[k] - b.q[k]).abs();
-                if k % 4 == 3 { d } else { d / r }
+                if crate::rod::is_twist(k) { d } else { d / r }
             })
             .fold(0.0, Real::max)
     }
@@ -431,12 +481,12 @@ impl Solver {
     /// metric of the factorized matrix.
     fn finish_with_chords(&mut self, state: &mut RodState, mut last: Real) -> bool {
         let free = self.model.free_range();
-        for _ in 0..6 {
+        for _ in 0..CHORD_STEPS {
             self.evaluate(state, Level::Gradient);
             self.newton_step();
             let size = self.step_size(&self.step);
             // (NaN fails this test too.)
-            if size.is_nan() || size >= 0.25 * last {
+            if size.is_nan() || size >= CHORD_CONTRACTION * last {
                 return false;
             }
             for (q, s) in state.q[free.clone()].iter_mut().zip(&self.step) {
@@ -463,15 +513,15 @@ impl Solver {
             .map(|(s, g)| s * g)
             .sum();
         // Room for round-off in the energy near convergence.
-        let slack = 1e-13 * e0.abs().max(self.model.energy_scale());
+        let slack = ENERGY_ROUNDOFF * e0.abs().max(self.model.energy_scale());
         let mut alpha = 1.0;
-        for _ in 0..30 {
+        for _ in 0..LINE_SEARCH_HALVINGS {
             self.trial_q.clone_from(&state.q);
             for (q, s) in self.trial_q[free.clone()].iter_mut().zip(&self.step) {
                 *q += alpha * s;
             }
             let e1 = self.trial_objective(state);
-            if e1.is_finite() && e1 <= e0 + 1e-4 * alpha * slope + slack {
+            if e1.is_finite() && e1 <= e0 + ARMIJO * alpha * slope + slack {
                 if alpha == 1.0 && max_alpha > 1.0 {
                     return Ok(self.extrapolate(state, e1, max_alpha));
                 }
@@ -523,9 +573,8 @@ impl Solver {
     ) -> Result<SolveReport, SolveError> {
         let free = self.model.free_range();
         let r = &self.model.ribbon;
-        let mu0 = 1e-2 * self.model.a2 / (r.density * r.area() * r.arch_radius.powi(4));
-        // Trust region: the largest step, relative to R and in rad.
-        let max_step = 0.1;
+        let mu0 = SHIFT_SCALE * self.model.a2 / (r.density * r.area() * r.arch_radius.powi(4));
+        let max_step = TRUST_STEP;
         let start = state.q[free.clone()].to_vec();
         let mut mu = 0.0;
         let mut last = Real::INFINITY;
@@ -535,11 +584,11 @@ impl Solver {
                 return Err(SolveError::NonFinite { what: "energy" });
             }
             loop {
-                if mu > 1e30 * mu0.max(1.0) {
+                if mu > SHIFT_GIVE_UP * mu0.max(1.0) {
                     return Err(SolveError::LineSearch);
                 }
                 if self.factor(mu) > 0 {
-                    mu = (4.0 * mu).max(mu0);
+                    mu = (SHIFT_FACTOR * mu).max(mu0);
                     continue;
                 }
                 self.newton_step();
@@ -548,7 +597,7 @@ impl Solver {
                     return Err(SolveError::NonFinite { what: "Newton step" });
                 }
                 if size > max_step {
-                    mu = (4.0 * mu).max(mu0);
+                    mu = (SHIFT_FACTOR * mu).max(mu0);
                     continue;
                 }
                 if mu == 0.0 && size < self.params.tolerance {
@@ -569,7 +618,7 @@ impl Solver {
                 // 1e-2 of itself (the soft modes change by ~1e4 times the distance): take it
                 // without a line search.
                 let max_alpha = if max_travel.is_finite() { 1.0 } else { max_step / size };
-                let searched = if mu == 0.0 && size < 1e-6 {
+                let searched = if mu == 0.0 && size < EXACT_STEP {
                     Ok(1.0)
                 } else {
                     self.line_search(state, max_alpha)
@@ -583,7 +632,7 @@ impl Solver {
                         // After a full, unshifted Newton step, finish with chord steps (the
                         // factorization at hand, gradients only) while they contract fast:
                         // a gradient costs a fraction of a Hessian and its factorization.
-                        if mu == 0.0 && alpha == 1.0 && size < 1e-3 && self.finish_with_chords(state, size) {
+                        if mu == 0.0 && alpha == 1.0 && size < CHORD_START && self.finish_with_chords(state, size) {
                             // The factorization is of a point one Newton step away. Keep it
                             // for the tangent and the inertia only when that step was tiny:
                             // the soft modes' stiffness changes by O(C d) over a distance d,
@@ -598,13 +647,17 @@ impl Solver {
                                 negative_eigenvalues: 0,
                             });
                         }
-                        mu = if alpha < 1.0 || mu >= 2.0 * mu0 { mu / 4.0 } else { 0.0 };
+                        mu = if alpha < 1.0 || mu >= 2.0 * mu0 {
+                            mu / SHIFT_FACTOR
+                        } else {
+                            0.0
+                        };
                         if mu < mu0 && alpha == 1.0 {
                             mu = 0.0;
                         }
                         break;
                     }
-                    Err(_) => mu = (4.0 * mu).max(mu0),
+                    Err(_) => mu = (SHIFT_FACTOR * mu).max(mu0),
                 }
             }
             if max_travel.is_finite() {
@@ -760,9 +813,10 @@ impl Solver {
         }
         let mut v = std::mem::take(&mut self.eigvec);
         let mut lambda = 0.0;
-        // The Rayleigh quotient's error is the square of the vector's: 1e-6 is ample for
-        // an estimate, and the warm start from the last call makes it a few solves.
-        for it in 0..30 {
+        // The Rayleigh quotient's error is the square of the vector's: LOWEST_MODE_TOLERANCE
+        // is ample for an estimate, and the warm start from the last call makes it a few
+        // solves.
+        for it in 0..LOWEST_MODE_ITERATIONS {
             // y = (H - sigma M)⁻¹ M v
             for k in 0..nf {
                 self.work[k] = self.mass_free[k] * v[k];
@@ -786,7 +840,8 @@ impl Solver {
             for k in 0..nf {
                 v[k] = self.work[k] / norm;
             }
-            let done = it > 1 && (new - lambda).abs() <= 1e-6 * new.abs().max(1e-6 * scale);
+            let done =
+                it > 1 && (new - lambda).abs() <= LOWEST_MODE_TOLERANCE * new.abs().max(LOWEST_MODE_TOLERANCE * scale);
             lambda = new;
             if done {
                 break;
@@ -836,7 +891,7 @@ impl Solver {
         let dq = self.tangent(state, dphi);
         let lo = self.model.free_range().start;
         let n = self.model.segments;
-        let y_of = |k: usize| dq[4 * k + 1 - lo];
+        let y_of = |k: usize| dq[crate::rod::position_index(k, 1) - lo];
         let dy0 = if n % 2 == 0 {
             0.5 * (y_of(n / 2) + y_of(n / 2 + 1))
         } else {
