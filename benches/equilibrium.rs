@@ -4,8 +4,8 @@
 //! `cargo bench --bench equilibrium`; results with the machine in docs/BENCHMARKS.md.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use ribbon_actuator::config::{RibbonStretchForm, SimConfig};
 use ribbon_actuator::linalg::{BandLdlt, BandMatrix};
-use ribbon_actuator::params::{RibbonStretchForm, SimConfig};
 use ribbon_actuator::rod::RodModel;
 use ribbon_actuator::rod::energy::{Evaluation, Level, evaluate};
 use ribbon_actuator::solver::Solver;

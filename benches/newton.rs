@@ -5,9 +5,9 @@
 //! `cargo bench --bench newton`; results with the machine in docs/BENCHMARKS.md.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::dynamics::{DynState, Dynamics, Integrator};
 use ribbon_actuator::linalg::{BandLdlt, BandMatrix};
-use ribbon_actuator::params::SimConfig;
 use ribbon_actuator::rod::RodModel;
 use ribbon_actuator::rod::energy::{Evaluation, Level, evaluate};
 use ribbon_actuator::solver::Solver;

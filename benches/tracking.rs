@@ -6,8 +6,8 @@
 //! `cargo bench --bench tracking`; results with the machine in docs/BENCHMARKS.md.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::dynamics::{DynState, Dynamics, Integrator};
-use ribbon_actuator::params::SimConfig;
 use ribbon_actuator::rod::RodModel;
 use ribbon_actuator::solver::Solver;
 use ribbon_actuator::solver::continuation::{ContinuationOptions, Tracker};

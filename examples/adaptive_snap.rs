@@ -10,8 +10,8 @@
 //! run (fixed dt = t_b/160) over the ten bending times after each run's own passage, with the dynamic steps taken, the rejected steps, the factorizations, the
 //! Newton iterations and the real-time factor.
 
+use ribbon_actuator::config::{RibbonStretchForm, SimConfig};
 use ribbon_actuator::dynamics::hybrid::Simulation;
-use ribbon_actuator::params::{RibbonStretchForm, SimConfig};
 use ribbon_actuator::rod::RodModel;
 use ribbon_actuator::solver::Solver;
 use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};

@@ -5,7 +5,7 @@
 //!
 //! `cargo run --release --example descent_work`
 
-use ribbon_actuator::params::SimConfig;
+use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::rod::RodModel;
 use ribbon_actuator::solver::Solver;
 use ribbon_actuator::solver::continuation::LANDING_NUDGE;

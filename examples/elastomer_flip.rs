@@ -10,8 +10,9 @@
 //! times of its first extrema: the paper finds the first period of `y0(t)` complete at
 //! `t ≈ t_b`.
 
+use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::dynamics::hybrid::{Mode, Simulation, SnapKind};
-use ribbon_actuator::params::{ParamMap, SimConfig};
+use ribbon_actuator::params::ParamMap;
 
 fn main() {
     let bending = std::env::args().nth(1).unwrap_or_else(|| "plate".into());

@@ -10,8 +10,8 @@
 //! periods over budget, and where the work went (the dynamics' solver and the followed
 //! equilibrium's, as counts).
 
+use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::dynamics::hybrid::Simulation;
-use ribbon_actuator::params::SimConfig;
 
 fn main() {
     let mut args = std::env::args().skip(1);

@@ -1,5 +1,5 @@
 //! Profiling driver: 2000 Hessian-level evaluations at N = 50 (for callgrind or perf).
-use ribbon_actuator::params::{RibbonStretchForm, SimConfig};
+use ribbon_actuator::config::{RibbonStretchForm, SimConfig};
 use ribbon_actuator::rod::RodModel;
 use ribbon_actuator::rod::energy::{Evaluation, Level, evaluate};
 fn main() {

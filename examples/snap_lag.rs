@@ -6,8 +6,8 @@
 //!
 //! `cargo run --release --example snap_lag`; the table is in README.md.
 
+use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::dynamics::hybrid::Simulation;
-use ribbon_actuator::params::SimConfig;
 use ribbon_actuator::rod::RodModel;
 use ribbon_actuator::solver::Solver;
 use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};

@@ -6,8 +6,8 @@
 //! through the ribbon's plane. Printed for BDF2 and the hybrid at several dt, with the
 //! error against dt = t_b/160 and the real-time factor of the run.
 
+use ribbon_actuator::config::{RibbonStretchForm, SimConfig};
 use ribbon_actuator::dynamics::hybrid::Simulation;
-use ribbon_actuator::params::{RibbonStretchForm, SimConfig};
 use ribbon_actuator::rod::RodModel;
 use ribbon_actuator::solver::Solver;
 use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};

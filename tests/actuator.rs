@@ -3,7 +3,7 @@
 //! the setpoint limit), checked against the offline sweep.
 
 use ribbon_actuator::actuator::Actuator;
-use ribbon_actuator::params::SimConfig;
+use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::solver::Solver;
 use ribbon_actuator::solver::sweep::{SweepOptions, sweep};
 

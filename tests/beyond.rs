@@ -5,7 +5,8 @@
 
 mod common;
 
-use ribbon_actuator::params::{BendingStiffness, ParamMap, SimConfig};
+use ribbon_actuator::config::{BendingStiffness, SimConfig};
+use ribbon_actuator::params::ParamMap;
 use ribbon_actuator::phase;
 use ribbon_actuator::solver::sweep::{SnapKind, Transition};
 

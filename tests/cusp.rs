@@ -6,7 +6,7 @@
 mod common;
 
 use common::{kirchhoff, solver};
-use ribbon_actuator::params::SimConfig;
+use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions, SAME_BRANCH_DISTANCE};
 use ribbon_actuator::solver::sweep::{SnapKind, SweepOptions, SweepResult, Transition, sweep};
 

@@ -23,7 +23,7 @@ fn the_cyclic_snapper_sees_a_flip_every_half_turn() {
     // deg, and the events' agreement with the statics in tests/events.rs). Bounded: the
     // example is killed after 120 s.
     let phi_star = {
-        let cfg = ribbon_actuator::params::SimConfig::default_config();
+        let cfg = ribbon_actuator::config::SimConfig::default_config();
         common::run_sweep(&cfg, 180.0).phi_star.unwrap().to_degrees()
     };
     let domain = 98;

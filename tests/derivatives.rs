@@ -8,7 +8,7 @@
 //! differences of the energy.
 
 use proptest::prelude::*;
-use ribbon_actuator::params::{BendingStiffness, RibbonStretchForm, SimConfig};
+use ribbon_actuator::config::{BendingStiffness, RibbonStretchForm, SimConfig};
 use ribbon_actuator::rod::energy::{Evaluation, Level, Terms, evaluate_terms};
 use ribbon_actuator::rod::{RodModel, RodState};
 

@@ -6,8 +6,8 @@ mod common;
 
 use common::{kirchhoff, run_sweep, solver};
 use nalgebra::DMatrix;
+use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::dynamics::{DynState, Dynamics, DynamicsError, Integrator};
-use ribbon_actuator::params::SimConfig;
 use ribbon_actuator::rod::RodState;
 use ribbon_actuator::rod::energy::Level;
 use ribbon_actuator::solver::Solver;

@@ -14,8 +14,9 @@
 mod common;
 
 use common::solver;
+use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::dynamics::hybrid::{Simulation, SnapEnd, SnapEvent, SnapKind};
-use ribbon_actuator::params::{ParamMap, SimConfig};
+use ribbon_actuator::params::ParamMap;
 use ribbon_actuator::rod::RodState;
 use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
 use ribbon_actuator::solver::sweep::{SweepOptions, sweep};

@@ -4,8 +4,8 @@
 mod common;
 
 use common::{kirchhoff, run_sweep, solver};
+use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::dynamics::hybrid::{Mode, SimError, Simulation, SnapKind};
-use ribbon_actuator::params::SimConfig;
 use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
 
 /// Runs `cfg` from its equilibrium at `from` deg with the setpoints ramping at `rate` deg/s

@@ -7,7 +7,7 @@
 mod common;
 
 use common::{kirchhoff, solver};
-use ribbon_actuator::params::SimConfig;
+use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::theory::{LinearResponse, gamma_zero_response, linear_response, ribbon_response};
 
 /// Slopes of the discrete model, optionally with modified stiffnesses.

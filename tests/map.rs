@@ -4,7 +4,7 @@
 mod common;
 
 use common::solver;
-use ribbon_actuator::params::SimConfig;
+use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::solver::map::fold_map;
 use ribbon_actuator::solver::sweep::{SnapKind, SweepOptions, sweep};
 use std::f64::consts::PI;

@@ -118,7 +118,7 @@ fn a_ramp_through_the_fold_gives_one_snap_event_and_bad_commands_are_counted() {
     // per t_b) so the hybrid tracks the equilibrium to the fold, ramped to 180 deg: one snap,
     // at the offline sweep's fold with the sweep's jump, and the arch inside out at the end.
     let (expected, jump) = {
-        let cfg = ribbon_actuator::params::SimConfig::default_config();
+        let cfg = ribbon_actuator::config::SimConfig::default_config();
         let model = ribbon_actuator::rod::RodModel::new(&cfg).unwrap();
         let mut s = ribbon_actuator::solver::Solver::new(model, cfg.solver);
         let opts = ribbon_actuator::solver::sweep::SweepOptions::default();
@@ -427,8 +427,8 @@ fn turning_through_three_half_turns_snaps_three_times_evenly() {
         // located to 0.01 deg: 0.05. Turning both clamps by pi maps the ribbon onto itself
         // (its section is symmetric under a half turn), so the folds recur every 180 deg
         // exactly, and the onsets, each located to 0.01 deg, are 180 deg apart within 0.03.
-        let mut cfg = ribbon_actuator::params::SimConfig::default_config();
-        cfg.ribbon_stretch = ribbon_actuator::params::RibbonStretchForm::Off;
+        let mut cfg = ribbon_actuator::config::SimConfig::default_config();
+        cfg.ribbon_stretch = ribbon_actuator::config::RibbonStretchForm::Off;
         let fold = common::run_sweep(&cfg, 125.0).phi_star.unwrap().to_degrees();
         assert!((angles[0] - fold).abs() < 0.05, "{angles:?} vs {fold}");
         for k in 1..3 {
@@ -478,7 +478,7 @@ fn a_small_slow_ramp_follows_the_linear_theory() {
     // 0.1 % off (tests/linear_response.rs) and the cubic term at 2 deg about 0.2 %: 2 %.
     let domain = 66;
     let _node = NodeProcess::start(domain, &["clock.mode:=fast", "stage.max_speed:=0.05"]);
-    let cfg = ribbon_actuator::params::SimConfig::default_config();
+    let cfg = ribbon_actuator::config::SimConfig::default_config();
     let (r, c) = (cfg.ribbon.arch_radius, cfg.ribbon.twist_stiffness());
     let theory = ribbon_actuator::theory::ribbon_response(&cfg.ribbon);
     runtime().block_on(async {

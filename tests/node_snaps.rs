@@ -7,7 +7,7 @@ mod common;
 
 use common::{NodeProcess, call, client, controller, runtime, solver, topic};
 use futures::StreamExt;
-use ribbon_actuator::params::SimConfig;
+use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::ros::msg;
 use ribbon_actuator::ros::{default_qos, latched_qos};
 use ribbon_actuator::solver::sweep::{SweepOptions, sweep};

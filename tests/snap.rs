@@ -11,7 +11,7 @@ use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
 use ribbon_actuator::solver::sweep::{Transition, is_flip};
 
 /// phi* (deg) of a thin (w/h = 40) Kirchhoff ribbon, swept to 125 deg (past the snap).
-fn thin_phi_star(f: impl FnOnce(&mut ribbon_actuator::params::SimConfig)) -> f64 {
+fn thin_phi_star(f: impl FnOnce(&mut ribbon_actuator::config::SimConfig)) -> f64 {
     let cfg = kirchhoff(f);
     let res = run_sweep(&cfg, 125.0);
     assert_eq!(res.transition, Transition::Flip, "{cfg:?}");

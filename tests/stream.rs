@@ -140,7 +140,7 @@ fn every_step_arrives_in_order_and_follows_a_command() {
     // -0.3454 phi R) within 1 %: at 0.1 rad the nonlinear terms are ~0.3 % (the sweep's
     // y0/R at 10 deg is 1.003 x the linear one), and the discrete rod is within 0.1 %
     // (tests/linear_response.rs).
-    let ribbon = ribbon_actuator::params::SimConfig::default_config().ribbon;
+    let ribbon = ribbon_actuator::config::SimConfig::default_config().ribbon;
     let linear = ribbon_actuator::theory::ribbon_response(&ribbon).y0_slope * target * r;
     assert!((end.y0 / linear - 1.0).abs() < 1e-2, "{} vs {linear}", end.y0);
 }
@@ -175,7 +175,7 @@ fn the_step_in_which_a_snap_begins_says_so() {
     // allows for the tracker's chord), and the stages have gone on from it by at most one
     // control period of travel (pi rad/s x 1 ms): a controller reading the stream learns of
     // the snap within one control period.
-    let cfg = ribbon_actuator::params::SimConfig::default_config();
+    let cfg = ribbon_actuator::config::SimConfig::default_config();
     let mut s = common::solver(&cfg);
     let res = ribbon_actuator::solver::sweep::sweep(&mut s, Default::default(), |_| {}).unwrap();
     let fold = res.phi_star.unwrap();

@@ -40,13 +40,13 @@ struct Question {
 }
 
 /// Stage travel (rad) after which the single-stage margins are asked for again.
-const FORESIGHT_REFRESH: Real = 2.0 * std::f64::consts::PI / 180.0;
+pub const FORESIGHT_REFRESH: Real = 2.0 * std::f64::consts::PI / 180.0;
 
 /// Wall time after an answer before the scout is asked again only because the stages moved.
-const FORESIGHT_PAUSE: Duration = Duration::from_secs(1);
+pub const FORESIGHT_PAUSE: Duration = Duration::from_secs(1);
 
 /// How far ahead the scout looks (rad): a full turn (one stage alone snaps at about 210 deg).
-const FORESIGHT_HORIZON: Real = 2.0 * std::f64::consts::PI;
+pub const FORESIGHT_HORIZON: Real = 2.0 * std::f64::consts::PI;
 
 impl Foresight {
     /// Starts a scout on a copy of `sim`'s solver.

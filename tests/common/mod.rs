@@ -1,7 +1,7 @@
 //! Shared helpers of the integration tests.
 #![allow(dead_code)]
 
-use ribbon_actuator::params::{RibbonStretchForm, SimConfig};
+use ribbon_actuator::config::{RibbonStretchForm, SimConfig};
 use ribbon_actuator::rod::RodModel;
 use ribbon_actuator::solver::Solver;
 use ribbon_actuator::solver::sweep::{SweepOptions, SweepResult, sweep};

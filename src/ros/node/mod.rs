@@ -28,7 +28,8 @@ pub mod publish;
 pub mod sim_thread;
 
 use super::msg;
-use crate::params::{CLOCK_MODES, ParamMap, SimConfig};
+use crate::config::SimConfig;
+use crate::params::{CLOCK_MODES, ParamMap};
 use crate::rod::RodModel;
 use ros2_client::{MessageTypeName, Name, NodeName, QosProfile, ServiceMapping, ServiceTypeName};
 use sim_thread::Link;

@@ -4,7 +4,8 @@
 //! the reason), and an accepted change handed to the simulation for its next reset.
 
 use super::sim_thread::Link;
-use crate::params::{ParamMap, ParamValue, SimConfig, spec};
+use crate::config::SimConfig;
+use crate::params::{ParamMap, ParamValue, spec};
 use ros2_client::{NodeOptions, ParameterValue};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
