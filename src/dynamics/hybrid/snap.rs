@@ -5,7 +5,7 @@
 //! angles alongside the dynamics ([`Tracker`], with a solver of its own), every
 //! [`super::TRACK_PERIOD`] of simulated time (or [`super::TRACK_STEPS`] dynamic steps, if
 //! longer) and at every reversal of a stage, straight along the stages' path between those
-//! points ([`Simulation::update_tracker`]). Its continuation locates a fold to 0.01 deg and
+//! points (`Simulation::update_tracker`). Its continuation locates a fold to 0.01 deg and
 //! lands on the equilibrium past it:
 //! - the onset is the fold (stage angles; the time at which the stages passed it);
 //!   `y0_before` and the energy before are the equilibrium's there;
