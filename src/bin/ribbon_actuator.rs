@@ -58,7 +58,8 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!("ribbon_actuator: {e}");
             ExitCode::from(match e {
-                ribbon_actuator::ros::node::NodeError::Config(_) => 2,
+                ribbon_actuator::ros::node::NodeError::Config(_)
+                | ribbon_actuator::ros::node::NodeError::Simulation(_) => 2,
                 _ => 1,
             })
         }

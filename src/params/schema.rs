@@ -64,8 +64,17 @@ fn frame_name(s: &str) -> bool {
     !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/')
 }
 
+/// `dynamics.tolerance`: at most 0.1 (a tenth of R per step says nothing), at least 1e-10
+/// (below it the error estimate sinks under the implicit Newton's own 1e-13 and the steps
+/// under 1e-7 of `dt`, so a step would never be accepted in useful time).
 fn tolerance(x: f64) -> bool {
-    x.is_finite() && x > 0.0 && x <= 0.1
+    x.is_finite() && (1e-10..=0.1).contains(&x)
+}
+
+/// `dynamics.dt`: at least 1e-8 s (a control period of 1 ms is then 1e5 fixed steps: slow
+/// but bounded; the explicit integrator's limit at N = 50 is 1.4e-6 s), at most 1 s.
+fn time_step(x: f64) -> bool {
+    x.is_finite() && (1e-8..=1.0).contains(&x)
 }
 
 fn rate(x: f64) -> bool {
@@ -209,8 +218,8 @@ pub const PARAMETERS: &[ParamSpec] = &[
     ParamSpec {
         name: "dynamics.dt",
         kind: ParamKind::Double {
-            range: "finite and > 0",
-            check: positive,
+            range: "finite and in [1e-8, 1]",
+            check: time_step,
         },
         default: "2.0e-3",
         doc: "the longest time step of the implicit integrators with dynamics.adaptive, else their fixed step (s); symplectic needs dt below its stability limit, about the axial wave's crossing time of a segment",
@@ -224,7 +233,7 @@ pub const PARAMETERS: &[ParamSpec] = &[
     ParamSpec {
         name: "dynamics.tolerance",
         kind: ParamKind::Double {
-            range: "finite and in (0, 0.1]",
+            range: "finite and in [1e-10, 0.1]",
             check: tolerance,
         },
         default: "1.0e-4",

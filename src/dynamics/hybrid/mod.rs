@@ -134,6 +134,23 @@ pub enum SimError {
     /// A command was not finite.
     #[error("stage command {0:?} is not finite")]
     NonFiniteCommand([Real; 2]),
+    /// The base state's energy or observables are not finite: the configuration lies
+    /// outside what the rod model can represent in floating point.
+    #[error(
+        "base state not finite (elastic energy {energy:e} J, y0 {y0:e} m) for (w, h, R) = ({w:e}, {h:e}, {r:e}) m: outside what the rod model represents"
+    )]
+    NonFiniteBase {
+        /// The elastic energy.
+        energy: Real,
+        /// `y0`.
+        y0: Real,
+        /// Width (m).
+        w: Real,
+        /// Thickness (m).
+        h: Real,
+        /// Arch radius (m).
+        r: Real,
+    },
 }
 
 /// The simulation: rod, stages, integrator, mode, events.
@@ -192,6 +209,26 @@ impl Simulation {
         let t_b = model.ribbon.bending_time();
         let mut solver = Solver::new(model, cfg.solver);
         solver.newton(&mut rod).map_err(SimError::Base)?;
+        // A configuration whose equilibrium overflows or loses itself in round-off (a
+        // radius of 1e-10 m under an 8 mm wide ribbon, say) is refused here, at start-up,
+        // rather than simulated into NaN.
+        let base = solver.observe(&mut rod);
+        let numbers = [
+            base.y0,
+            base.energy.elastic(),
+            base.stage_torque[0],
+            base.stage_torque[1],
+        ];
+        if !numbers.iter().all(|x| x.is_finite()) {
+            let r = &solver.model.ribbon;
+            return Err(SimError::NonFiniteBase {
+                energy: base.energy.elastic(),
+                y0: base.y0,
+                w: r.width,
+                h: r.thickness,
+                r: r.arch_radius,
+            });
+        }
         let stage = rod.stage;
         let (integrator, hybrid) = match cfg.integrator {
             Method::Integrator(i) => (i, false),

@@ -85,6 +85,9 @@ pub enum NodeError {
     /// The parameters are invalid.
     #[error(transparent)]
     Config(#[from] crate::params::ConfigError),
+    /// The parameters are valid but the simulation cannot start from them.
+    #[error("the configuration cannot be simulated: {0}")]
+    Simulation(String),
     /// DDS or ROS entities could not be created.
     #[error("ROS 2: {0}")]
     Ros(String),
@@ -120,6 +123,9 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
             expected: e.range.into(),
         })
     })?;
+    // The base state, once, before any DDS traffic: a configuration it cannot be computed
+    // for is refused at start-up with the reason.
+    crate::dynamics::hybrid::Simulation::new(&cfg).map_err(|e| NodeError::Simulation(e.to_string()))?;
     params.double("command.max_angle")?;
     let fast = params.choice("clock.mode")? == CLOCK_MODES[1];
     let stamper = publish::Stamper::new(fast, params.text("frame_id")?.to_string());

@@ -33,6 +33,20 @@ fn from_ros(v: &ParameterValue) -> Option<ParamValue> {
     })
 }
 
+/// `current` with `name` set to `value`, if the node accepts it: a declared name, a value
+/// of a declared type within its range, and a configuration that builds; otherwise why not.
+pub fn check_set(current: &ParamMap, name: &str, value: &ParameterValue) -> Result<ParamMap, String> {
+    if spec(name).is_none() {
+        return Err(format!("unknown parameter '{name}'"));
+    }
+    let v = from_ros(value).ok_or(format!("{name}: unsupported parameter type"))?;
+    let mut trial = current.clone();
+    trial.set(name, v, "set_parameters").map_err(|e| e.to_string())?;
+    trial.check(name).map_err(|e| e.to_string())?;
+    SimConfig::from_params(&trial).map_err(|e| e.to_string())?;
+    Ok(trial)
+}
+
 /// The node options that declare `params` and serve them. Call the returned function once
 /// the node exists: the declarations themselves go through the set action, and only later
 /// sets are news for the simulation on `link`.
@@ -44,15 +58,8 @@ pub fn options(params: &ParamMap, link: Arc<Link>) -> (NodeOptions, impl FnOnce(
     }
     let validator_params = current.clone();
     options = options.parameter_validator(Box::new(move |name, value| {
-        if spec(name).is_none() {
-            return Err(format!("unknown parameter '{name}'"));
-        }
-        let v = from_ros(value).ok_or(format!("{name}: unsupported parameter type"))?;
-        let mut trial = validator_params.lock().unwrap_or_else(|e| e.into_inner()).clone();
-        trial.set(name, v, "set_parameters").map_err(|e| e.to_string())?;
-        trial.check(name).map_err(|e| e.to_string())?;
-        SimConfig::from_params(&trial).map_err(|e| e.to_string())?;
-        Ok(())
+        let now = validator_params.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        check_set(&now, name, value).map(drop)
     }));
     let started = Arc::new(AtomicBool::new(false));
     let action_started = started.clone();

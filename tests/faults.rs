@@ -1,0 +1,427 @@
+//! Faults the node must ride out, over loopback DDS, losing nothing it promised
+//! (docs/RELIABILITY.md says what "lost" means for each topic):
+//! - a controller SIGKILLed mid-command and another started;
+//! - the node SIGKILLed under load and restarted: a clean rejoin, the iceoryx2 stream back,
+//!   `snap_events` history served to a late joiner;
+//! - a reader that never reads, on every topic, at 1000 Hz;
+//! - 100 participants joining and leaving the domain;
+//! - the stages commanded across the whole `command.max_angle` range.
+//!
+//! Domains 104-108.
+
+mod common;
+
+use common::{NodeProcess, controller, matched, runtime, topic};
+use futures::StreamExt;
+use ribbon_actuator::ros::msg;
+use ribbon_actuator::ros::{default_qos, latched_qos};
+use std::time::{Duration, Instant};
+
+/// The environment variable that turns [`commander_process`] into a commander.
+const COMMANDER: &str = "RIBBON_FAULTS_COMMANDER";
+
+/// Not a test: the controller process of [`a_controller_killed_mid_command_is_replaced`],
+/// started by re-running this test binary with `COMMANDER=domain,target_rad`. It publishes
+/// `[target, target]` on `commands` at 1 kHz until killed.
+#[test]
+#[ignore = "a child process of the fault tests, not a test"]
+fn commander_process() {
+    let Ok(spec) = std::env::var(COMMANDER) else { return };
+    let (domain, target) = spec.split_once(',').expect("domain,target");
+    let (domain, target): (u16, f64) = (domain.parse().unwrap(), target.parse().unwrap());
+    let mut c = controller(domain);
+    let t = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", &default_qos());
+    let cmd = c.create_publisher::<msg::Float64MultiArray>(&t, None).unwrap();
+    runtime().block_on(async {
+        let mut tick = tokio::time::interval(Duration::from_millis(1));
+        loop {
+            tick.tick().await;
+            let m = msg::Float64MultiArray {
+                layout: Default::default(),
+                data: vec![target, target],
+            };
+            let _ = cmd.async_publish(m).await;
+        }
+    });
+}
+
+/// A commander process on `domain` sending `target` (rad); killed when dropped.
+struct Commander(std::process::Child);
+
+impl Commander {
+    fn start(domain: u16, target: f64) -> Self {
+        let child = std::process::Command::new(std::env::current_exe().unwrap())
+            .args([
+                "commander_process",
+                "--exact",
+                "--ignored",
+                "--nocapture",
+                "--test-threads=1",
+            ])
+            .env(COMMANDER, format!("{domain},{target}"))
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        Commander(child)
+    }
+
+    /// SIGKILL, as a crash.
+    fn kill(mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl Drop for Commander {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Waits (up to `limit`) for a `joint_states` that satisfies `ok`; returns it.
+async fn joint_state_where<S>(js: &mut S, limit: Duration, ok: impl Fn(&msg::JointState) -> bool) -> msg::JointState
+where
+    S: futures::Stream<Item = ros2_client::ReadResult<(msg::JointState, ros2_client::MessageInfo)>> + Unpin,
+{
+    let found = tokio::time::timeout(limit, async {
+        while let Some(r) = js.next().await {
+            if let Ok((j, _)) = r
+                && ok(&j)
+            {
+                return j;
+            }
+        }
+        panic!("joint_states ended");
+    })
+    .await;
+    found.unwrap_or_else(|_| panic!("no such joint_states within {limit:?}"))
+}
+
+#[test]
+fn a_controller_killed_mid_command_is_replaced_and_the_node_follows_the_new_one() {
+    let domain = 104;
+    let _node = NodeProcess::start(domain, &["clock.mode:=fast"]);
+    runtime().block_on(async {
+        let mut c = controller(domain);
+        let t_js = topic(&c, "/", "joint_states", "sensor_msgs", "JointState", &default_qos());
+        let js = c.create_subscription::<msg::JointState>(&t_js, None).unwrap();
+        let mut js = Box::pin(js.async_stream());
+        // The first controller drives toward 3 rad; it is killed while the stages move.
+        let first = Commander::start(domain, 3.0);
+        joint_state_where(&mut js, Duration::from_secs(30), |j| j.position[0] > 0.5).await;
+        first.kill();
+        // The node goes on (its clock and joint_states), holding the last setpoint: the stages
+        // arrive at 3 rad and stay.
+        joint_state_where(&mut js, Duration::from_secs(30), |j| {
+            (j.position[0] - 3.0).abs() < 1e-9 && j.velocity == [0.0, 0.0]
+        })
+        .await;
+        // A new controller takes over at once (latest wins): back to 1 rad.
+        let _second = Commander::start(domain, 1.0);
+        let j = joint_state_where(&mut js, Duration::from_secs(30), |j| {
+            (j.position[0] - 1.0).abs() < 1e-9 && j.velocity == [0.0, 0.0]
+        })
+        .await;
+        assert!(j.position.iter().chain(&j.effort).all(|x| x.is_finite()));
+    });
+}
+
+#[test]
+fn a_node_killed_under_load_rejoins_cleanly_with_its_stream_and_event_history() {
+    let domain = 105;
+    let params = ["clock.mode:=fast", "stage.max_speed:=3.0"];
+    let node = NodeProcess::start(domain, &params);
+    // Load: a commander at 1 kHz toward the fold and beyond (3 rad = 172 deg: one flip).
+    let _load = Commander::start(domain, 3.0);
+    let stream =
+        ribbon_actuator::stream::StateSubscriber::open(&ribbon_actuator::stream::service_name("/", "ribbon_actuator"))
+            .expect("the stream opens");
+    runtime().block_on(async {
+        let mut c = controller(domain);
+        let t_js = topic(&c, "/", "joint_states", "sensor_msgs", "JointState", &default_qos());
+        let js = c.create_subscription::<msg::JointState>(&t_js, None).unwrap();
+        let mut js = Box::pin(js.async_stream());
+        joint_state_where(&mut js, Duration::from_secs(30), |j| j.position[0] > 0.5).await;
+        node.crash();
+        // Restarted on the same domain, same name, while the commander keeps sending.
+        let _node = NodeProcess::start(domain, &params);
+        // A clean rejoin: joint_states of the new node (its clock from 0) reaching the target.
+        joint_state_where(&mut js, Duration::from_secs(60), |j| {
+            (j.position[0] - 3.0).abs() < 1e-9 && j.velocity == [0.0, 0.0]
+        })
+        .await;
+        // The stream is back: the new node's steps arrive.
+        let deadline = Instant::now() + Duration::from_secs(30);
+        let mut got = None;
+        while Instant::now() < deadline && got.is_none() {
+            if let Ok(Some(s)) = stream.receive() {
+                got = Some(*s.payload());
+            } else {
+                tokio::time::sleep(Duration::from_millis(5)).await;
+            }
+        }
+        let s = got.expect("the restarted node's stream");
+        assert!(s.sim_time.is_finite() && s.segments == 50);
+        // The new node's snap (the ramp to 3 rad crossed the fold once) reaches a reader that
+        // joins after it: transient local, from the restarted node.
+        let mut late = controller(domain);
+        let t = topic(
+            &late,
+            "/",
+            "snap_events",
+            "ribbon_actuator",
+            "SnapEvent",
+            &latched_qos(),
+        );
+        let sub = late.create_subscription::<msg::SnapEvent>(&t, None).unwrap();
+        let mut events = Box::pin(sub.async_stream());
+        let e = tokio::time::timeout(Duration::from_secs(30), events.next())
+            .await
+            .expect("the history reaches a late joiner")
+            .expect("a message")
+            .expect("a snap event")
+            .0;
+        assert_eq!((e.sequence, e.kind.as_str()), (1, "flip"), "{e:?}");
+    });
+}
+
+#[test]
+fn a_reader_that_never_reads_any_topic_at_1000_hz_stalls_nothing() {
+    let domain = 106;
+    let _node = NodeProcess::start(
+        domain,
+        &[
+            "rate.joint_states:=1000.0",
+            "rate.state:=1000.0",
+            "rate.centerline:=1000.0",
+        ],
+    );
+    runtime().block_on(async {
+        // The stuck reader: reliable subscriptions to every output, never read.
+        let mut stuck = controller(domain);
+        let q = default_qos();
+        let _subs = (
+            stuck
+                .create_subscription::<msg::JointState>(
+                    &topic(&stuck, "/", "joint_states", "sensor_msgs", "JointState", &q),
+                    None,
+                )
+                .unwrap(),
+            stuck
+                .create_subscription::<msg::RibbonState>(
+                    &topic(&stuck, "/", "state", "ribbon_actuator", "RibbonState", &q),
+                    None,
+                )
+                .unwrap(),
+            stuck
+                .create_subscription::<msg::PoseArray>(
+                    &topic(&stuck, "/", "centerline", "geometry_msgs", "PoseArray", &q),
+                    None,
+                )
+                .unwrap(),
+            stuck
+                .create_subscription::<msg::Marker>(
+                    &topic(&stuck, "/", "markers", "visualization_msgs", "Marker", &q),
+                    None,
+                )
+                .unwrap(),
+            stuck
+                .create_subscription::<msg::WrenchStamped>(
+                    &topic(&stuck, "/left_stage", "wrench", "geometry_msgs", "WrenchStamped", &q),
+                    None,
+                )
+                .unwrap(),
+            stuck
+                .create_subscription::<msg::WrenchStamped>(
+                    &topic(&stuck, "/right_stage", "wrench", "geometry_msgs", "WrenchStamped", &q),
+                    None,
+                )
+                .unwrap(),
+            stuck
+                .create_subscription::<msg::SnapEvent>(
+                    &topic(
+                        &stuck,
+                        "/",
+                        "snap_events",
+                        "ribbon_actuator",
+                        "SnapEvent",
+                        &latched_qos(),
+                    ),
+                    None,
+                )
+                .unwrap(),
+        );
+        // A healthy controller beside it.
+        let mut c = controller(domain);
+        let spinner = c.spinner().unwrap();
+        tokio::spawn(spinner.spin());
+        let t_js = topic(&c, "/", "joint_states", "sensor_msgs", "JointState", &q);
+        let t_cmd = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", &q);
+        let js = c.create_subscription::<msg::JointState>(&t_js, None).unwrap();
+        let cmd = c.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();
+        matched(&cmd, &c).await;
+        let mut js = Box::pin(js.async_stream());
+        joint_state_where(&mut js, Duration::from_secs(30), |_| true).await;
+        // Two seconds of joint_states at 1000 Hz: the healthy reader gets them at the rate
+        // (at least half of the 2000 on this loaded 2-core machine: the publisher does not
+        // wait for the stuck reader's full queue, which would hold it to a trickle).
+        let start = Instant::now();
+        let mut n = 0usize;
+        while start.elapsed() < Duration::from_secs(2) {
+            if let Ok(Some(Ok(_))) = tokio::time::timeout(Duration::from_millis(100), js.next()).await {
+                n += 1;
+            }
+        }
+        assert!(n >= 1000, "{n} joint_states in 2 s at 1000 Hz beside a stuck reader");
+        // And a command still moves the stages.
+        let m = msg::Float64MultiArray {
+            layout: Default::default(),
+            data: vec![0.5, 0.5],
+        };
+        cmd.async_publish(m).await.unwrap();
+        joint_state_where(&mut js, Duration::from_secs(30), |j| (j.position[0] - 0.5).abs() < 1e-9).await;
+    });
+}
+
+#[test]
+fn a_hundred_participants_joining_and_leaving_disturb_nothing() {
+    let domain = 107;
+    let _node = NodeProcess::start(domain, &["clock.mode:=fast"]);
+    runtime().block_on(async {
+        let mut c = controller(domain);
+        let spinner = c.spinner().unwrap();
+        tokio::spawn(spinner.spin());
+        let q = default_qos();
+        let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &q);
+        let t_cmd = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", &q);
+        let state = c.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
+        let cmd = c.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();
+        matched(&cmd, &c).await;
+        let mut states = Box::pin(state.async_stream());
+        // Ten rounds of ten participants, each subscribing to state and commands' echo, that
+        // join, stay 200 ms and leave, while the controller reads state throughout.
+        let mut last_stamp = f64::NEG_INFINITY;
+        let mut read = 0usize;
+        for round in 0..10 {
+            let crowd: Vec<_> = (0..10)
+                .map(|_| {
+                    let mut p = controller(domain);
+                    let t = topic(&p, "/", "state", "ribbon_actuator", "RibbonState", &q);
+                    let s = p.create_subscription::<msg::RibbonState>(&t, None).unwrap();
+                    (p, s)
+                })
+                .collect();
+            let until = Instant::now() + Duration::from_millis(200);
+            while Instant::now() < until {
+                if let Ok(Some(Ok((s, _)))) = tokio::time::timeout(Duration::from_millis(100), states.next()).await {
+                    let t = s.stamp.to_nanos() as f64 * 1e-9;
+                    assert!(t >= last_stamp, "round {round}: state went back in time");
+                    last_stamp = t;
+                    read += 1;
+                }
+            }
+            drop(crowd);
+        }
+        assert!(read > 0, "state read while the crowd came and went");
+        // The node still follows a command and counts nothing rejected.
+        let m = msg::Float64MultiArray {
+            layout: Default::default(),
+            data: vec![0.7, 0.7],
+        };
+        let deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            cmd.async_publish(m.clone()).await.unwrap();
+            if let Ok(Some(Ok((s, _)))) = tokio::time::timeout(Duration::from_millis(100), states.next()).await
+                && (s.phi_left - 0.7).abs() < 1e-9
+            {
+                assert_eq!(s.rejected_commands, 0);
+                break;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "the node did not follow the command after the crowd"
+            );
+        }
+    });
+}
+
+#[test]
+fn commanded_across_the_whole_max_angle_range_the_node_snaps_at_every_half_turn() {
+    // command.max_angle = 20 pi (the default): ten turns of both stages, at the speed limit in
+    // fast mode. The ribbon flips every half turn (at 115.6 deg + k 180 deg by the half-turn
+    // symmetry): 20 flips numbered 1..20, every number finite; a command past the limit is
+    // clamped to it and counted.
+    let domain = 108;
+    let _node = NodeProcess::start(domain, &["clock.mode:=fast"]);
+    runtime().block_on(async {
+        let mut c = controller(domain);
+        let spinner = c.spinner().unwrap();
+        tokio::spawn(spinner.spin());
+        let q = default_qos();
+        let t_js = topic(&c, "/", "joint_states", "sensor_msgs", "JointState", &q);
+        let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &q);
+        let t_snaps = topic(&c, "/", "snap_events", "ribbon_actuator", "SnapEvent", &latched_qos());
+        let t_cmd = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", &q);
+        let js = c.create_subscription::<msg::JointState>(&t_js, None).unwrap();
+        let state = c.create_subscription::<msg::RibbonState>(&t_state, None).unwrap();
+        let snaps = c.create_subscription::<msg::SnapEvent>(&t_snaps, None).unwrap();
+        let cmd = c.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();
+        matched(&cmd, &c).await;
+        let limit = 20.0 * std::f64::consts::PI;
+        let m = msg::Float64MultiArray {
+            layout: Default::default(),
+            data: vec![1e6, 1e6],
+        };
+        cmd.async_publish(m).await.unwrap();
+        let mut js = Box::pin(js.async_stream());
+        joint_state_where(&mut js, Duration::from_secs(300), |j| {
+            (j.position[0] - limit).abs() < 1e-9 && j.velocity == [0.0, 0.0]
+        })
+        .await;
+        let mut events = Box::pin(snaps.async_stream());
+        let mut all = Vec::new();
+        while all.len() < 20 {
+            match tokio::time::timeout(Duration::from_secs(60), events.next()).await {
+                Ok(Some(Ok((e, _)))) => all.push(e),
+                other => panic!("after {} events: {:?}", all.len(), other.map(|o| o.is_some())),
+            }
+        }
+        for (k, e) in all.iter().enumerate() {
+            assert_eq!(e.sequence as usize, k + 1);
+            assert_eq!(e.kind, "flip", "{e:?}");
+            let expected = 115.59 + 180.0 * k as f64;
+            // The half-turn symmetry to 0.03 deg (tests/node.rs holds three half turns to it).
+            assert!(
+                (e.phi_left.to_degrees() - expected).abs() < 0.05,
+                "event {k} at {} deg",
+                e.phi_left.to_degrees()
+            );
+            let numbers = [
+                e.phi_left,
+                e.phi_right,
+                e.y0_before,
+                e.y0_after,
+                e.energy_released,
+                e.peak_kinetic_energy,
+                e.duration,
+            ];
+            assert!(numbers.iter().all(|x| x.is_finite()), "{e:?}");
+        }
+        // No 21st: 3600 deg holds no further fold (the next is at 3715.6 deg).
+        assert!(
+            tokio::time::timeout(Duration::from_secs(2), events.next())
+                .await
+                .is_err()
+        );
+        let mut states = Box::pin(state.async_stream());
+        let s = tokio::time::timeout(Duration::from_secs(10), states.next())
+            .await
+            .unwrap()
+            .unwrap()
+            .unwrap()
+            .0;
+        assert_eq!(s.rejected_commands, 1, "the command past the limit is counted");
+    });
+}
