@@ -267,6 +267,20 @@ fn node_refuses_bad_start_up_input() {
             vec!["ribbon.thickness", "> 0"],
         ),
         (vec!["--ros-args", "-p", "clock.mode:=slow"], vec!["clock.mode", "fast"]),
+        // Within every declared range, but a radius the rod model cannot represent under an
+        // 8 mm wide ribbon (found by tests/fuzz.rs): refused at start-up, with the geometry.
+        (
+            vec!["--ros-args", "-p", "ribbon.arch_radius:=1e-10"],
+            vec!["cannot be simulated", "base state not finite", "1e-10"],
+        ),
+        (
+            vec!["--ros-args", "-p", "dynamics.dt:=1e-9"],
+            vec!["dynamics.dt", "[1e-8, 1]"],
+        ),
+        (
+            vec!["--ros-args", "-p", "dynamics.tolerance:=1e-12"],
+            vec!["dynamics.tolerance", "[1e-10, 0.1]"],
+        ),
         (vec!["--ros-args", "-r", "chatter:=talk"], vec!["__ns", "__node"]),
         (vec!["stray"], vec!["stray", "--ros-args"]),
     ] {
