@@ -444,3 +444,39 @@ proptest! {
         }
     }
 }
+
+/// The case the campaign found (a panic, "a snap began", in the hybrid): a light ribbon
+/// (rho = 1.6e-11 kg/m³, so the stages count as fast and two folds are crossed in one
+/// update) with a Newton tolerance of 4e10 that accepts anything, commanded to (-6.3, -2.7)
+/// rad. The first fold began a snap and the second found it returned; the hybrid then
+/// started the dynamics of a snap that no longer existed.
+#[test]
+fn a_snap_returned_within_one_update_starts_no_dynamics() {
+    let mut p = ParamMap::defaults();
+    for kv in [
+        "damping.kelvin_voigt=1.8707102529843156e-8",
+        "model.bending_stiffness=rod",
+        "model.segments=59",
+        "ribbon.arch_radius=35.37934588974742",
+        "ribbon.density=1.5502980166340738e-11",
+        "solver.max_iterations=57",
+        "solver.tolerance=44430750746.58522",
+    ] {
+        p.set_from_str(kv, "regression").unwrap();
+    }
+    let cfg = SimConfig::from_params(&p).unwrap();
+    let mut sim = Simulation::new(&cfg).unwrap();
+    sim.command([-6.346702114800452, -2.7386189384571726]).unwrap();
+    for _ in 0..20 {
+        // A typed error is an answer; a panic is not.
+        if sim.advance(cfg.dt.min(1e-3)).is_err() {
+            break;
+        }
+        let o = sim.observe();
+        assert!(
+            [o.y0, o.energy.elastic(), sim.kinetic_energy()]
+                .iter()
+                .all(|x| x.is_finite())
+        );
+    }
+}

@@ -154,6 +154,9 @@ impl Simulation {
                             let mut eq = jump.state_after.clone();
                             let obs = self.solver.observe(&mut eq);
                             self.emit(SnapKind::Returned, &obs, SnapEnd::Settled);
+                            // No snap under way any more: an onset begun earlier in this
+                            // update is over (tests/fuzz.rs found the caller expecting one).
+                            onset = None;
                             continue;
                         }
                         let t_on = self.time_at(from, to, jump.stage_at_fold);
