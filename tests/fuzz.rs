@@ -480,3 +480,43 @@ fn a_snap_returned_within_one_update_starts_no_dynamics() {
         );
     }
 }
+
+/// The campaign's hang (no result in 60 s): a ribbon 2e-11 m wide under a drag of 1.1e10
+/// N s/m² with Newmark, whose adaptive steps fell to the floor (1e-7 of dt): now a typed
+/// error once an interval needs more than `MAX_ADAPTIVE_STEPS`, within the liveness bound.
+#[test]
+fn an_absurdly_stiff_motion_stops_with_a_typed_error_in_bounded_time() {
+    let mut p = ParamMap::defaults();
+    for kv in [
+        "ribbon.width=1.9410615832451518e-11",
+        "ribbon.poisson_ratio=-0.30404186421932705",
+        "model.segments=83",
+        "model.ribbon_stretch=quartic",
+        "model.bending_stiffness=plate",
+        "damping.drag=11315889726.25505",
+        "dynamics.integrator=newmark",
+        "dynamics.dt=0.00012003716086113504",
+    ] {
+        p.set_from_str(kv, "regression").unwrap();
+    }
+    let cfg = SimConfig::from_params(&p).unwrap();
+    let outcome = within(Duration::from_secs(60), move || -> Result<(), String> {
+        let mut sim = Simulation::new(&cfg).map_err(|e| e.to_string())?;
+        sim.command([1.0, 1.0]).map_err(|e| e.to_string())?;
+        for _ in 0..20 {
+            sim.advance(cfg.dt.min(1e-3)).map_err(|e| e.to_string())?;
+            let o = sim.observe();
+            assert!(
+                [o.y0, o.energy.elastic(), sim.kinetic_energy()]
+                    .iter()
+                    .all(|x| x.is_finite())
+            );
+        }
+        Ok(())
+    });
+    match outcome {
+        None => panic!("no result within 60 s"),
+        Some(Err(why)) => eprintln!("typed error: {why}"),
+        Some(Ok(())) => {}
+    }
+}

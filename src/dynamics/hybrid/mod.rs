@@ -75,6 +75,12 @@ pub const SNAP_END_PEAK: Real = 1e-3;
 /// Longest quasi-static step, in `dt`: tracking costs little per step, and the stages move
 /// slowly there.
 pub const QS_STEP_DTS: Real = 10.0;
+/// Most adaptive steps in one interval of the dynamics (at most [`TRACK_PERIOD`] long):
+/// an average step of 1e-7 s over a millisecond, 250 times below the shortest steps of the
+/// default ribbon's most violent motion (25 µs, docs/BENCHMARKS.md). A configuration whose
+/// motion needs more (a stiffness or damping far outside the physical, say) stops with
+/// [`SimError::StepBudget`] instead of running on for hours.
+pub const MAX_ADAPTIVE_STEPS: usize = 10_000;
 /// Round-off allowance of the simulation clock, relative to `dt`: a remaining time below
 /// it is no time at all.
 const CLOCK_SLACK: Real = 1e-9;
@@ -131,6 +137,18 @@ pub enum SimError {
     /// A time step failed.
     #[error(transparent)]
     Dynamics(#[from] DynamicsError),
+    /// The adaptive steps of one interval exceeded [`MAX_ADAPTIVE_STEPS`].
+    #[error(
+        "at t = {time:.6e} s the motion needed more than {steps} adaptive steps in {interval:.3e} s: the configuration is too stiff to simulate in useful time"
+    )]
+    StepBudget {
+        /// Simulated time (s).
+        time: Real,
+        /// Steps taken in the interval.
+        steps: usize,
+        /// The interval (s).
+        interval: Real,
+    },
     /// A command was not finite.
     #[error("stage command {0:?} is not finite")]
     NonFiniteCommand([Real; 2]),
@@ -457,6 +475,7 @@ impl Simulation {
         // Fixed steps: `count` equal sub-steps of at most dt; adaptive ones to the path's end.
         let fixed = (!self.dynamics.adaptive()).then(|| (h / self.dt * (1.0 - CLOCK_SLACK)).ceil().max(1.0) as usize);
         let mut k = 0;
+        let mut adaptive_steps = 0usize;
         loop {
             let stats = match fixed {
                 Some(count) if k == count => break,
@@ -467,9 +486,18 @@ impl Simulation {
                     self.dynamics.step(&mut self.solver, &mut self.state, stage, sub)?
                 }
                 None if path.t1 - self.state.time <= 1e-12 * self.dt => break,
-                None => self
-                    .dynamics
-                    .advance_adaptive(&mut self.solver, &mut self.state, &path, path.t1)?,
+                None if adaptive_steps == MAX_ADAPTIVE_STEPS => {
+                    return Err(SimError::StepBudget {
+                        time: self.state.time,
+                        steps: adaptive_steps,
+                        interval: h,
+                    });
+                }
+                None => {
+                    adaptive_steps += 1;
+                    self.dynamics
+                        .advance_adaptive(&mut self.solver, &mut self.state, &path, path.t1)?
+                }
             };
             self.count(&stats);
             let stage = self.state.rod.stage;
