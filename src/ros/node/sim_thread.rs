@@ -118,8 +118,9 @@ fn take_events(actuator: &mut Actuator) -> Vec<msg::SnapEvent> {
         .collect()
 }
 
-/// Logs what a control period reported.
-fn tell(notice: &Notice) {
+/// Logs what a control period reported; restarts at most once a second (a configuration
+/// that fails every period would otherwise log a thousand lines a second).
+fn tell(notice: &Notice, restarts: &mut Warner) {
     match notice {
         Notice::SelfContact { stage, gap_over_h } => eprintln!(
             "ribbon_actuator: self-contact at phi = ({:.2}, {:.2}) deg (cross-sections {:.2} h apart); the model does not resolve contact",
@@ -127,7 +128,7 @@ fn tell(notice: &Notice) {
             stage[1].to_degrees(),
             gap_over_h
         ),
-        Notice::Restarted(why) => eprintln!("ribbon_actuator: {why}"),
+        Notice::Restarted(why) => restarts.warn(why),
     }
 }
 
@@ -154,6 +155,7 @@ pub fn run(link: &Link, mut params: ParamMap, fast: bool, stream_name: Option<St
         }
     };
     let mut clock = Timekeeper::new(CONTROL_PERIOD, fast, actuator.time());
+    let mut restarts = Warner::default();
     let mut last_onset: Option<[Real; 2]> = None;
     let mut has_snapshot = false;
     loop {
@@ -203,7 +205,7 @@ pub fn run(link: &Link, mut params: ParamMap, fast: bool, stream_name: Option<St
         }
         let work = Instant::now();
         if let Some(notice) = actuator.period(CONTROL_PERIOD) {
-            tell(&notice);
+            tell(&notice, &mut restarts);
         }
         if idle && !actuator.has_events() {
             clock.tick(actuator.time(), work.elapsed());
@@ -223,7 +225,7 @@ pub fn run(link: &Link, mut params: ParamMap, fast: bool, stream_name: Option<St
         }
         let (view, notice) = actuator.view();
         if let Some(notice) = notice {
-            tell(&notice);
+            tell(&notice, &mut restarts);
         }
         let events = take_events(&mut actuator);
         let snapshot = Snapshot {
