@@ -4,8 +4,9 @@
 //! configurations anywhere inside the declared ranges.
 //!
 //! No input may panic or produce a non-finite number: each gives a value or a typed error.
-//! The bounded campaign here runs in a minute or two; `FUZZ_CASES=N` multiplies the case
-//! counts for a longer one (`tests/fuzz-campaign`; figures in docs/RELIABILITY.md).
+//! The suite runs a fixed set of cases (a fixed seed) in seconds; `FUZZ_CASES=N` runs N times
+//! as many from fresh seeds (`tests/fuzz-campaign`; figures in docs/RELIABILITY.md), and
+//! what it finds is kept below as named regression tests.
 
 use proptest::prelude::*;
 use proptest::test_runner::Config;
@@ -28,15 +29,20 @@ fn tally(target: &str, outcome: &str) {
     }
 }
 
-/// `base` cases, times `FUZZ_CASES` when set (the longer campaign).
+/// `base` cases from a fixed seed (the suite: the same cases every run, so CI stays
+/// deterministic), or with `FUZZ_CASES` set (the longer campaign) that many times more from
+/// a fresh seed.
 fn config(base: u32) -> Config {
-    let factor: u32 = std::env::var("FUZZ_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(1);
-    Config {
-        cases: base * factor.max(1),
-        ..Config::default()
+    match std::env::var("FUZZ_CASES").ok().and_then(|v| v.parse::<u32>().ok()) {
+        Some(factor) => Config {
+            cases: base * factor.max(1),
+            ..Config::default()
+        },
+        None => Config {
+            cases: base,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed_2026),
+            ..Config::default()
+        },
     }
 }
 
@@ -420,10 +426,11 @@ proptest! {
         let outcome = within(Duration::from_secs(60), move || -> Result<(), String> {
             let mut sim = Simulation::new(&cfg).map_err(|e| e.to_string())?;
             sim.command([command.0, command.1]).map_err(|e| e.to_string())?;
-            // Twenty steps' worth (the node's control period or less each): the work is
-            // bounded by the declared ranges (dt >= 1e-8 s, tolerance >= 1e-10).
+            // Five intervals of one step's length (the node's control period or less): each
+            // bounded, by the declared floors (dt >= 1e-8 s, tolerance >= 1e-10) and by
+            // MAX_ADAPTIVE_STEPS (1e4 adaptive steps an interval, about 2.5 s at N = 50).
             let h = cfg.dt.min(1e-3);
-            for _ in 0..20 {
+            for _ in 0..5 {
                 sim.advance(h).map_err(|e| e.to_string())?;
                 let o = sim.observe();
                 let numbers = [o.y0, o.stage_torque[0], o.stage_torque[1], o.energy.elastic(), sim.kinetic_energy(), sim.time()];

@@ -12,7 +12,15 @@ use ribbon_actuator::params::ParamMap;
 fn check(p: &ParamMap) {
     if let Ok(cfg) = SimConfig::from_params(p) {
         let r = cfg.ribbon;
-        for x in [r.width, r.thickness, r.arch_radius, r.young_modulus, r.density, cfg.dt, cfg.tolerance] {
+        for x in [
+            r.width,
+            r.thickness,
+            r.arch_radius,
+            r.young_modulus,
+            r.density,
+            cfg.dt,
+            cfg.tolerance,
+        ] {
             assert!(x.is_finite(), "{cfg:?}");
         }
     }
