@@ -94,7 +94,11 @@ fn main() {
     let bin = std::env::var("RIBBON_NODE_BIN").unwrap_or_else(|_| "target/release/ribbon_actuator".into());
     let log = std::fs::File::create(out.join("node.log")).expect("node log");
     let mut node_proc = std::process::Command::new(&bin)
-        .args(["--ros-args", "-p", "clock.mode:=fast"])
+        // A node name of its own: the iceoryx2 stream is shared memory, which no network
+        // namespace separates, so a test's stream subscriber elsewhere on the machine would
+        // otherwise attach to this node's service (and its 1000-sample queue, 14 MB, would
+        // count in this node's memory).
+        .args(["--ros-args", "-p", "clock.mode:=fast", "-r", "__node:=ribbon_soak"])
         .env("ROS_DOMAIN_ID", domain.to_string())
         .stdout(log.try_clone().unwrap())
         .stderr(log)

@@ -131,8 +131,15 @@ fn a_controller_killed_mid_command_is_replaced_and_the_node_follows_the_new_one(
 #[test]
 fn a_node_killed_under_load_rejoins_cleanly_with_its_stream_and_event_history() {
     let domain = 105;
-    let params = ["clock.mode:=fast", "stage.max_speed:=3.0"];
-    let node = NodeProcess::start(domain, &params);
+    // A node name of this test's own: the iceoryx2 stream is shared memory, which no
+    // network namespace separates, so the default name would meet other runs' nodes.
+    let name = format!("faults_restart_{}", std::process::id());
+    let args: Vec<String> = ["-p", "clock.mode:=fast", "-p", "stage.max_speed:=3.0", "-r"]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([format!("__node:={name}")])
+        .collect();
+    let node = NodeProcess::spawn(domain, &args);
     // Load: a commander at 1 kHz toward the fold and beyond (3 rad = 172 deg: one flip).
     let _load = Commander::start(domain, 3.0);
     let stream =
@@ -146,7 +153,7 @@ fn a_node_killed_under_load_rejoins_cleanly_with_its_stream_and_event_history() 
         joint_state_where(&mut js, Duration::from_secs(30), |j| j.position[0] > 0.5).await;
         node.crash();
         // Restarted on the same domain, same name, while the commander keeps sending.
-        let _node = NodeProcess::start(domain, &params);
+        let _node = NodeProcess::spawn(domain, &args);
         // A clean rejoin: joint_states of the new node (its clock from 0) reaching the target.
         joint_state_where(&mut js, Duration::from_secs(60), |j| {
             (j.position[0] - 3.0).abs() < 1e-9 && j.velocity == [0.0, 0.0]
