@@ -123,10 +123,10 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
             expected: e.range.into(),
         })
     })?;
-    // The base state, once, before any DDS traffic: a configuration it cannot be computed
-    // for is refused at start-up with the reason.
-    crate::dynamics::hybrid::Simulation::new(&cfg).map_err(|e| NodeError::Simulation(e.to_string()))?;
-    params.double("command.max_angle")?;
+    // The actuator (its base state) before any DDS traffic: a configuration it cannot be
+    // computed for is refused at start-up with the reason. It then moves to its thread.
+    let actuator = crate::actuator::Actuator::new(&cfg, params.double("command.max_angle")?)
+        .map_err(|e| NodeError::Simulation(e.to_string()))?;
     let fast = params.choice("clock.mode")? == CLOCK_MODES[1];
     let stamper = publish::Stamper::new(fast, params.text("frame_id")?.to_string());
     let rate_js = params.double("rate.joint_states")?;
@@ -211,7 +211,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
     let sim_params = params.clone();
     let sim = std::thread::Builder::new()
         .name("ribbon-sim".into())
-        .spawn(move || sim_thread::run(&sim_link, sim_params, fast, stream_name))
+        .spawn(move || sim_thread::run(&sim_link, actuator, sim_params, fast, stream_name))
         .map_err(|e| NodeError::Ros(e.to_string()))?;
 
     let inbox = commands::Inbox::new(link.clone());

@@ -94,14 +94,8 @@ impl Link {
     }
 }
 
-/// The actuator of `params` (setpoint limit included), or why there is none.
-fn build(params: &ParamMap) -> Result<Actuator, String> {
-    let cfg = SimConfig::from_params(params).map_err(|e| e.to_string())?;
-    let max_angle = params.double("command.max_angle").map_err(|e| e.to_string())?;
-    Actuator::new(&cfg, max_angle).map_err(|e| e.to_string())
-}
-
-/// Resets `actuator` to the base state of `params`; on failure it is left as it was.
+/// Resets `actuator` to the base state of `params` (setpoint limit included); on failure it
+/// is left as it was.
 fn reset(actuator: &mut Actuator, params: &ParamMap) -> Result<Vec<crate::actuator::NumberedEvent>, String> {
     let cfg = SimConfig::from_params(params).map_err(|e| e.to_string())?;
     let max_angle = params.double("command.max_angle").map_err(|e| e.to_string())?;
@@ -132,9 +126,10 @@ fn tell(notice: &Notice, restarts: &mut Warner) {
     }
 }
 
-/// Steps the simulation at the control period, applies the latest setpoint, resets on
-/// request, and leaves snapshots and snap events in `link`, until told to stop.
-pub fn run(link: &Link, mut params: ParamMap, fast: bool, stream_name: Option<String>) {
+/// Steps `actuator` (built from `params` by the shell, before any DDS traffic) at the
+/// control period, applies the latest setpoint, resets on request, and leaves snapshots and
+/// snap events in `link`, until told to stop.
+pub fn run(link: &Link, mut actuator: Actuator, mut params: ParamMap, fast: bool, stream_name: Option<String>) {
     // The zero-copy stream: opened here (iceoryx2 ports stay on their thread). If it cannot
     // be opened the node goes on without it, and says why.
     let mut stream = stream_name.and_then(|name| match StatePublisher::open(&name) {
@@ -146,14 +141,6 @@ pub fn run(link: &Link, mut params: ParamMap, fast: bool, stream_name: Option<St
     });
     let mut stream_failures = Warner::default();
     let mut step_state = Box::<StepState>::default();
-    let mut actuator = match build(&params) {
-        Ok(a) => a,
-        Err(why) => {
-            eprintln!("ribbon_actuator: the configuration cannot be simulated: {why}");
-            link.lock().stop = true;
-            return;
-        }
-    };
     let mut clock = Timekeeper::new(CONTROL_PERIOD, fast, actuator.time());
     let mut restarts = Warner::default();
     let mut last_onset: Option<[Real; 2]> = None;
