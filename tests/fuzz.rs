@@ -394,6 +394,25 @@ fn declared_config() -> impl Strategy<Value = ParamMap> {
     })
 }
 
+/// Advances `sim` by `intervals` intervals of `h` (s), every output finite after each; the
+/// first typed error ends it.
+fn run_intervals(sim: &mut Simulation, h: f64, intervals: usize) -> Result<(), String> {
+    for _ in 0..intervals {
+        sim.advance(h).map_err(|e| e.to_string())?;
+        let o = sim.observe();
+        let numbers = [
+            o.y0,
+            o.stage_torque[0],
+            o.stage_torque[1],
+            o.energy.elastic(),
+            sim.kinetic_energy(),
+            sim.time(),
+        ];
+        assert!(numbers.iter().all(|x| x.is_finite()), "non-finite output {numbers:?}");
+    }
+    Ok(())
+}
+
 /// Runs `work` on a thread of its own and waits at most `limit` for it: a hang is a defect
 /// as much as a panic (this is a liveness bound, far above the work's cost, not a timing).
 fn within<T: Send + 'static>(limit: Duration, work: impl FnOnce() -> T + Send + 'static) -> Option<T> {
@@ -429,14 +448,7 @@ proptest! {
             // Five intervals of one step's length (the node's control period or less): each
             // bounded, by the declared floors (dt >= 1e-8 s, tolerance >= 1e-10) and by
             // MAX_ADAPTIVE_STEPS (1e4 adaptive steps an interval, about 2.5 s at N = 50).
-            let h = cfg.dt.min(1e-3);
-            for _ in 0..5 {
-                sim.advance(h).map_err(|e| e.to_string())?;
-                let o = sim.observe();
-                let numbers = [o.y0, o.stage_torque[0], o.stage_torque[1], o.energy.elastic(), sim.kinetic_energy(), sim.time()];
-                assert!(numbers.iter().all(|x| x.is_finite()), "non-finite output {numbers:?} of {cfg:?}");
-            }
-            Ok(())
+            run_intervals(&mut sim, cfg.dt.min(1e-3), 5)
         });
         if started.elapsed() > Duration::from_secs(5) {
             tally("solver-slow", &format!("{:.1}s {described}", started.elapsed().as_secs_f64()));
@@ -474,18 +486,8 @@ fn a_snap_returned_within_one_update_starts_no_dynamics() {
     let cfg = SimConfig::from_params(&p).unwrap();
     let mut sim = Simulation::new(&cfg).unwrap();
     sim.command([-6.346702114800452, -2.7386189384571726]).unwrap();
-    for _ in 0..20 {
-        // A typed error is an answer; a panic is not.
-        if sim.advance(cfg.dt.min(1e-3)).is_err() {
-            break;
-        }
-        let o = sim.observe();
-        assert!(
-            [o.y0, o.energy.elastic(), sim.kinetic_energy()]
-                .iter()
-                .all(|x| x.is_finite())
-        );
-    }
+    // A typed error is an answer; a panic is not.
+    let _ = run_intervals(&mut sim, cfg.dt.min(1e-3), 20);
 }
 
 /// The campaign's hang (no result in 60 s): a ribbon 2e-11 m wide under a drag of 1.1e10
@@ -510,16 +512,7 @@ fn an_absurdly_stiff_motion_stops_with_a_typed_error_in_bounded_time() {
     let outcome = within(Duration::from_secs(60), move || -> Result<(), String> {
         let mut sim = Simulation::new(&cfg).map_err(|e| e.to_string())?;
         sim.command([1.0, 1.0]).map_err(|e| e.to_string())?;
-        for _ in 0..20 {
-            sim.advance(cfg.dt.min(1e-3)).map_err(|e| e.to_string())?;
-            let o = sim.observe();
-            assert!(
-                [o.y0, o.energy.elastic(), sim.kinetic_energy()]
-                    .iter()
-                    .all(|x| x.is_finite())
-            );
-        }
-        Ok(())
+        run_intervals(&mut sim, cfg.dt.min(1e-3), 20)
     });
     match outcome {
         None => panic!("no result within 60 s"),
