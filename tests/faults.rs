@@ -11,7 +11,7 @@
 
 mod common;
 
-use common::{NodeProcess, controller, matched, runtime, topic};
+use common::{NodeProcess, controller, matched, runtime, subscribe, topic};
 use futures::StreamExt;
 use ribbon_actuator::ros::msg;
 use ribbon_actuator::ros::{default_qos, latched_qos};
@@ -210,55 +210,34 @@ fn a_reader_that_never_reads_any_topic_at_1000_hz_stalls_nothing() {
         let mut stuck = controller(domain);
         let q = default_qos();
         let _subs = (
-            stuck
-                .create_subscription::<msg::JointState>(
-                    &topic(&stuck, "/", "joint_states", "sensor_msgs", "JointState", &q),
-                    None,
-                )
-                .unwrap(),
-            stuck
-                .create_subscription::<msg::RibbonState>(
-                    &topic(&stuck, "/", "state", "ribbon_actuator", "RibbonState", &q),
-                    None,
-                )
-                .unwrap(),
-            stuck
-                .create_subscription::<msg::PoseArray>(
-                    &topic(&stuck, "/", "centerline", "geometry_msgs", "PoseArray", &q),
-                    None,
-                )
-                .unwrap(),
-            stuck
-                .create_subscription::<msg::Marker>(
-                    &topic(&stuck, "/", "markers", "visualization_msgs", "Marker", &q),
-                    None,
-                )
-                .unwrap(),
-            stuck
-                .create_subscription::<msg::WrenchStamped>(
-                    &topic(&stuck, "/left_stage", "wrench", "geometry_msgs", "WrenchStamped", &q),
-                    None,
-                )
-                .unwrap(),
-            stuck
-                .create_subscription::<msg::WrenchStamped>(
-                    &topic(&stuck, "/right_stage", "wrench", "geometry_msgs", "WrenchStamped", &q),
-                    None,
-                )
-                .unwrap(),
-            stuck
-                .create_subscription::<msg::SnapEvent>(
-                    &topic(
-                        &stuck,
-                        "/",
-                        "snap_events",
-                        "ribbon_actuator",
-                        "SnapEvent",
-                        &latched_qos(),
-                    ),
-                    None,
-                )
-                .unwrap(),
+            subscribe::<msg::JointState>(&mut stuck, "/", "joint_states", "sensor_msgs", "JointState", &q),
+            subscribe::<msg::RibbonState>(&mut stuck, "/", "state", "ribbon_actuator", "RibbonState", &q),
+            subscribe::<msg::PoseArray>(&mut stuck, "/", "centerline", "geometry_msgs", "PoseArray", &q),
+            subscribe::<msg::Marker>(&mut stuck, "/", "markers", "visualization_msgs", "Marker", &q),
+            subscribe::<msg::WrenchStamped>(
+                &mut stuck,
+                "/left_stage",
+                "wrench",
+                "geometry_msgs",
+                "WrenchStamped",
+                &q,
+            ),
+            subscribe::<msg::WrenchStamped>(
+                &mut stuck,
+                "/right_stage",
+                "wrench",
+                "geometry_msgs",
+                "WrenchStamped",
+                &q,
+            ),
+            subscribe::<msg::SnapEvent>(
+                &mut stuck,
+                "/",
+                "snap_events",
+                "ribbon_actuator",
+                "SnapEvent",
+                &latched_qos(),
+            ),
         );
         // A healthy controller beside it.
         let mut c = controller(domain);

@@ -168,6 +168,19 @@ pub fn topic(
     ribbon_actuator::ros::topic(c, ns, name, pkg, ty, q).unwrap()
 }
 
+/// A subscription of `c` to the topic `ns`/`name` of type `pkg`/`ty` with the profile `q`.
+pub fn subscribe<M: ros2_client::Message + 'static>(
+    c: &mut ros2_client::Node,
+    ns: &str,
+    name: &str,
+    pkg: &str,
+    ty: &str,
+    q: &ros2_client::QosProfile,
+) -> ros2_client::Subscription<M> {
+    let t = topic(c, ns, name, pkg, ty, q);
+    c.create_subscription::<M>(&t, None).unwrap()
+}
+
 /// Waits until `publisher` has a matched subscription (the node's reader), within 30 s. The
 /// controller `node` must be spinning (its spinner keeps the counts).
 pub async fn matched<M: ros2_client::Message>(publisher: &ros2_client::Publisher<M>, node: &ros2_client::Node) {
