@@ -21,7 +21,8 @@ fn same(text: &str, v: &ParamValue) -> bool {
         ParamValue::Bool(b) => text == b.to_string(),
         ParamValue::Integer(i) => text.parse::<i64>() == Ok(*i),
         ParamValue::Double(x) => number(text).is_some_and(|y| close(y, *x)),
-        ParamValue::String(s) => text == s,
+        // An empty string is written "" on the page.
+        ParamValue::String(s) => text == s || (s.is_empty() && text == "\"\""),
         ParamValue::DoubleArray(a) => {
             let inner = text.trim().trim_start_matches('[').trim_end_matches(']');
             let parts: Vec<Option<f64>> = inner.split(',').map(number).collect();

@@ -154,10 +154,22 @@ impl Actuator {
         &self.sim
     }
 
-    /// Nothing will change but the clock until a command: the equilibrium is followed, the
-    /// stages are settled and the scout has nothing new.
+    /// Nothing will change but the clock until a command: the equilibrium is followed and
+    /// the stages are settled. (The scout's answers, which come on the wall clock, only
+    /// change the margins: [`Actuator::fresh_margins`].)
     pub fn at_rest(&self) -> bool {
-        self.sim.mode == Mode::QuasiStatic && self.sim.drive.settled() && !self.foresight.has_news()
+        self.sim.mode == Mode::QuasiStatic && self.sim.drive.settled()
+    }
+
+    /// The margins of the distance to snap, if the scout has answered since they were last
+    /// read (at rest the rest of a [`View`] holds).
+    pub fn fresh_margins(&mut self) -> Option<[Real; 5]> {
+        self.foresight.has_news().then(|| self.foresight.update(&self.sim))
+    }
+
+    /// The setpoints (rad), as limited.
+    pub fn setpoint(&self) -> [Real; 2] {
+        self.sim.drive.target
     }
 
     /// Whether snap events wait to be taken.

@@ -130,6 +130,11 @@ impl ParamMap {
         Ok(())
     }
 
+    /// The value of `key`, if set.
+    pub fn value(&self, key: &str) -> Option<&ParamValue> {
+        self.values.get(key).map(|(v, _)| v)
+    }
+
     /// Every value with its origin, by name.
     pub fn iter(&self) -> impl Iterator<Item = (&str, &ParamValue, &str)> {
         self.values.iter().map(|(k, (v, o))| (k.as_str(), v, o.as_str()))

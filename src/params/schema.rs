@@ -60,6 +60,11 @@ fn poisson(x: f64) -> bool {
     x.is_finite() && x > -1.0 && x <= 0.5
 }
 
+/// `record.path`: empty (off) or a file name; no NUL (no file system takes it).
+fn record_path(s: &str) -> bool {
+    !s.contains('\0')
+}
+
 fn frame_name(s: &str) -> bool {
     !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/')
 }
@@ -253,6 +258,15 @@ pub const PARAMETERS: &[ParamSpec] = &[
         },
         default: "ribbon_base",
         doc: "frame of the centerline poses and the wrenches",
+    },
+    ParamSpec {
+        name: "record.path",
+        kind: ParamKind::Text {
+            range: "empty (off) or a file name",
+            check: record_path,
+        },
+        default: "''",
+        doc: "node: record what it receives and publishes to this MCAP file (rosbag2-compatible), for `ribbon-sim replay`; empty: off; read at start-up",
     },
     ParamSpec {
         name: "iceoryx2.enabled",

@@ -4,6 +4,8 @@
 pub mod args;
 pub mod msg;
 pub mod node;
+pub mod record;
+pub mod replay;
 
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{Context, QosProfile};

@@ -9,6 +9,7 @@ All DDS traffic stays on loopback: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST for F
 
 import itertools
 import os
+import signal
 import subprocess
 import time
 
@@ -86,6 +87,11 @@ class NodeProcess:
         args += list(extra_args)
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
         self.process = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+    def interrupt(self, timeout=30):
+        """SIGINT, as Ctrl-C: a clean shutdown (a recording is finished). The exit code."""
+        self.process.send_signal(signal.SIGINT)
+        return self.process.wait(timeout=timeout)
 
     def stop(self):
         self.process.kill()

@@ -5,6 +5,7 @@
 //! - `map` ([`map`]): the snap map in the stage plane;
 //! - `phase` ([`phase`]): the paper's phase diagrams;
 //! - `pareto` ([`pareto`]): speed against accuracy of the integrators;
+//! - `replay` (`replay`): a node's recording re-simulated, and checked bit for bit;
 //! - [`charts`]: their SVG charts. [`input`]: the checks of what a user types (exit 2).
 
 mod charts;
@@ -12,6 +13,8 @@ mod input;
 mod map;
 mod pareto;
 mod phase;
+#[cfg(feature = "middleware")]
+mod replay;
 mod run;
 mod sweep;
 
@@ -127,6 +130,20 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Re-simulates a node's recording (`record.path`, MCAP) from its recorded inputs; with
+    /// --check, compares every recorded output bit for bit: exit 0 when identical, 1 naming
+    /// the first difference.
+    #[cfg(feature = "middleware")]
+    Replay {
+        /// The recording.
+        file: PathBuf,
+        /// Compare the recorded outputs with the replay's.
+        #[arg(long)]
+        check: bool,
+        /// Print one JSON object on stdout instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -199,5 +216,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
                 None => invalid(),
             }
         }
+        #[cfg(feature = "middleware")]
+        Command::Replay { file, check, json } => replay::run(&file, check, json),
     }
 }

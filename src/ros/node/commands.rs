@@ -1,7 +1,7 @@
 //! Where a stage command enters: the three command topics and the `reset` service. Commands
-//! are checked here (a wrong length or a non-finite value is refused, counted and logged at
-//! most once a second) and the accepted ones become the latest-wins setpoint of the
-//! simulation thread.
+//! are checked here (a wrong length or a non-finite value is refused and logged at most once
+//! a second) and handed, as they arrived, to the simulation thread, which folds each control
+//! period's commands onto its setpoints ([`fold`]: latest wins) and counts the refused.
 
 use super::Warner;
 use super::sim_thread::Link;
@@ -40,8 +40,51 @@ pub fn check_stage(index: usize, value: Real) -> Result<Real, String> {
     }
 }
 
-/// Applies checked commands to the shared setpoint (latest wins, a single-stage command
-/// keeps the other stage's setpoint) and wakes the simulation; counts and logs refusals.
+/// A stage command as it arrived, kept for the simulation thread (which applies it, and
+/// records it when the node records).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Command {
+    /// On `commands`: the values as received ([phi_left, phi_right] when good).
+    Pair(Vec<Real>),
+    /// On `<side>_stage/command`: the stage (0 left, 1 right) and the value.
+    Stage(usize, Real),
+}
+
+impl Command {
+    /// Why the command is refused, if it is.
+    pub fn refusal(&self) -> Option<String> {
+        match self {
+            Command::Pair(data) => check_pair(data).err(),
+            Command::Stage(index, value) => check_stage(*index, *value).err(),
+        }
+    }
+}
+
+/// The setpoints after `commands`, applied in order onto `base` (latest wins; a stage
+/// command keeps the other stage's setpoint), if any was good; and how many were refused.
+/// The simulation thread folds each control period's commands onto the setpoints it holds,
+/// so the outcome depends on the commands and their order only, never on when a message
+/// arrived relative to a control period's work (a recording replays it exactly).
+pub fn fold(base: [Real; 2], commands: &[Command]) -> (Option<[Real; 2]>, u64) {
+    let mut setpoint = None;
+    let mut refused = 0;
+    for c in commands {
+        let mut sp = setpoint.unwrap_or(base);
+        let good = match c {
+            Command::Pair(data) => check_pair(data).map(|v| sp = v).is_ok(),
+            Command::Stage(index, value) => check_stage(*index, *value).map(|v| sp[*index] = v).is_ok(),
+        };
+        if good {
+            setpoint = Some(sp);
+        } else {
+            refused += 1;
+        }
+    }
+    (setpoint, refused)
+}
+
+/// Hands each command to the simulation thread as it arrives (a refused one too: it counts
+/// there, in the period that takes it) and wakes it; logs refusals at most once a second.
 #[derive(Clone)]
 pub struct Inbox {
     link: Arc<Link>,
@@ -57,25 +100,13 @@ impl Inbox {
         }
     }
 
-    /// Applies `update` to the current setpoints if `checked` is good.
-    fn accept<T>(&self, checked: Result<T, String>, update: impl FnOnce(&mut [Real; 2], T)) {
-        let mut s = self.link.lock();
-        match checked {
-            Ok(value) => {
-                let mut sp = s
-                    .setpoint
-                    .or(s.snapshot.as_ref().map(|x| x.view.setpoint))
-                    .unwrap_or([0.0; 2]);
-                update(&mut sp, value);
-                s.setpoint = Some(sp);
-                drop(s);
-                self.link.wake();
-            }
-            Err(why) => {
-                s.rejected += 1;
-                drop(s);
-                self.warner.lock().unwrap_or_else(|e| e.into_inner()).warn(&why);
-            }
+    /// Passes `command` on, and says why it is refused if it is.
+    fn accept(&self, command: Command) {
+        let refusal = command.refusal();
+        self.link.lock().commands.push(command);
+        self.link.wake();
+        if let Some(why) = refusal {
+            self.warner.lock().unwrap_or_else(|e| e.into_inner()).warn(&why);
         }
     }
 
@@ -84,7 +115,7 @@ impl Inbox {
         let mut stream = Box::pin(sub.async_stream());
         while let Some(r) = stream.next().await {
             let Ok((m, _)) = r else { continue };
-            self.accept(check_pair(&m.data), |sp, v| *sp = v);
+            self.accept(Command::Pair(m.data));
         }
     }
 
@@ -93,7 +124,7 @@ impl Inbox {
         let mut stream = Box::pin(sub.async_stream());
         while let Some(r) = stream.next().await {
             let Ok((m, _)) = r else { continue };
-            self.accept(check_stage(index, m.data), |sp, v| sp[index] = v);
+            self.accept(Command::Stage(index, m.data));
         }
     }
 }

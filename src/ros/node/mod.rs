@@ -88,6 +88,9 @@ pub enum NodeError {
     /// The parameters are valid but the simulation cannot start from them.
     #[error("the configuration cannot be simulated: {0}")]
     Simulation(String),
+    /// The recording file could not be created.
+    #[error("{0}")]
+    Record(String),
     /// DDS or ROS entities could not be created.
     #[error("ROS 2: {0}")]
     Ros(String),
@@ -207,11 +210,29 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         eprintln!("ribbon_actuator: the full state of every step on the iceoryx2 service {name}");
     }
 
+    // The recording, if asked for: a file that cannot be created stops the start-up (a user
+    // who asked for a record and did not get one would find out too late).
+    let record_path = params.text("record.path")?.to_string();
+    let (recorder, record_file) = if record_path.is_empty() {
+        (None, None)
+    } else {
+        let (r, f) = super::record::Recorder::create(
+            std::path::Path::new(&record_path),
+            &node.fully_qualified_name(),
+            ns,
+            stamper.epoch(),
+        )
+        .map_err(NodeError::Record)?;
+        eprintln!("ribbon_actuator: recording inputs and outputs to {record_path} (MCAP)");
+        (Some(r), Some(f))
+    };
+
     let sim_link = link.clone();
     let sim_params = params.clone();
+    let sim_recorder = recorder.clone();
     let sim = std::thread::Builder::new()
         .name("ribbon-sim".into())
-        .spawn(move || sim_thread::run(&sim_link, actuator, sim_params, fast, stream_name))
+        .spawn(move || sim_thread::run(&sim_link, actuator, sim_params, fast, stream_name, sim_recorder))
         .map_err(|e| NodeError::Ros(e.to_string()))?;
 
     let inbox = commands::Inbox::new(link.clone());
@@ -222,13 +243,20 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         _ = inbox.clone().stage(sub_left, 0) => {}
         _ = inbox.stage(sub_right, 1) => {}
         _ = commands::reset(link.clone(), server) => {}
-        _ = publish::joint_states(node, &link, &stamper, rate_js, pub_js, fast.then_some(pub_clock)) => {}
-        _ = publish::state_and_events(node, &link, &stamper, rate_state, pub_state, pub_snaps, [pub_wl, pub_wr]) => {}
+        _ = publish::joint_states(node, &link, &stamper, rate_js, pub_js, fast.then_some(pub_clock), recorder.as_ref()) => {}
+        _ = publish::state_and_events(node, &link, &stamper, rate_state, pub_state, pub_snaps, [pub_wl, pub_wr], recorder.as_ref()) => {}
         _ = publish::centerline(node, &link, &stamper, rate_center, cfg.ribbon.width / 2.0, pub_center, pub_markers) => {}
         _ = shutdown => {}
     }
     link.lock().stop = true;
     link.wake();
     let _ = sim.join();
+    drop(recorder);
+    if let Some(f) = record_file {
+        match f.finish() {
+            Ok(n) => eprintln!("ribbon_actuator: recorded {n} messages to {record_path}"),
+            Err(e) => eprintln!("ribbon_actuator: {e}"),
+        }
+    }
     Ok(())
 }

@@ -10,8 +10,11 @@ use ros2_client::{NodeOptions, ParameterValue};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
+/// Parameters that only start-up reads: a later set is refused, with the reason.
+pub const START_UP_ONLY: [&str; 1] = ["record.path"];
+
 /// A parameter value of this crate as ros2-client's.
-fn to_ros(v: &ParamValue) -> ParameterValue {
+pub fn to_ros(v: &ParamValue) -> ParameterValue {
     match v {
         ParamValue::Bool(b) => ParameterValue::Boolean(*b),
         ParamValue::Integer(i) => ParameterValue::Integer(*i),
@@ -22,7 +25,7 @@ fn to_ros(v: &ParamValue) -> ParameterValue {
 }
 
 /// A ros2-client parameter value as this crate's, if it is of a type the node declares.
-fn from_ros(v: &ParameterValue) -> Option<ParamValue> {
+pub fn from_ros(v: &ParameterValue) -> Option<ParamValue> {
     Some(match v {
         ParameterValue::Boolean(b) => ParamValue::Bool(*b),
         ParameterValue::Integer(i) => ParamValue::Integer(*i),
@@ -57,11 +60,17 @@ pub fn options(params: &ParamMap, link: Arc<Link>) -> (NodeOptions, impl FnOnce(
         options = options.declare_parameter(name, to_ros(value));
     }
     let validator_params = current.clone();
+    let started = Arc::new(AtomicBool::new(false));
+    let validator_started = started.clone();
     options = options.parameter_validator(Box::new(move |name, value| {
+        if validator_started.load(Ordering::SeqCst) && START_UP_ONLY.contains(&name) {
+            return Err(format!(
+                "{name} is read at start-up only (restart the node with the new value)"
+            ));
+        }
         let now = validator_params.lock().unwrap_or_else(|e| e.into_inner()).clone();
         check_set(&now, name, value).map(drop)
     }));
-    let started = Arc::new(AtomicBool::new(false));
     let action_started = started.clone();
     options = options.parameter_set_action(Box::new(move |name, value| {
         let v = from_ros(value).ok_or(format!("{name}: unsupported parameter type"))?;

@@ -6,6 +6,7 @@ use crate::Real;
 use crate::dynamics::hybrid::{Mode, SnapEvent};
 use crate::observe::Pose;
 use crate::ros::msg::{self, Header};
+use crate::ros::record::{Recorder, Topic};
 use nalgebra::{UnitQuaternion, Vector3};
 use ros2_client::builtin_interfaces::Time;
 use ros2_client::{Node, Publisher};
@@ -17,11 +18,17 @@ use std::time::Duration;
 /// of matched readers, nothing serialized.
 const UNHEARD_TOPIC_CHECK: Duration = Duration::from_millis(25);
 
-/// A ROS time of `t` seconds (0 for a negative or non-finite `t`).
+/// A ROS time of `t` seconds, to the nearest nanosecond (0 for a negative or non-finite
+/// `t`).
 pub fn stamp(t: Real) -> Time {
     let t = if t.is_finite() && t > 0.0 { t } else { 0.0 };
-    let sec = t.floor();
-    Time::new(sec as i32, (((t - sec) * 1e9) as u32).min(999_999_999))
+    let mut sec = t.floor();
+    let mut nanosec = ((t - sec) * 1e9).round();
+    if nanosec >= 1e9 {
+        sec += 1.0;
+        nanosec = 0.0;
+    }
+    Time::new(sec as i32, nanosec as u32)
 }
 
 /// `x` if finite, else `fallback`: the node never publishes a non-finite number.
@@ -49,7 +56,7 @@ pub fn snap_event(e: &SnapEvent, sequence: u32, t_b: Real) -> msg::SnapEvent {
 }
 
 /// The `state` message of a snapshot.
-pub fn ribbon_state(s: &Snapshot, rejected: u64) -> msg::RibbonState {
+pub fn ribbon_state(s: &Snapshot) -> msg::RibbonState {
     let v = &s.view;
     let e = &v.energy;
     msg::RibbonState {
@@ -89,7 +96,7 @@ pub fn ribbon_state(s: &Snapshot, rejected: u64) -> msg::RibbonState {
         active_terms: v.active_terms.clone(),
         sim_time: finite_or(v.time, 0.0),
         real_time_factor: finite_or(s.rtf, 0.0),
-        rejected_commands: rejected,
+        rejected_commands: s.rejected,
         solver_retries: v.retries,
         overruns: s.overruns,
     }
@@ -133,6 +140,16 @@ impl Stamper {
         Self { epoch, frame_id }
     }
 
+    /// The stamper whose stamps are simulated time plus `epoch` (s), as recorded.
+    pub fn with_epoch(epoch: Real, frame_id: String) -> Self {
+        Self { epoch, frame_id }
+    }
+
+    /// What it adds to simulated time (s): 0 in fast mode.
+    pub fn epoch(&self) -> Real {
+        self.epoch
+    }
+
     /// The stamp of simulated time `t`.
     pub fn stamp(&self, t: Real) -> Time {
         stamp(self.epoch + t)
@@ -147,6 +164,17 @@ impl Stamper {
     }
 }
 
+/// The `joint_states` message of a snapshot's view.
+pub fn joint_state(stamper: &Stamper, v: &crate::actuator::View) -> msg::JointState {
+    msg::JointState {
+        header: stamper.header(v.time),
+        name: vec!["left_stage".to_string(), "right_stage".to_string()],
+        position: v.stage.iter().map(|x| finite_or(*x, 0.0)).collect(),
+        velocity: v.speed.iter().map(|x| finite_or(*x, 0.0)).collect(),
+        effort: v.torque.iter().map(|x| finite_or(*x, 0.0)).collect(),
+    }
+}
+
 /// A publishing interval at `rate` (Hz) that skips the ticks it missed.
 fn interval(rate: Real) -> tokio::time::Interval {
     let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / rate));
@@ -154,7 +182,8 @@ fn interval(rate: Real) -> tokio::time::Interval {
     tick
 }
 
-/// Publishes `joint_states` at `rate`, and in fast mode `/clock` with it.
+/// Publishes `joint_states` at `rate`, and in fast mode `/clock` with it; records each
+/// `joint_states` message if the node records (whoever listens).
 pub async fn joint_states(
     node: &Node,
     link: &Link,
@@ -162,17 +191,18 @@ pub async fn joint_states(
     rate: Real,
     pub_js: Publisher<msg::JointState>,
     pub_clock: Option<Publisher<msg::Clock>>,
+    recorder: Option<&Recorder>,
 ) {
     let mut tick = interval(rate);
-    let names = vec!["left_stage".to_string(), "right_stage".to_string()];
     // /clock only moves forward: a tick that finds the simulation where the last one left it
     // (a starved simulation thread on a loaded machine) publishes no clock.
     let mut last_clock = Real::NEG_INFINITY;
     loop {
         tick.tick().await;
         // Nothing is serialized for a topic nobody subscribes to (the spinner keeps the
-        // counts; a new subscriber gets the next message).
-        let js_live = pub_js.get_subscription_count(node) > 0;
+        // counts; a new subscriber gets the next message), unless it is recorded.
+        let js_heard = pub_js.get_subscription_count(node) > 0;
+        let js_live = js_heard || recorder.is_some();
         let clock_live = pub_clock.as_ref().is_some_and(|p| p.get_subscription_count(node) > 0);
         if !(js_live || clock_live) {
             tokio::time::sleep(UNHEARD_TOPIC_CHECK).await;
@@ -181,14 +211,13 @@ pub async fn joint_states(
         let Some(s) = link.snapshot() else { continue };
         let v = &s.view;
         if js_live {
-            let m = msg::JointState {
-                header: stamper.header(v.time),
-                name: names.clone(),
-                position: v.stage.iter().map(|x| finite_or(*x, 0.0)).collect(),
-                velocity: v.speed.iter().map(|x| finite_or(*x, 0.0)).collect(),
-                effort: v.torque.iter().map(|x| finite_or(*x, 0.0)).collect(),
-            };
-            let _ = pub_js.async_publish(m).await;
+            let m = joint_state(stamper, v);
+            if let Some(r) = recorder {
+                r.record(Topic::JointStates, v.time, &m);
+            }
+            if js_heard {
+                let _ = pub_js.async_publish(m).await;
+            }
         }
         if let Some(p) = pub_clock.as_ref().filter(|_| clock_live && v.time > last_clock) {
             last_clock = v.time;
@@ -203,7 +232,8 @@ pub async fn joint_states(
 
 /// Publishes `state` and the stage wrenches at `rate`, the state of a snap's onset at once,
 /// and every snap event (transient local: late joiners get them, so they are published
-/// whoever listens).
+/// whoever listens); records each `state` and `snap_events` message if the node records.
+#[allow(clippy::too_many_arguments)]
 pub async fn state_and_events(
     node: &Node,
     link: &Link,
@@ -212,6 +242,7 @@ pub async fn state_and_events(
     pub_state: Publisher<msg::RibbonState>,
     pub_snaps: Publisher<msg::SnapEvent>,
     pub_wrench: [Publisher<msg::WrenchStamped>; 2],
+    recorder: Option<&Recorder>,
 ) {
     let mut tick = interval(rate);
     loop {
@@ -222,29 +253,38 @@ pub async fn state_and_events(
         // The state of the control period in which a snap began, at once: a controller
         // learns of the snap within a control period of its onset.
         let onsets = std::mem::take(&mut link.lock().onsets);
-        if pub_state.get_subscription_count(node) > 0 {
-            let rejected = link.lock().rejected;
+        let state_heard = pub_state.get_subscription_count(node) > 0;
+        let state_live = state_heard || recorder.is_some();
+        if state_live {
             for o in &onsets {
-                let _ = pub_state.async_publish(ribbon_state(o, rejected)).await;
+                let m = ribbon_state(o);
+                if let Some(r) = recorder {
+                    r.record(Topic::State, o.view.time, &m);
+                }
+                if state_heard {
+                    let _ = pub_state.async_publish(m).await;
+                }
             }
         }
-        let state_live = pub_state.get_subscription_count(node) > 0;
         let wrench_live = pub_wrench.each_ref().map(|p| p.get_subscription_count(node) > 0);
         let snaps_live = pub_snaps.get_subscription_count(node) > 0;
         if !(state_live || snaps_live || wrench_live.contains(&true)) && link.lock().events.is_empty() {
             tokio::time::sleep(UNHEARD_TOPIC_CHECK).await;
             continue;
         }
-        let (snap, rejected, events) = {
+        let (snap, events) = {
             let mut s = link.lock();
             let snap = (state_live || wrench_live.contains(&true))
                 .then(|| s.snapshot.clone())
                 .flatten();
-            (snap, s.rejected, std::mem::take(&mut s.events))
+            (snap, std::mem::take(&mut s.events))
         };
-        for mut e in events {
-            // The simulation stamps in simulated time; the node's clock may differ.
-            e.stamp = stamper.stamp(e.stamp.to_nanos() as Real * 1e-9);
+        for e in events {
+            let t = e.stamp.to_nanos() as Real * 1e-9;
+            let e = stamped_event(stamper, e);
+            if let Some(r) = recorder {
+                r.record(Topic::SnapEvents, t, &e);
+            }
             let _ = pub_snaps.async_publish(e).await;
         }
         let Some(s) = snap else { continue };
@@ -262,9 +302,22 @@ pub async fn state_and_events(
             }
         }
         if state_live {
-            let _ = pub_state.async_publish(ribbon_state(&s, rejected)).await;
+            let m = ribbon_state(&s);
+            if let Some(r) = recorder {
+                r.record(Topic::State, s.view.time, &m);
+            }
+            if state_heard {
+                let _ = pub_state.async_publish(m).await;
+            }
         }
     }
+}
+
+/// A snap event as published: the simulation stamps in simulated time, the node's clock
+/// may differ.
+pub fn stamped_event(stamper: &Stamper, mut e: msg::SnapEvent) -> msg::SnapEvent {
+    e.stamp = stamper.stamp(e.stamp.to_nanos() as Real * 1e-9);
+    e
 }
 
 /// Publishes `centerline` and the ribbon's `markers` (width `2 half_width`) at `rate`.

@@ -3,12 +3,14 @@
 //! taken from the [`Link`] and its views and snap events left there for the shell.
 
 use super::Warner;
+use super::commands::{Command, fold};
 use super::publish::snap_event;
 use crate::Real;
 use crate::actuator::{Actuator, Notice, View};
 use crate::config::SimConfig;
 use crate::params::ParamMap;
 use crate::ros::msg;
+use crate::ros::record::Recorder;
 use crate::stream::{StatePublisher, StepState};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
@@ -35,13 +37,15 @@ pub struct Snapshot {
     pub rtf: Real,
     /// Control periods that overran so far.
     pub overruns: u64,
+    /// Commands refused or limited so far (counted in the period that took them).
+    pub rejected: u64,
 }
 
 /// What the simulation thread shares with the ROS shell.
 #[derive(Debug, Default)]
 pub struct Shared {
-    /// The latest accepted setpoint not yet applied.
-    pub setpoint: Option<[Real; 2]>,
+    /// The commands not yet taken, as they arrived.
+    pub commands: Vec<Command>,
     /// Reset requests, each with its reply channel.
     pub reset: Vec<std::sync::mpsc::Sender<msg::TriggerResponse>>,
     /// The latest snapshot.
@@ -50,8 +54,6 @@ pub struct Shared {
     pub onsets: Vec<Snapshot>,
     /// Snap events not yet published.
     pub events: Vec<msg::SnapEvent>,
-    /// Commands refused or limited so far.
-    pub rejected: u64,
     /// Stop the simulation thread.
     pub stop: bool,
     /// New parameters (they apply at the next reset).
@@ -84,7 +86,7 @@ impl Link {
     fn wait_for_news(&self, timeout: Duration) {
         let guard = self.lock();
         let _ = self.wake.wait_timeout_while(guard, timeout, |s| {
-            s.setpoint.is_none() && s.reset.is_empty() && !s.stop && s.params.is_none()
+            s.commands.is_empty() && s.reset.is_empty() && !s.stop && s.params.is_none()
         });
     }
 
@@ -102,16 +104,6 @@ fn reset(actuator: &mut Actuator, params: &ParamMap) -> Result<Vec<crate::actuat
     actuator.reset(&cfg, max_angle).map_err(|e| e.to_string())
 }
 
-/// The snap events since the last call, as messages.
-fn take_events(actuator: &mut Actuator) -> Vec<msg::SnapEvent> {
-    let t_b = actuator.t_b();
-    actuator
-        .take_events()
-        .iter()
-        .map(|e| snap_event(&e.event, e.sequence, t_b))
-        .collect()
-}
-
 /// Logs what a control period reported; restarts at most once a second (a configuration
 /// that fails every period would otherwise log a thousand lines a second).
 fn tell(notice: &Notice, restarts: &mut Warner) {
@@ -126,10 +118,194 @@ fn tell(notice: &Notice, restarts: &mut Warner) {
     }
 }
 
+/// What one control period takes in: the commands since the last, as they arrived, the
+/// number of reset requests, and new parameters.
+#[derive(Debug, Default, Clone)]
+pub struct Inputs {
+    /// Commands, in the order they arrived.
+    pub commands: Vec<Command>,
+    /// Reset requests (one reset answers them all).
+    pub resets: usize,
+    /// New parameters (they apply at the next reset).
+    pub params: Option<ParamMap>,
+}
+
+impl Inputs {
+    /// Whether there is nothing.
+    pub fn is_empty(&self) -> bool {
+        self.commands.is_empty() && self.resets == 0 && self.params.is_none()
+    }
+}
+
+/// What one control period gives out.
+// Made and taken apart once a period, never stored: boxing the snapshot would only add an
+// allocation a period.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug)]
+pub enum Output {
+    /// Nothing changed but the clock, the count of rejected commands and perhaps the
+    /// margins (when the scout answered): the last snapshot holds with these.
+    Idle {
+        /// Simulated time (s).
+        time: Real,
+        /// Commands refused or limited so far.
+        rejected: u64,
+        /// New margins, if the scout answered.
+        margins: Option<[Real; 5]>,
+    },
+    /// A new snapshot (its wall-clock fields zero: the caller's clock fills them), and
+    /// whether a snap began in this period (also one that ends the snap before it).
+    Snapshot(Snapshot, bool),
+}
+
+/// A control period's results.
+#[derive(Debug)]
+pub struct Period {
+    /// The new snapshot or the clock's news.
+    pub output: Output,
+    /// Snap events to publish (a snap cut short by a reset first, as unfinished).
+    pub events: Vec<msg::SnapEvent>,
+    /// The reset's outcome, if one was asked for.
+    pub reset: Option<Result<(), String>>,
+}
+
+/// The deterministic part of the simulation thread: one control period from its inputs to
+/// its snapshot and events, with no clock, lock or I/O. Its results depend on the inputs of
+/// each period only, so that a recording's inputs replay it bit for bit
+/// (`ribbon-sim replay`); the node's loop around it paces, shares and publishes.
+pub struct Core {
+    actuator: Actuator,
+    params: ParamMap,
+    last_onset: Option<[Real; 2]>,
+    has_snapshot: bool,
+    rejected: u64,
+    restarts: Warner,
+}
+
+impl Core {
+    /// The core of `actuator`, built from `params`.
+    pub fn new(actuator: Actuator, params: ParamMap) -> Self {
+        Self {
+            actuator,
+            params,
+            last_onset: None,
+            has_snapshot: false,
+            rejected: 0,
+            restarts: Warner::default(),
+        }
+    }
+
+    /// The actuator.
+    pub fn actuator(&self) -> &Actuator {
+        &self.actuator
+    }
+
+    /// The parameters (the next reset's).
+    pub fn params(&self) -> &ParamMap {
+        &self.params
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> Real {
+        self.actuator.time()
+    }
+
+    /// One control period: new parameters, then a reset, then the period's commands folded
+    /// onto the setpoints, then [`CONTROL_PERIOD`] of simulation and its view. At rest (no
+    /// command, no reset, the stages settled, no event) no view is made.
+    pub fn period(&mut self, inputs: Inputs) -> Period {
+        if let Some(p) = inputs.params {
+            self.params = p;
+        }
+        let mut events = Vec::new();
+        let t_b = self.actuator.t_b();
+        let reset_result = (inputs.resets > 0).then(|| match reset(&mut self.actuator, &self.params) {
+            Ok(unfinished) => {
+                // A snap under way is reported, as unfinished, before the ribbon goes.
+                events.extend(unfinished.iter().map(|e| snap_event(&e.event, e.sequence, t_b)));
+                Ok(())
+            }
+            Err(why) => {
+                eprintln!("ribbon_actuator: reset refused: {why}");
+                Err(why)
+            }
+        });
+        let (setpoint, refused) = fold(self.actuator.setpoint(), &inputs.commands);
+        self.rejected += refused;
+        let idle = self.actuator.at_rest() && setpoint.is_none() && reset_result.is_none() && self.has_snapshot;
+        if let Some(sp) = setpoint
+            && self.actuator.command(sp)
+        {
+            self.rejected += 1;
+        }
+        if let Some(notice) = self.actuator.period(CONTROL_PERIOD) {
+            tell(&notice, &mut self.restarts);
+        }
+        if idle && !self.actuator.has_events() {
+            return Period {
+                output: Output::Idle {
+                    time: self.actuator.time(),
+                    rejected: self.rejected,
+                    margins: self.actuator.fresh_margins(),
+                },
+                events,
+                reset: reset_result,
+            };
+        }
+        let (view, notice) = self.actuator.view();
+        if let Some(notice) = notice {
+            tell(&notice, &mut self.restarts);
+        }
+        let t_b = self.actuator.t_b();
+        events.extend(
+            self.actuator
+                .take_events()
+                .iter()
+                .map(|e| snap_event(&e.event, e.sequence, t_b)),
+        );
+        let began = view.snapping.is_some() && view.snapping != self.last_onset;
+        self.last_onset = view.snapping;
+        self.has_snapshot = true;
+        let snapshot = Snapshot {
+            view,
+            rtf: 0.0,
+            overruns: 0,
+            rejected: self.rejected,
+        };
+        Period {
+            output: Output::Snapshot(snapshot, began),
+            events,
+            reset: reset_result,
+        }
+    }
+}
+
+/// The answer to a reset request.
+pub fn reset_reply(result: &Result<(), String>) -> msg::TriggerResponse {
+    match result {
+        Ok(()) => msg::TriggerResponse {
+            success: true,
+            message: "reset to the base state; the current parameters apply".into(),
+        },
+        Err(_) => msg::TriggerResponse {
+            success: false,
+            message: "the current parameters cannot be simulated; kept the old ribbon".into(),
+        },
+    }
+}
+
 /// Steps `actuator` (built from `params` by the shell, before any DDS traffic) at the
-/// control period, applies the latest setpoint, resets on request, and leaves snapshots and
-/// snap events in `link`, until told to stop.
-pub fn run(link: &Link, mut actuator: Actuator, mut params: ParamMap, fast: bool, stream_name: Option<String>) {
+/// control period through a [`Core`], applies each period's commands, resets on request,
+/// and leaves snapshots and snap events in `link`, until told to stop; records each
+/// period's inputs to `recorder` if there is one.
+pub fn run(
+    link: &Link,
+    actuator: Actuator,
+    params: ParamMap,
+    fast: bool,
+    stream_name: Option<String>,
+    recorder: Option<Recorder>,
+) {
     // The zero-copy stream: opened here (iceoryx2 ports stay on their thread). If it cannot
     // be opened the node goes on without it, and says why.
     let mut stream = stream_name.and_then(|name| match StatePublisher::open(&name) {
@@ -142,105 +318,94 @@ pub fn run(link: &Link, mut actuator: Actuator, mut params: ParamMap, fast: bool
     let mut stream_failures = Warner::default();
     let mut step_state = Box::<StepState>::default();
     let mut clock = Timekeeper::new(CONTROL_PERIOD, fast, actuator.time());
-    let mut restarts = Warner::default();
-    let mut last_onset: Option<[Real; 2]> = None;
-    let mut has_snapshot = false;
+    if let Some(r) = &recorder {
+        r.parameters(actuator.time(), None, &params);
+    }
+    let mut core = Core::new(actuator, params);
     loop {
-        let (setpoint, resets, stop, new_params) = {
+        let (inputs, replies, stop) = {
             let mut s = link.lock();
-            (s.setpoint.take(), std::mem::take(&mut s.reset), s.stop, s.params.take())
+            let replies = std::mem::take(&mut s.reset);
+            let inputs = Inputs {
+                commands: std::mem::take(&mut s.commands),
+                resets: replies.len(),
+                params: s.params.take(),
+            };
+            (inputs, replies, s.stop)
         };
         if stop {
             break;
         }
-        if let Some(p) = new_params {
-            params = p;
+        let t = core.time();
+        if let Some(r) = recorder.as_ref().filter(|_| !inputs.is_empty()) {
+            r.inputs(t, &inputs, core.params());
         }
-        let reset_done = !resets.is_empty();
-        if reset_done {
-            let t_b = actuator.t_b();
-            let reply = match reset(&mut actuator, &params) {
-                Ok(unfinished) => {
-                    // A snap under way is reported, as unfinished, before the ribbon goes.
-                    let unfinished = unfinished.iter().map(|e| snap_event(&e.event, e.sequence, t_b));
-                    link.lock().events.extend(unfinished);
-                    clock.restart(actuator.time());
-                    msg::TriggerResponse {
-                        success: true,
-                        message: "reset to the base state; the current parameters apply".into(),
-                    }
-                }
-                Err(why) => {
-                    eprintln!("ribbon_actuator: reset refused: {why}");
-                    msg::TriggerResponse {
-                        success: false,
-                        message: "the current parameters cannot be simulated; kept the old ribbon".into(),
-                    }
-                }
-            };
-            for r in resets {
+        let work = Instant::now();
+        let period = core.period(inputs);
+        let time = core.time();
+        if let Some(result) = &period.reset {
+            if result.is_ok() {
+                clock.restart(time);
+            }
+            let reply = reset_reply(result);
+            if let Some(r) = &recorder {
+                r.reset_reply(t, &reply);
+            }
+            for r in replies {
                 let _ = r.send(reply.clone());
             }
         }
-        // At rest (tracking, stages settled, no new command or reset) nothing changes but
-        // the clock: keep the last snapshot and skip the observables.
-        let idle = actuator.at_rest() && setpoint.is_none() && !reset_done && has_snapshot;
-        if let Some(sp) = setpoint
-            && actuator.command(sp)
-        {
-            link.lock().rejected += 1;
-        }
-        let work = Instant::now();
-        if let Some(notice) = actuator.period(CONTROL_PERIOD) {
-            tell(&notice, &mut restarts);
-        }
-        if idle && !actuator.has_events() {
-            clock.tick(actuator.time(), work.elapsed());
-            if let Some(snap) = link.lock().snapshot.as_mut() {
-                snap.view.time = actuator.time();
-                snap.rtf = clock.real_time_factor();
-                snap.overruns = clock.overruns;
+        match period.output {
+            Output::Idle {
+                time,
+                rejected,
+                margins,
+            } => {
+                clock.tick(time, work.elapsed());
+                {
+                    let mut s = link.lock();
+                    if let Some(snap) = s.snapshot.as_mut() {
+                        snap.view.time = time;
+                        snap.rtf = clock.real_time_factor();
+                        snap.overruns = clock.overruns;
+                        snap.rejected = rejected;
+                        if let Some(m) = margins {
+                            snap.view.margins = m;
+                        }
+                    }
+                    s.events.extend(period.events);
+                }
+                step_state.sim_time = time;
+                publish_step(&mut stream, &step_state, &mut stream_failures);
+                // At rest, wake less often: the simulation catches up (cheaply) afterwards.
+                if !fast && clock.ahead(time) >= 0.0 {
+                    link.wait_for_news(Duration::from_millis(IDLE_SLEEP_MS));
+                }
+                clock.pace(time);
             }
-            step_state.sim_time = actuator.time();
-            publish_step(&mut stream, &step_state, &mut stream_failures);
-            // At rest, wake less often: the simulation catches up (cheaply) afterwards.
-            if !fast && clock.ahead(actuator.time()) >= 0.0 {
-                link.wait_for_news(Duration::from_millis(IDLE_SLEEP_MS));
+            Output::Snapshot(mut snapshot, began) => {
+                snapshot.rtf = clock.real_time_factor();
+                snapshot.overruns = clock.overruns;
+                if stream.is_some() {
+                    let a = core.actuator();
+                    step_state.fill(&snapshot.view, a.segments(), a.events_so_far());
+                    publish_step(&mut stream, &step_state, &mut stream_failures);
+                }
+                {
+                    let mut s = link.lock();
+                    if began {
+                        s.onsets.push(snapshot.clone());
+                    }
+                    s.snapshot = Some(snapshot);
+                    s.events.extend(period.events);
+                }
+                if began {
+                    link.onset.notify_one();
+                }
+                clock.tick(time, work.elapsed());
+                clock.pace(time);
             }
-            clock.pace(actuator.time());
-            continue;
         }
-        let (view, notice) = actuator.view();
-        if let Some(notice) = notice {
-            tell(&notice, &mut restarts);
-        }
-        let events = take_events(&mut actuator);
-        let snapshot = Snapshot {
-            view,
-            rtf: clock.real_time_factor(),
-            overruns: clock.overruns,
-        };
-        if stream.is_some() {
-            step_state.fill(&snapshot.view, actuator.segments(), actuator.events_so_far());
-            publish_step(&mut stream, &step_state, &mut stream_failures);
-        }
-        // A new onset (also one that ends the snap before it).
-        let began = snapshot.view.snapping.is_some() && snapshot.view.snapping != last_onset;
-        last_onset = snapshot.view.snapping;
-        {
-            let mut s = link.lock();
-            if began {
-                s.onsets.push(snapshot.clone());
-            }
-            s.snapshot = Some(snapshot);
-            s.events.extend(events);
-        }
-        if began {
-            link.onset.notify_one();
-        }
-        has_snapshot = true;
-        clock.tick(actuator.time(), work.elapsed());
-        clock.pace(actuator.time());
     }
 }
 
