@@ -1,10 +1,10 @@
 //! `ribbon_actuator`: the ROS 2 node of the simulated twist actuator.
 //!
 //! `ribbon_actuator [--ros-args --params-file FILE -p name:=value -r __ns:=/ns -r __node:=name]`
-//! Reads ROS_DOMAIN_ID; with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST it talks over 127.0.0.1
-//! only. Ctrl-C stops it.
+//! Reads ROS_DOMAIN_ID; with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (or OFF) it talks over
+//! 127.0.0.1 only, with SUBNET (the default) on every interface. Ctrl-C stops it.
 
-use ribbon_actuator::ros::args::{RosArgs, domain_id, localhost_only};
+use ribbon_actuator::ros::args::{RosArgs, discovery, domain_id};
 use ribbon_actuator::ros::node::{NodeSettings, run};
 use std::process::ExitCode;
 
@@ -31,11 +31,25 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    let range = std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").ok();
+    let peers = std::env::var("ROS_STATIC_PEERS").ok();
+    let localhost_only = match discovery(range.as_deref(), peers.as_deref()) {
+        Ok((localhost, notes)) => {
+            for n in notes {
+                eprintln!("ribbon_actuator: {n}");
+            }
+            localhost
+        }
+        Err(e) => {
+            eprintln!("ribbon_actuator: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let settings = NodeSettings {
         name: ros.name().to_string(),
         namespace: ros.namespace().to_string(),
         domain,
-        localhost_only: localhost_only(),
+        localhost_only,
         params,
     };
     let runtime = match tokio::runtime::Builder::new_multi_thread()

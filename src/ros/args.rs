@@ -110,6 +110,38 @@ pub fn localhost_only() -> bool {
     std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").is_ok_and(|v| v.eq_ignore_ascii_case("LOCALHOST"))
 }
 
+/// How far the node discovers peers, from `ROS_AUTOMATIC_DISCOVERY_RANGE` and
+/// `ROS_STATIC_PEERS` as ROS 2 names them: whether to restrict RustDDS to 127.0.0.1, and what
+/// to tell the user about settings RustDDS cannot honour. Unset or empty is ROS 2's default,
+/// `SUBNET`: multicast discovery on every interface (all hosts of the local networks on the
+/// same `ROS_DOMAIN_ID`). An unknown value is refused (falling back to `SUBNET` would send
+/// where the user meant not to).
+pub fn discovery(range: Option<&str>, static_peers: Option<&str>) -> Result<(bool, Vec<String>), String> {
+    let mut notes = Vec::new();
+    let localhost = match range.map(str::trim).unwrap_or("") {
+        "" => false,
+        r if r.eq_ignore_ascii_case("LOCALHOST") => true,
+        r if r.eq_ignore_ascii_case("SUBNET") || r.eq_ignore_ascii_case("SYSTEM_DEFAULT") => false,
+        r if r.eq_ignore_ascii_case("OFF") => {
+            notes.push(
+                "ROS_AUTOMATIC_DISCOVERY_RANGE=OFF: RustDDS cannot switch discovery off; restricted to 127.0.0.1 instead (nothing leaves this host)".into(),
+            );
+            true
+        }
+        r => {
+            return Err(format!(
+                "ROS_AUTOMATIC_DISCOVERY_RANGE = {r:?}: expected LOCALHOST, SUBNET, SYSTEM_DEFAULT or OFF"
+            ));
+        }
+    };
+    if static_peers.is_some_and(|p| !p.trim().is_empty()) {
+        notes.push(
+            "ROS_STATIC_PEERS is ignored: RustDDS 0.15 has no list of initial peers; peers are discovered by multicast on the interfaces of the discovery range (docs/node.md, \"Several hosts\")".into(),
+        );
+    }
+    Ok((localhost, notes))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -128,6 +160,19 @@ mod tests {
         assert_eq!(a.params, vec![("model.segments".into(), "30".into())]);
         assert_eq!((a.namespace(), a.name()), ("/lab", "act1"));
         assert_eq!(RosArgs::parse(&[]).unwrap(), RosArgs::default());
+    }
+
+    #[test]
+    fn the_discovery_range_as_ros_2_names_it() {
+        assert_eq!(discovery(None, None), Ok((false, vec![])));
+        assert_eq!(discovery(Some("localhost"), None), Ok((true, vec![])));
+        assert_eq!(discovery(Some("SUBNET"), None), Ok((false, vec![])));
+        assert_eq!(discovery(Some("SYSTEM_DEFAULT"), None), Ok((false, vec![])));
+        let (off, notes) = discovery(Some("OFF"), None).unwrap();
+        assert!(off && notes[0].contains("127.0.0.1"), "{notes:?}");
+        let (_, notes) = discovery(Some("SUBNET"), Some("10.0.0.2")).unwrap();
+        assert!(notes[0].contains("ROS_STATIC_PEERS is ignored"), "{notes:?}");
+        assert!(discovery(Some("LAN"), None).unwrap_err().contains("expected LOCALHOST"));
     }
 
     #[test]
