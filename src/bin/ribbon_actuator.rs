@@ -4,7 +4,7 @@
 //! Reads ROS_DOMAIN_ID; with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (or OFF) it talks over
 //! 127.0.0.1 only, with SUBNET (the default) on every interface. Ctrl-C stops it.
 
-use ribbon_actuator::ros::args::{RosArgs, discovery, domain_id};
+use ribbon_actuator::ros::args::{RosArgs, discovery, domain_id, security};
 use ribbon_actuator::ros::node::{NodeSettings, run};
 use std::process::ExitCode;
 
@@ -45,11 +45,24 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    let enclave = match security(|k| std::env::var(k).ok(), ros.enclave.as_deref()) {
+        Ok((enclave, notes)) => {
+            for n in notes {
+                eprintln!("ribbon_actuator: {n}");
+            }
+            enclave
+        }
+        Err(e) => {
+            eprintln!("ribbon_actuator: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let settings = NodeSettings {
         name: ros.name().to_string(),
         namespace: ros.namespace().to_string(),
         domain,
         localhost_only,
+        enclave,
         params,
     };
     let runtime = match tokio::runtime::Builder::new_multi_thread()

@@ -1,6 +1,6 @@
 //! The usual ROS 2 command-line arguments: `--ros-args --params-file FILE -p name:=value
-//! -r __ns:=/ns -r __node:=name`, and the environment (`ROS_DOMAIN_ID`,
-//! `ROS_AUTOMATIC_DISCOVERY_RANGE`).
+//! -r __ns:=/ns -r __node:=name --enclave /name`, and the environment (`ROS_DOMAIN_ID`,
+//! `ROS_AUTOMATIC_DISCOVERY_RANGE`, `ROS_STATIC_PEERS`, `ROS_SECURITY_*`).
 
 use crate::params::{ConfigError, NODE_NAME, ParamMap};
 use std::path::PathBuf;
@@ -16,6 +16,8 @@ pub struct RosArgs {
     pub namespace: Option<String>,
     /// `-r __node:=name`.
     pub node_name: Option<String>,
+    /// `--enclave PATH` (`-e PATH`): the security enclave.
+    pub enclave: Option<String>,
 }
 
 impl RosArgs {
@@ -58,6 +60,13 @@ impl RosArgs {
                 }
                 "--log-level" => {
                     value(a)?;
+                }
+                "-e" | "--enclave" => {
+                    let v = value(a)?;
+                    if !v.starts_with('/') {
+                        return Err(format!("{a} {v}: an enclave is an absolute path (/name)"));
+                    }
+                    out.enclave = Some(v);
                 }
                 other => return Err(format!("unsupported ROS argument '{other}'")),
             }
@@ -110,6 +119,79 @@ pub fn localhost_only() -> bool {
     std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").is_ok_and(|v| v.eq_ignore_ascii_case("LOCALHOST"))
 }
 
+/// SROS2's strategy when security is on but an enclave's files are missing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SecurityStrategy {
+    /// Refuse to start.
+    Enforce,
+    /// Warn and run without security.
+    Permissive,
+}
+
+/// The files of the enclave a participant uses, under their SROS2 names.
+pub const ENCLAVE_FILES: [&str; 6] = [
+    "identity_ca.cert.pem",
+    "cert.pem",
+    "key.pem",
+    "permissions_ca.cert.pem",
+    "governance.p7s",
+    "permissions.p7s",
+];
+
+/// The security settings as SROS2 names them: `ROS_SECURITY_ENABLE` (`true` turns security
+/// on; anything else, or unset, leaves it off and nothing changes), `ROS_SECURITY_STRATEGY`
+/// (`Enforce` or `Permissive`, the default), `ROS_SECURITY_KEYSTORE` (the keystore folder)
+/// and the enclave (`ROS_SECURITY_ENCLAVE_OVERRIDE`, else `--enclave`, else `/`). Returns
+/// the enclave's folder (`<keystore>/enclaves/<enclave>`) with its files present, none when
+/// security is off or a Permissive start goes without it, and what to tell the user; an
+/// error when an Enforce start cannot be secured.
+pub fn security(
+    env: impl Fn(&str) -> Option<String>,
+    enclave_arg: Option<&str>,
+) -> Result<(Option<PathBuf>, Vec<String>), String> {
+    let on = env("ROS_SECURITY_ENABLE").is_some_and(|v| v.trim().eq_ignore_ascii_case("true"));
+    if !on {
+        return Ok((None, Vec::new()));
+    }
+    let strategy = match env("ROS_SECURITY_STRATEGY").as_deref().map(str::trim) {
+        None | Some("") => SecurityStrategy::Permissive,
+        Some(s) if s.eq_ignore_ascii_case("Enforce") => SecurityStrategy::Enforce,
+        Some(s) if s.eq_ignore_ascii_case("Permissive") => SecurityStrategy::Permissive,
+        Some(s) => return Err(format!("ROS_SECURITY_STRATEGY = {s:?}: expected Enforce or Permissive")),
+    };
+    let enclave = env("ROS_SECURITY_ENCLAVE_OVERRIDE")
+        .filter(|e| !e.trim().is_empty())
+        .or(enclave_arg.map(str::to_string))
+        .unwrap_or_else(|| "/".into());
+    let problem = match env("ROS_SECURITY_KEYSTORE").filter(|k| !k.trim().is_empty()) {
+        None => Err("ROS_SECURITY_ENABLE=true but ROS_SECURITY_KEYSTORE is not set".to_string()),
+        Some(keystore) => {
+            let dir = PathBuf::from(&keystore)
+                .join("enclaves")
+                .join(enclave.trim_start_matches('/'));
+            match ENCLAVE_FILES.iter().map(|f| dir.join(f)).find(|f| !f.is_file()) {
+                Some(missing) => Err(format!(
+                    "the enclave {enclave} of the keystore {keystore} lacks {}",
+                    missing.display()
+                )),
+                None => Ok(dir),
+            }
+        }
+    };
+    match (problem, strategy) {
+        (Ok(dir), _) => Ok((Some(dir), Vec::new())),
+        (Err(e), SecurityStrategy::Enforce) => {
+            Err(format!("{e}; ROS_SECURITY_STRATEGY=Enforce: not starting unsecured"))
+        }
+        (Err(e), SecurityStrategy::Permissive) => Ok((
+            None,
+            vec![format!(
+                "{e}; ROS_SECURITY_STRATEGY=Permissive: running WITHOUT security"
+            )],
+        )),
+    }
+}
+
 /// How far the node discovers peers, from `ROS_AUTOMATIC_DISCOVERY_RANGE` and
 /// `ROS_STATIC_PEERS` as ROS 2 names them: whether to restrict RustDDS to 127.0.0.1, and what
 /// to tell the user about settings RustDDS cannot honour. Unset or empty is ROS 2's default,
@@ -160,6 +242,65 @@ mod tests {
         assert_eq!(a.params, vec![("model.segments".into(), "30".into())]);
         assert_eq!((a.namespace(), a.name()), ("/lab", "act1"));
         assert_eq!(RosArgs::parse(&[]).unwrap(), RosArgs::default());
+        let e = RosArgs::parse(&args("--ros-args --enclave /ribbon_actuator")).unwrap();
+        assert_eq!(e.enclave.as_deref(), Some("/ribbon_actuator"));
+    }
+
+    #[test]
+    fn security_as_sros2_names_it() {
+        let dir = std::env::temp_dir().join(format!("ribbon-args-ks-{}", std::process::id()));
+        let enclave = dir.join("enclaves").join("ribbon_actuator");
+        std::fs::create_dir_all(&enclave).unwrap();
+        let ks = dir.to_str().unwrap().to_string();
+        let env = |pairs: &'static [(&'static str, &'static str)], ks: String| {
+            move |k: &str| {
+                if k == "ROS_SECURITY_KEYSTORE" {
+                    return Some(ks.clone());
+                }
+                pairs.iter().find(|(n, _)| *n == k).map(|(_, v)| v.to_string())
+            }
+        };
+        // Off unless ROS_SECURITY_ENABLE=true: nothing changes.
+        assert_eq!(security(env(&[], ks.clone()), None), Ok((None, vec![])));
+        assert_eq!(
+            security(env(&[("ROS_SECURITY_ENABLE", "1")], ks.clone()), None),
+            Ok((None, vec![]))
+        );
+        // Files missing: Enforce refuses naming the file, Permissive warns and goes on.
+        let enforce = &[("ROS_SECURITY_ENABLE", "true"), ("ROS_SECURITY_STRATEGY", "Enforce")];
+        let e = security(env(enforce, ks.clone()), Some("/ribbon_actuator")).unwrap_err();
+        assert!(
+            e.contains("identity_ca.cert.pem") && e.contains("not starting unsecured"),
+            "{e}"
+        );
+        let (none, notes) = security(
+            env(&[("ROS_SECURITY_ENABLE", "true")], ks.clone()),
+            Some("/ribbon_actuator"),
+        )
+        .unwrap();
+        assert!(none.is_none() && notes[0].contains("WITHOUT security"), "{notes:?}");
+        // With the files: the enclave's folder; the override wins over --enclave.
+        for f in ENCLAVE_FILES {
+            std::fs::write(enclave.join(f), "").unwrap();
+        }
+        let (found, _) = security(env(enforce, ks.clone()), Some("/ribbon_actuator")).unwrap();
+        assert_eq!(found, Some(enclave.clone()));
+        let over = &[
+            ("ROS_SECURITY_ENABLE", "true"),
+            ("ROS_SECURITY_ENCLAVE_OVERRIDE", "/ribbon_actuator"),
+        ];
+        assert_eq!(
+            security(env(over, ks.clone()), Some("/elsewhere")).unwrap().0,
+            Some(enclave)
+        );
+        assert!(
+            security(
+                env(&[("ROS_SECURITY_ENABLE", "true"), ("ROS_SECURITY_STRATEGY", "Lax")], ks),
+                None
+            )
+            .is_err()
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
@@ -183,6 +324,7 @@ mod tests {
             "--ros-args -p model.segments",
             "--ros-args -r __ns:=lab",
             "--ros-args --enclave x",
+            "--ros-args --enclave",
             "--ros-args --params-file",
         ] {
             assert!(RosArgs::parse(&args(bad)).is_err(), "{bad}");

@@ -29,12 +29,28 @@ pub fn latched_qos() -> QosProfile {
 /// A DDS context on `domain`, restricted to 127.0.0.1 when `localhost_only` (RustDDS
 /// otherwise sends multicast on every interface).
 pub fn context(domain: u16, localhost_only: bool) -> Result<Context, String> {
-    use ros2_client::dds::rustdds::DomainParticipantBuilder;
+    secure_context(domain, localhost_only, None)
+}
+
+/// [`context`], secured by DDS Security's builtin plugins (authentication, access control,
+/// cryptography: RustDDS's) with the enclave folder `enclave` (SROS2's file names,
+/// `args::ENCLAVE_FILES`; the private key unencrypted) if given.
+pub fn secure_context(domain: u16, localhost_only: bool, enclave: Option<&std::path::Path>) -> Result<Context, String> {
+    use ros2_client::dds::rustdds::{DomainParticipantBuilder, DomainParticipantSecurityConfigFiles};
     let mut builder = DomainParticipantBuilder::new(domain);
     if localhost_only {
         builder = builder.with_only_networks([std::net::Ipv4Addr::LOCALHOST]);
     }
-    let participant = builder.build().map_err(|e| format!("{e:?}"))?;
+    if let Some(dir) = enclave {
+        builder = builder.builtin_security(DomainParticipantSecurityConfigFiles::with_ros_default_names(
+            dir,
+            String::new(),
+        ));
+    }
+    let participant = builder.build().map_err(|e| match enclave {
+        Some(dir) => format!("DDS Security with the enclave {}: {e}", dir.display()),
+        None => format!("{e:?}"),
+    })?;
     Context::from_domain_participant(participant).map_err(|e| format!("{e:?}"))
 }
 

@@ -47,6 +47,8 @@ pub struct NodeSettings {
     pub domain: u16,
     /// Restrict DDS to 127.0.0.1.
     pub localhost_only: bool,
+    /// The security enclave's folder (`args::security`), none without security.
+    pub enclave: Option<std::path::PathBuf>,
     /// All parameters.
     pub params: ParamMap,
 }
@@ -139,7 +141,11 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         .boolean("iceoryx2.enabled")?
         .then(|| crate::stream::service_name(&settings.namespace, &settings.name));
 
-    let context = super::context(settings.domain, settings.localhost_only).map_err(NodeError::Ros)?;
+    let context = super::secure_context(settings.domain, settings.localhost_only, settings.enclave.as_deref())
+        .map_err(NodeError::Ros)?;
+    if let Some(dir) = &settings.enclave {
+        eprintln!("ribbon_actuator: DDS Security on, enclave {}", dir.display());
+    }
     let link = Arc::new(Link::default());
     let (options, started) = parameters::options(params, link.clone());
     let node_name = NodeName::new(&settings.namespace, &settings.name).map_err(ros_err)?;
