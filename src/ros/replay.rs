@@ -151,11 +151,7 @@ pub fn replay(rec: &Recording, check: bool) -> Result<Report, String> {
                 margins,
             } => {
                 if let Some(s) = latest.as_mut() {
-                    s.view.time = time;
-                    s.rejected = rejected;
-                    if let Some(m) = margins {
-                        s.view.margins = m;
-                    }
+                    s.at_rest(time, rejected, margins);
                 }
             }
             Output::Snapshot(s, _) => latest = Some(s),

@@ -41,6 +41,18 @@ pub struct Snapshot {
     pub rejected: u64,
 }
 
+impl Snapshot {
+    /// The snapshot after a control period at rest ([`Output::Idle`]): its clock, the count
+    /// of rejected commands, and the margins if the scout answered; the rest holds.
+    pub fn at_rest(&mut self, time: Real, rejected: u64, margins: Option<[Real; 5]>) {
+        self.view.time = time;
+        self.rejected = rejected;
+        if let Some(m) = margins {
+            self.view.margins = m;
+        }
+    }
+}
+
 /// What the simulation thread shares with the ROS shell.
 #[derive(Debug, Default)]
 pub struct Shared {
@@ -365,13 +377,9 @@ pub fn run(
                 {
                     let mut s = link.lock();
                     if let Some(snap) = s.snapshot.as_mut() {
-                        snap.view.time = time;
+                        snap.at_rest(time, rejected, margins);
                         snap.rtf = clock.real_time_factor();
                         snap.overruns = clock.overruns;
-                        snap.rejected = rejected;
-                        if let Some(m) = margins {
-                            snap.view.margins = m;
-                        }
                     }
                     s.events.extend(period.events);
                 }
