@@ -149,3 +149,33 @@ pub async fn reset(link: Arc<Link>, server: Server<msg::TriggerRequest, msg::Tri
         let _ = server.async_send_response(id, reply).await;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_period_s_commands_fold_in_order_onto_the_setpoints() {
+        let base = [0.1, 0.2];
+        assert_eq!(fold(base, &[]), (None, 0));
+        // A stage command keeps the other stage's setpoint; the latest wins.
+        let c = [Command::Stage(0, 1.0), Command::Stage(1, 2.0), Command::Stage(0, 3.0)];
+        assert_eq!(fold(base, &c), (Some([3.0, 2.0]), 0));
+        // A pair replaces both; a stage command after it keeps the pair's other value.
+        let c = [
+            Command::Stage(1, 9.0),
+            Command::Pair(vec![4.0, 5.0]),
+            Command::Stage(0, 6.0),
+        ];
+        assert_eq!(fold(base, &c), (Some([6.0, 5.0]), 0));
+        // Refused ones are counted and change nothing.
+        let c = [
+            Command::Pair(vec![1.0]),
+            Command::Stage(1, f64::NAN),
+            Command::Pair(vec![f64::INFINITY, 0.0]),
+        ];
+        assert_eq!(fold(base, &c), (None, 3));
+        let c = [Command::Stage(0, 7.0), Command::Pair(vec![1.0, 2.0, 3.0])];
+        assert_eq!(fold(base, &c), (Some([7.0, 0.2]), 1));
+    }
+}
