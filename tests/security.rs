@@ -7,7 +7,11 @@
 //! - a plain participant, one with an identity from another CA, and one whose certificate
 //!   has expired see nothing and command nothing.
 //!
-//! Domains 113-114.
+//! - with the governance's ENCRYPT, a capture of the loopback traffic (a raw socket in a
+//!   network namespace of the test's own) holds no plaintext of a command value, where
+//!   the same exchange without security does.
+//!
+//! Domains 113-116.
 
 mod common;
 
@@ -237,5 +241,135 @@ fn unenrolled_participants_see_nothing_and_command_nothing() {
             );
         }
     });
+    let _ = std::fs::remove_dir_all(&ks);
+}
+
+/// Turns [`commander_in_the_namespace`] into a commander: `domain,value,enclave_dir` (an
+/// empty `enclave_dir` for a plain participant).
+const COMMANDER: &str = "RIBBON_SECURITY_COMMANDER";
+
+/// Not a test: a controller run inside the capture's network namespace by re-running this
+/// test binary. It publishes `[value, value]` on `commands` every 20 ms until joint_states
+/// shows the stages there, then exits (panics after 60 s).
+#[test]
+#[ignore = "a child process of the capture test, not a test"]
+fn commander_in_the_namespace() {
+    let Ok(spec) = std::env::var(COMMANDER) else { return };
+    let mut parts = spec.splitn(3, ',');
+    let domain: u16 = parts.next().unwrap().parse().unwrap();
+    let value: f64 = parts.next().unwrap().parse().unwrap();
+    let enclave = parts.next().filter(|e| !e.is_empty()).map(PathBuf::from);
+    let ctx = secure_context(domain, true, enclave.as_deref()).unwrap();
+    let mut c = ctx
+        .new_node(
+            ros2_client::NodeName::new("/", "controller").unwrap(),
+            ros2_client::NodeOptions::new(),
+        )
+        .unwrap();
+    let cmd = c
+        .create_publisher::<msg::Float64MultiArray>(&topic(&c, "commands", "std_msgs", "Float64MultiArray"), None)
+        .unwrap();
+    let js_sub = joint_states(&mut c);
+    runtime().block_on(async {
+        let mut js = messages(&js_sub);
+        tokio::spawn(c.spinner().unwrap().spin());
+        let moved = tokio::select! {
+            _ = command(&cmd, value, Duration::from_secs(60)) => false,
+            seen = stages_at(&mut js, value, Duration::from_secs(60)) => seen,
+        };
+        assert!(moved, "the command did not move the stages in 60 s");
+        // A little more traffic with the value in it, for the capture.
+        command(&cmd, value, Duration::from_millis(500)).await;
+    });
+}
+
+/// Runs the node and a commander of `value` in a fresh network namespace (loopback only),
+/// secured with `keystore` or plain, capturing every UDP datagram on its loopback with a raw
+/// socket; the captured payloads.
+fn capture(domain: u16, keystore: Option<&Path>, value: f64) -> Vec<u8> {
+    let ns = format!("ra-sec-{}-{domain}", std::process::id() % 100_000);
+    let ip = |args: &[&str]| {
+        let ok = Command::new("ip").args(args).status().is_ok_and(|s| s.success());
+        assert!(ok, "ip {}", args.join(" "));
+    };
+    ip(&["netns", "add", &ns]);
+    ip(&["-n", &ns, "link", "set", "lo", "up"]);
+    let out = std::env::temp_dir().join(format!("{ns}.bin"));
+    // The sniffer: every frame on lo for 40 s at most, UDP payloads appended to `out`.
+    let sniffer = format!(
+        "import socket, time\n\
+         s = socket.socket(socket.AF_PACKET, socket.SOCK_RAW, socket.ntohs(3))\n\
+         s.bind(('lo', 0)); s.settimeout(0.2)\n\
+         f = open({out:?}, 'wb'); end = time.time() + 40\n\
+         while time.time() < end:\n\
+         \x20   try: frame = s.recv(65535)\n\
+         \x20   except socket.timeout: continue\n\
+         \x20   if len(frame) > 42 and frame[23] == 17: f.write(frame[42:]); f.flush()\n"
+    );
+    let in_ns = |program: &str| {
+        let mut c = Command::new("ip");
+        c.args(["netns", "exec", &ns, program]);
+        c
+    };
+    let mut sniff = in_ns("python3").args(["-c", &sniffer]).spawn().expect("python3");
+    std::thread::sleep(Duration::from_millis(500));
+    let mut node = in_ns(env!("CARGO_BIN_EXE_ribbon_actuator"));
+    node.args([
+        "--ros-args",
+        "--enclave",
+        "/ribbon_actuator",
+        "-p",
+        "clock.mode:=fast",
+        "-p",
+        "iceoryx2.enabled:=false",
+    ])
+    .env("ROS_DOMAIN_ID", domain.to_string())
+    .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    .stderr(std::process::Stdio::null());
+    if let Some(ks) = keystore {
+        node.env("ROS_SECURITY_ENABLE", "true")
+            .env("ROS_SECURITY_STRATEGY", "Enforce")
+            .env("ROS_SECURITY_KEYSTORE", ks);
+    }
+    let mut node = node.spawn().expect("the node");
+    let enclave = keystore.map_or(String::new(), |k| k.join("enclaves/controller").display().to_string());
+    let exe = std::env::current_exe().unwrap();
+    let commander = in_ns(exe.to_str().unwrap())
+        .args(["commander_in_the_namespace", "--exact", "--ignored", "--test-threads=1"])
+        .env(COMMANDER, format!("{domain},{value},{enclave}"))
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .status();
+    let _ = node.kill();
+    let _ = node.wait();
+    let _ = sniff.kill();
+    let _ = sniff.wait();
+    let _ = Command::new("ip").args(["netns", "del", &ns]).status();
+    assert!(commander.is_ok_and(|s| s.success()), "the commander failed");
+    let bytes = std::fs::read(&out).unwrap_or_default();
+    let _ = std::fs::remove_file(&out);
+    bytes
+}
+
+#[test]
+fn encrypted_traffic_shows_no_plaintext_command() {
+    // A value whose 8 bytes (little-endian f64, as CDR carries it) are unlikely by chance.
+    let value = 0.123_456_789_012_345_6_f64;
+    let needle = value.to_le_bytes();
+    let contains = |hay: &[u8]| hay.windows(8).any(|w| w == needle);
+    // The control: without security the capture holds the value (the capture works).
+    let plain = capture(115, None, value);
+    assert!(
+        contains(&plain),
+        "the plain capture ({} bytes) lacks the command value",
+        plain.len()
+    );
+    // With the keystore's governance (ENCRYPT): the same exchange, no plaintext of it.
+    let ks = keystore("capture");
+    let secured = capture(116, Some(&ks), value);
+    assert!(secured.len() > 10_000, "too little captured ({} bytes)", secured.len());
+    assert!(
+        !contains(&secured),
+        "the encrypted capture carries the command value in plaintext"
+    );
     let _ = std::fs::remove_dir_all(&ks);
 }
