@@ -15,7 +15,8 @@
 //!
 //! `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=41 target/release/examples/fleet
 //! [K_MAX] [SECONDS] [OUT_DIR]` (defaults 6, 10, target/fleet), in a network namespace of
-//! its own (`ip netns exec`), on a quiet machine.
+//! its own (`ip netns exec`), on a quiet machine. With `RIBBON_FLEET_KEYSTORE=DIR` (made by
+//! `config/security/make-keystore DIR`) the nodes and the driver run under DDS Security.
 
 use futures::StreamExt;
 use ribbon_actuator::ros::args::{domain_id, localhost_only};
@@ -83,7 +84,14 @@ fn main() {
         .enable_all()
         .build()
         .unwrap();
-    let ctx = ribbon_actuator::ros::context(domain, true).expect("DDS context");
+    // With RIBBON_FLEET_KEYSTORE (a keystore of config/security/make-keystore), every node
+    // runs secured (Enforce, enclave /ribbon_actuator) and the driver is /controller: the
+    // cost of DDS Security, against a run without.
+    let keystore = std::env::var("RIBBON_FLEET_KEYSTORE")
+        .ok()
+        .map(std::path::PathBuf::from);
+    let driver_enclave = keystore.as_ref().map(|k| k.join("enclaves").join("controller"));
+    let ctx = ribbon_actuator::ros::secure_context(domain, true, driver_enclave.as_deref()).expect("DDS context");
     let mut rows = Vec::new();
     println!(
         "{:>2} {:>5} {:>9} {:>7} {:>14} {:>9} {:>9} {:>9}",
@@ -93,9 +101,20 @@ fn main() {
         let mut procs: Vec<std::process::Child> = (1..=k)
             .map(|i| {
                 let log = std::fs::File::create(out.join(format!("node-k{k}-a{i}.log"))).unwrap();
-                std::process::Command::new(&bin)
-                    .args(["--ros-args", "-r", &format!("__ns:=/a{i}")])
-                    .env("ROS_DOMAIN_ID", domain.to_string())
+                let mut c = std::process::Command::new(&bin);
+                c.args([
+                    "--ros-args",
+                    "-r",
+                    &format!("__ns:=/a{i}"),
+                    "--enclave",
+                    "/ribbon_actuator",
+                ]);
+                if let Some(k) = &keystore {
+                    c.env("ROS_SECURITY_ENABLE", "true")
+                        .env("ROS_SECURITY_STRATEGY", "Enforce")
+                        .env("ROS_SECURITY_KEYSTORE", k);
+                }
+                c.env("ROS_DOMAIN_ID", domain.to_string())
                     .stdout(std::process::Stdio::null())
                     .stderr(log)
                     .spawn()
