@@ -15,8 +15,10 @@
 //!
 //! `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=41 target/release/examples/fleet
 //! [K_MAX] [SECONDS] [OUT_DIR]` (defaults 6, 10, target/fleet), in a network namespace of
-//! its own (`ip netns exec`), on a quiet machine. With `RIBBON_FLEET_KEYSTORE=DIR` (made by
+//! its own (`ip netns exec`), on a quiet machine. With `RIBBON_BENCH_KEYSTORE=DIR` (made by
 //! `config/security/make-keystore DIR`) the nodes and the driver run under DDS Security.
+
+mod common;
 
 use futures::StreamExt;
 use ribbon_actuator::ros::args::{domain_id, localhost_only};
@@ -84,12 +86,9 @@ fn main() {
         .enable_all()
         .build()
         .unwrap();
-    // With RIBBON_FLEET_KEYSTORE (a keystore of config/security/make-keystore), every node
-    // runs secured (Enforce, enclave /ribbon_actuator) and the driver is /controller: the
-    // cost of DDS Security, against a run without.
-    let keystore = std::env::var("RIBBON_FLEET_KEYSTORE")
-        .ok()
-        .map(std::path::PathBuf::from);
+    // With RIBBON_BENCH_KEYSTORE every node runs secured (Enforce, enclave /ribbon_actuator)
+    // and the driver is /controller.
+    let keystore = common::keystore();
     let driver_enclave = keystore.as_ref().map(|k| k.join("enclaves").join("controller"));
     let ctx = ribbon_actuator::ros::secure_context(domain, true, driver_enclave.as_deref()).expect("DDS context");
     let mut rows = Vec::new();
@@ -110,9 +109,7 @@ fn main() {
                     "/ribbon_actuator",
                 ]);
                 if let Some(k) = &keystore {
-                    c.env("ROS_SECURITY_ENABLE", "true")
-                        .env("ROS_SECURITY_STRATEGY", "Enforce")
-                        .env("ROS_SECURITY_KEYSTORE", k);
+                    common::secure(&mut c, k);
                 }
                 c.env("ROS_DOMAIN_ID", domain.to_string())
                     .stdout(std::process::Stdio::null())

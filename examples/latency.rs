@@ -2,10 +2,15 @@
 //!
 //! `cargo build --release && ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST cargo run --release --example latency`
 //!
-//! Starts the node binary (realtime clock, `rate.state` = 1000 Hz) on ROS domain 71,
+//! Starts the node binary (realtime clock, `rate.state` and `rate.joint_states` = 1000 Hz,
+//! or the rate given as the first argument) on ROS domain 71,
 //! publishes a new left-stage setpoint every millisecond for 5 s, and measures for each the
 //! time until a `state` message carries it (`setpoint_left`). Prints the median and p99,
 //! and the node's CPU use while idle and while the stages move. Loopback only.
+//!
+//! With `RIBBON_BENCH_KEYSTORE=DIR` (a keystore of `config/security/make-keystore DIR`) the
+//! node runs under DDS Security (Enforce, enclave `/ribbon_actuator`) and the probe is
+//! `/controller`: the cost of security, against a run without.
 
 mod common;
 
@@ -26,9 +31,14 @@ fn cpu_seconds(pid: u32) -> f64 {
 
 fn main() {
     let domain = 71u16;
-    let mut node = common::spawn_node(domain, &["-p", "rate.state:=1000.0", "-p", "rate.joint_states:=1000.0"]);
+    let keystore = common::keystore();
+    // The output rate (Hz) of `state` and `joint_states`, the first argument (default 1000).
+    let rate: f64 = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(1000.0);
+    let (state_rate, joints_rate) = (format!("rate.state:={rate:?}"), format!("rate.joint_states:={rate:?}"));
+    let mut node = common::spawn_node_with(domain, &["-p", &state_rate, "-p", &joints_rate], keystore.as_deref());
     let pid = node.id();
-    let ctx = ribbon_actuator::ros::context(domain, true).unwrap();
+    let enclave = keystore.as_ref().map(|k| k.join("enclaves").join("controller"));
+    let ctx = ribbon_actuator::ros::secure_context(domain, true, enclave.as_deref()).unwrap();
     let mut n = ctx
         .new_node(NodeName::new("/", "latency_probe").unwrap(), NodeOptions::new())
         .unwrap();
@@ -47,10 +57,12 @@ fn main() {
         tokio::time::timeout(Duration::from_secs(20), states.next())
             .await
             .expect("the node answers");
-        // Idle CPU over 5 s.
-        let c0 = cpu_seconds(pid);
+        // Idle CPU over 10 s, after 5 s for the start-up's work to end (the scout's first
+        // margins: without this wait, the idle figure depends on how long discovery took).
         tokio::time::sleep(Duration::from_secs(5)).await;
-        let idle = (cpu_seconds(pid) - c0) / 5.0;
+        let c0 = cpu_seconds(pid);
+        tokio::time::sleep(Duration::from_secs(10)).await;
+        let idle = (cpu_seconds(pid) - c0) / 10.0;
         // 1 kHz of setpoints, each a distinct small angle; read the state stream meanwhile.
         let sent: std::sync::Arc<std::sync::Mutex<HashMap<u64, Instant>>> = Default::default();
         let sent_w = sent.clone();
