@@ -5,9 +5,10 @@
 //!   `snap_events` history served to a late joiner;
 //! - a reader that never reads, on every topic, at 1000 Hz;
 //! - 100 participants joining and leaving the domain;
-//! - the stages commanded across the whole `command.max_angle` range.
+//! - the stages commanded across the whole `command.max_angle` range;
+//! - the node's standard error closed (the launcher that read it gone).
 //!
-//! Domains 104-108.
+//! Domains 104-108, 117.
 
 mod common;
 
@@ -410,4 +411,57 @@ fn commanded_across_the_whole_max_angle_range_the_node_snaps_at_every_half_turn(
             .0;
         assert_eq!(s.rejected_commands, 1, "the command past the limit is counted");
     });
+}
+
+#[test]
+fn with_its_stderr_closed_the_node_drops_its_log_lines_and_goes_on() {
+    // The launcher that read the node's standard error is gone (a closed pipe), so every log
+    // line fails to write: the start-up's, the warning of a refused command, a flip's. The
+    // node drops them and goes on (it used to panic at its first line). Checked: a NaN
+    // command is refused and counted, a valid one past the fold moves the stages there and
+    // flips the ribbon (its event arrives), and the process still runs at the end.
+    let domain = 117;
+    let mut node = NodeProcess::start_with_closed_stderr(domain, &["clock.mode:=fast"]);
+    runtime().block_on(async {
+        let mut c = controller(domain);
+        let spinner = c.spinner().unwrap();
+        tokio::spawn(spinner.spin());
+        let q = default_qos();
+        let js = subscribe::<msg::JointState>(&mut c, "/", "joint_states", "sensor_msgs", "JointState", &q);
+        let state = subscribe::<msg::RibbonState>(&mut c, "/", "state", "ribbon_actuator", "RibbonState", &q);
+        let t_snaps = topic(&c, "/", "snap_events", "ribbon_actuator", "SnapEvent", &latched_qos());
+        let snaps = c.create_subscription::<msg::SnapEvent>(&t_snaps, None).unwrap();
+        let t_cmd = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", &q);
+        let cmd = c.create_publisher::<msg::Float64MultiArray>(&t_cmd, None).unwrap();
+        matched(&cmd, &c).await;
+        let command = |v: f64| msg::Float64MultiArray {
+            layout: Default::default(),
+            data: vec![v, v],
+        };
+        cmd.async_publish(command(f64::NAN)).await.unwrap();
+        // 2.5 rad = 143 deg: past the flip at 115.6 deg.
+        cmd.async_publish(command(2.5)).await.unwrap();
+        let mut js = Box::pin(js.async_stream());
+        joint_state_where(&mut js, Duration::from_secs(120), |j| {
+            (j.position[0] - 2.5).abs() < 1e-9 && j.velocity == [0.0, 0.0]
+        })
+        .await;
+        let mut events = Box::pin(snaps.async_stream());
+        let e = tokio::time::timeout(Duration::from_secs(60), events.next())
+            .await
+            .expect("the flip's event")
+            .unwrap()
+            .unwrap()
+            .0;
+        assert_eq!((e.sequence, e.kind.as_str()), (1, "flip"), "{e:?}");
+        let mut states = Box::pin(state.async_stream());
+        let s = tokio::time::timeout(Duration::from_secs(10), states.next())
+            .await
+            .unwrap()
+            .unwrap()
+            .unwrap()
+            .0;
+        assert_eq!(s.rejected_commands, 1, "the NaN command is refused and counted");
+    });
+    assert!(node.running(), "the node exited with its stderr closed");
 }

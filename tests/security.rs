@@ -11,7 +11,9 @@
 //!   network namespace of the test's own) holds no plaintext of a command value, where
 //!   the same exchange without security does.
 //!
-//! Domains 113-116.
+//! - a start-up that cannot be secured names the file and what is wrong with it.
+//!
+//! Domains 113-116, 118, 119.
 
 mod common;
 
@@ -150,12 +152,19 @@ fn the_enrolled_controller_commands_and_resets_and_the_observer_only_listens() {
         tokio::time::timeout(Duration::from_secs(60), reset.wait_for_service(&c))
             .await
             .expect("the reset service, within 60 s");
-        let r = call(&reset, msg::TriggerRequest::default()).await;
-        assert!(r.success, "{r:?}");
-        assert!(
-            stages_at(&mut js, 0.0, Duration::from_secs(30)).await,
-            "the reset did not bring the stages back"
-        );
+        // A command of the loop above can still be on its way and land after the reset (a
+        // reset and a command in one control period: the reset first), putting the stages
+        // back at 0.4; publishing has stopped, so a second reset cannot meet one. Three tries.
+        let mut back = false;
+        for _ in 0..3 {
+            let r = call(&reset, msg::TriggerRequest::default()).await;
+            assert!(r.success, "{r:?}");
+            if stages_at(&mut js, 0.0, Duration::from_secs(20)).await {
+                back = true;
+                break;
+            }
+        }
+        assert!(back, "the reset did not bring the stages back");
 
         // The observer: joint_states and state reach it.
         let mut o = participant(domain, &ks, Some("/observer"), "observer").expect("the observer's participant");
@@ -301,6 +310,7 @@ fn capture(domain: u16, keystore: Option<&Path>, value: f64) -> Vec<u8> {
          s = socket.socket(socket.AF_PACKET, socket.SOCK_RAW, socket.ntohs(3))\n\
          s.bind(('lo', 0)); s.settimeout(0.2)\n\
          f = open({out:?}, 'wb'); end = time.time() + 40\n\
+         print('capturing', flush=True)\n\
          while time.time() < end:\n\
          \x20   try: frame = s.recv(65535)\n\
          \x20   except socket.timeout: continue\n\
@@ -311,8 +321,15 @@ fn capture(domain: u16, keystore: Option<&Path>, value: f64) -> Vec<u8> {
         c.args(["netns", "exec", &ns, program]);
         c
     };
-    let mut sniff = in_ns("python3").args(["-c", &sniffer]).spawn().expect("python3");
-    std::thread::sleep(Duration::from_millis(500));
+    let mut sniff = in_ns("python3")
+        .args(["-c", &sniffer])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("python3");
+    // The node starts only once the sniffer's socket is bound (it says so).
+    let mut said = String::new();
+    std::io::BufRead::read_line(&mut std::io::BufReader::new(sniff.stdout.take().unwrap()), &mut said).unwrap();
+    assert_eq!(said.trim(), "capturing", "the sniffer did not start");
     let mut node = in_ns(env!("CARGO_BIN_EXE_ribbon_actuator"));
     node.args([
         "--ros-args",
@@ -371,5 +388,143 @@ fn encrypted_traffic_shows_no_plaintext_command() {
         !contains(&secured),
         "the encrypted capture carries the command value in plaintext"
     );
+    let _ = std::fs::remove_dir_all(&ks);
+}
+
+/// The node's exit status and standard error when started on `keystore` with `enclave` and
+/// `strategy`, within 60 s (a start that does not end is stopped and reported as running).
+fn start_up(domain: u16, keystore: &Path, enclave: &str, strategy: &str) -> (Option<i32>, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
+        .args(["--ros-args", "--enclave", enclave, "-p", "clock.mode:=fast"])
+        .args(["-p", "iceoryx2.enabled:=false"])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env("ROS_SECURITY_ENABLE", "true")
+        .env("ROS_SECURITY_STRATEGY", strategy)
+        .env("ROS_SECURITY_KEYSTORE", keystore)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the node starts");
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    let code = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status.code();
+        }
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    (code, err)
+}
+
+#[test]
+fn a_start_up_that_cannot_be_secured_names_the_file_and_what_is_wrong() {
+    // docs/node.md, Security: before DDS Security uses the enclave, the node looks at its
+    // documents (src/ros/enclave.rs) so that a failure says which file is wrong and how. With
+    // Enforce it does not start (exit 2); with Permissive it warns with the same reason and
+    // runs without security. Each case is one file of the good enclave changed.
+    let ks = keystore("failures");
+    let enclaves = ks.join("enclaves");
+    let good = enclaves.join("ribbon_actuator");
+    let variant = |name: &str, change: &dyn Fn(&Path)| {
+        let dir = enclaves.join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        for f in ribbon_actuator::ros::args::ENCLAVE_FILES {
+            std::fs::copy(good.join(f), dir.join(f)).unwrap();
+        }
+        change(&dir);
+        format!("/{name}")
+    };
+    // One byte of a signed document's content changed (a space in its first tag).
+    let tamper = |file: &'static str, tag: &'static str| {
+        move |dir: &Path| {
+            let p = dir.join(file);
+            let text = std::fs::read_to_string(&p).unwrap();
+            assert!(text.contains(tag), "{file} has {tag}");
+            std::fs::write(&p, text.replacen(tag, &format!("{} >", &tag[..tag.len() - 1]), 1)).unwrap();
+        }
+    };
+    let cases = [
+        (
+            variant("changed_permissions", &tamper("permissions.p7s", "<permissions>")),
+            "permissions.p7s: its signature does not verify",
+        ),
+        (
+            variant("changed_governance", &tamper("governance.p7s", "<domain_access_rules>")),
+            "governance.p7s: its signature does not verify",
+        ),
+        (
+            // The identity of another CA, under the node's CA certificate.
+            variant("foreign_identity", &|dir: &Path| {
+                for f in ["cert.pem", "key.pem"] {
+                    std::fs::copy(enclaves.join("stranger").join(f), dir.join(f)).unwrap();
+                }
+            }),
+            "cert.pem: the certificate of CN=/stranger is not signed by the identity CA",
+        ),
+        (
+            variant("wrong_key", &|dir: &Path| {
+                std::fs::copy(enclaves.join("controller").join("key.pem"), dir.join("key.pem")).unwrap();
+            }),
+            "key.pem: not the private key of cert.pem",
+        ),
+        (
+            "/expired".to_string(),
+            "cert.pem: the certificate of CN=/expired expired on",
+        ),
+    ];
+    for (enclave, reason) in &cases {
+        let (code, err) = start_up(119, &ks, enclave, "Enforce");
+        assert_eq!(code, Some(2), "{enclave}: {err}");
+        assert!(
+            err.contains(reason) && err.contains("Enforce: not starting unsecured"),
+            "{enclave}: {err}"
+        );
+    }
+    // Permissive: the same reason, then the node runs, unsecured: a plain participant sees its
+    // joint_states.
+    let mut node = Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
+        .args(["--ros-args", "--enclave", &cases[0].0, "-p", "clock.mode:=fast"])
+        .args(["-p", "iceoryx2.enabled:=false"])
+        .env("ROS_DOMAIN_ID", "118")
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env("ROS_SECURITY_ENABLE", "true")
+        .env("ROS_SECURITY_STRATEGY", "Permissive")
+        .env("ROS_SECURITY_KEYSTORE", &ks)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the node starts");
+    // Its log read on a thread of its own (a pipe nobody reads would fill and block it).
+    let (tx, rx) = std::sync::mpsc::channel();
+    let err = node.stderr.take().unwrap();
+    std::thread::spawn(move || {
+        for line in std::io::BufRead::lines(std::io::BufReader::new(err)).map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let warning = rx
+        .iter()
+        .take(5)
+        .find(|l| l.contains("Permissive"))
+        .expect("the Permissive warning");
+    assert!(
+        warning.contains(cases[0].1) && warning.contains("Permissive: running WITHOUT security"),
+        "{warning}"
+    );
+    runtime().block_on(async {
+        let mut plain = participant(118, &ks, None, "plain_observer").unwrap();
+        let spinner = plain.spinner().unwrap();
+        tokio::spawn(spinner.spin());
+        let js = joint_states(&mut plain);
+        let got = tokio::time::timeout(Duration::from_secs(60), messages(&js).next()).await;
+        assert!(got.is_ok(), "the Permissive node runs unsecured");
+    });
+    let _ = node.kill();
+    let _ = node.wait();
     let _ = std::fs::remove_dir_all(&ks);
 }

@@ -5,6 +5,7 @@
 //! 127.0.0.1 only, with SUBNET (the default) on every interface. Ctrl-C stops it.
 
 use ribbon_actuator::ros::args::{RosArgs, discovery, domain_id, security};
+use ribbon_actuator::ros::enclave;
 use ribbon_actuator::ros::node::{NodeSettings, run};
 use std::process::ExitCode;
 
@@ -13,21 +14,21 @@ fn main() -> ExitCode {
     let ros = match RosArgs::parse(&args) {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("ribbon_actuator: {e}");
+            ribbon_actuator::log_line!("ribbon_actuator: {e}");
             return ExitCode::from(2);
         }
     };
     let params = match ros.parameters() {
         Ok(p) => p,
         Err(e) => {
-            eprintln!("ribbon_actuator: {e}");
+            ribbon_actuator::log_line!("ribbon_actuator: {e}");
             return ExitCode::from(2);
         }
     };
     let domain = match domain_id() {
         Ok(d) => d,
         Err(e) => {
-            eprintln!("ribbon_actuator: {e}");
+            ribbon_actuator::log_line!("ribbon_actuator: {e}");
             return ExitCode::from(2);
         }
     };
@@ -36,24 +37,24 @@ fn main() -> ExitCode {
     let localhost_only = match discovery(range.as_deref(), peers.as_deref()) {
         Ok((localhost, notes)) => {
             for n in notes {
-                eprintln!("ribbon_actuator: {n}");
+                ribbon_actuator::log_line!("ribbon_actuator: {n}");
             }
             localhost
         }
         Err(e) => {
-            eprintln!("ribbon_actuator: {e}");
+            ribbon_actuator::log_line!("ribbon_actuator: {e}");
             return ExitCode::from(2);
         }
     };
-    let enclave = match security(|k| std::env::var(k).ok(), ros.enclave.as_deref()) {
+    let enclave = match security(|k| std::env::var(k).ok(), ros.enclave.as_deref(), enclave::check) {
         Ok((enclave, notes)) => {
             for n in notes {
-                eprintln!("ribbon_actuator: {n}");
+                ribbon_actuator::log_line!("ribbon_actuator: {n}");
             }
             enclave
         }
         Err(e) => {
-            eprintln!("ribbon_actuator: {e}");
+            ribbon_actuator::log_line!("ribbon_actuator: {e}");
             return ExitCode::from(2);
         }
     };
@@ -72,18 +73,18 @@ fn main() -> ExitCode {
     {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("ribbon_actuator: cannot start the runtime: {e}");
+            ribbon_actuator::log_line!("ribbon_actuator: cannot start the runtime: {e}");
             return ExitCode::from(1);
         }
     };
     let shutdown = async {
         let _ = tokio::signal::ctrl_c().await;
-        eprintln!("ribbon_actuator: shutting down");
+        ribbon_actuator::log_line!("ribbon_actuator: shutting down");
     };
     match runtime.block_on(run(settings, shutdown)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("ribbon_actuator: {e}");
+            ribbon_actuator::log_line!("ribbon_actuator: {e}");
             ExitCode::from(match e {
                 ribbon_actuator::ros::node::NodeError::Config(_)
                 | ribbon_actuator::ros::node::NodeError::Simulation(_) => 2,

@@ -142,12 +142,14 @@ pub const ENCLAVE_FILES: [&str; 6] = [
 /// on; anything else, or unset, leaves it off and nothing changes), `ROS_SECURITY_STRATEGY`
 /// (`Enforce` or `Permissive`, the default), `ROS_SECURITY_KEYSTORE` (the keystore folder)
 /// and the enclave (`ROS_SECURITY_ENCLAVE_OVERRIDE`, else `--enclave`, else `/`). Returns
-/// the enclave's folder (`<keystore>/enclaves/<enclave>`) with its files present, none when
-/// security is off or a Permissive start goes without it, and what to tell the user; an
-/// error when an Enforce start cannot be secured.
+/// the enclave's folder (`<keystore>/enclaves/<enclave>`) with its files present and passing
+/// `check` (the node's is `enclave::check`, a look at the documents that names what is
+/// wrong), none when security is off or a Permissive start goes without it, and what to tell
+/// the user; an error when an Enforce start cannot be secured.
 pub fn security(
     env: impl Fn(&str) -> Option<String>,
     enclave_arg: Option<&str>,
+    check: impl Fn(&std::path::Path) -> Result<(), String>,
 ) -> Result<(Option<PathBuf>, Vec<String>), String> {
     let on = env("ROS_SECURITY_ENABLE").is_some_and(|v| v.trim().eq_ignore_ascii_case("true"));
     if !on {
@@ -174,7 +176,9 @@ pub fn security(
                     "the enclave {enclave} of the keystore {keystore} lacks {}",
                     missing.display()
                 )),
-                None => Ok(dir),
+                None => check(&dir)
+                    .map(|()| dir)
+                    .map_err(|e| format!("the enclave {enclave} of the keystore {keystore}: {e}")),
             }
         }
     };
@@ -248,6 +252,13 @@ mod tests {
 
     #[test]
     fn security_as_sros2_names_it() {
+        // The documents' check passes here (the files are empty); `failing_checks` fails it.
+        fn sec(
+            env: impl Fn(&str) -> Option<String>,
+            enclave: Option<&str>,
+        ) -> Result<(Option<PathBuf>, Vec<String>), String> {
+            security(env, enclave, |_| Ok(()))
+        }
         let dir = std::env::temp_dir().join(format!("ribbon-args-ks-{}", std::process::id()));
         let enclave = dir.join("enclaves").join("ribbon_actuator");
         std::fs::create_dir_all(&enclave).unwrap();
@@ -261,19 +272,19 @@ mod tests {
             }
         };
         // Off unless ROS_SECURITY_ENABLE=true: nothing changes.
-        assert_eq!(security(env(&[], ks.clone()), None), Ok((None, vec![])));
+        assert_eq!(sec(env(&[], ks.clone()), None), Ok((None, vec![])));
         assert_eq!(
-            security(env(&[("ROS_SECURITY_ENABLE", "1")], ks.clone()), None),
+            sec(env(&[("ROS_SECURITY_ENABLE", "1")], ks.clone()), None),
             Ok((None, vec![]))
         );
         // Files missing: Enforce refuses naming the file, Permissive warns and goes on.
         let enforce = &[("ROS_SECURITY_ENABLE", "true"), ("ROS_SECURITY_STRATEGY", "Enforce")];
-        let e = security(env(enforce, ks.clone()), Some("/ribbon_actuator")).unwrap_err();
+        let e = sec(env(enforce, ks.clone()), Some("/ribbon_actuator")).unwrap_err();
         assert!(
             e.contains("identity_ca.cert.pem") && e.contains("not starting unsecured"),
             "{e}"
         );
-        let (none, notes) = security(
+        let (none, notes) = sec(
             env(&[("ROS_SECURITY_ENABLE", "true")], ks.clone()),
             Some("/ribbon_actuator"),
         )
@@ -283,22 +294,38 @@ mod tests {
         for f in ENCLAVE_FILES {
             std::fs::write(enclave.join(f), "").unwrap();
         }
-        let (found, _) = security(env(enforce, ks.clone()), Some("/ribbon_actuator")).unwrap();
+        let (found, _) = sec(env(enforce, ks.clone()), Some("/ribbon_actuator")).unwrap();
         assert_eq!(found, Some(enclave.clone()));
         let over = &[
             ("ROS_SECURITY_ENABLE", "true"),
             ("ROS_SECURITY_ENCLAVE_OVERRIDE", "/ribbon_actuator"),
         ];
-        assert_eq!(
-            security(env(over, ks.clone()), Some("/elsewhere")).unwrap().0,
-            Some(enclave)
-        );
+        assert_eq!(sec(env(over, ks.clone()), Some("/elsewhere")).unwrap().0, Some(enclave));
         assert!(
-            security(
-                env(&[("ROS_SECURITY_ENABLE", "true"), ("ROS_SECURITY_STRATEGY", "Lax")], ks),
+            sec(
+                env(
+                    &[("ROS_SECURITY_ENABLE", "true"), ("ROS_SECURITY_STRATEGY", "Lax")],
+                    ks.clone()
+                ),
                 None
             )
             .is_err()
+        );
+        // A document the check finds wrong: Enforce refuses with its reason, Permissive
+        // warns with it and goes on without security.
+        let bad = |_: &std::path::Path| Err("permissions.p7s: its signature does not verify".to_string());
+        let e = security(env(enforce, ks.clone()), Some("/ribbon_actuator"), bad).unwrap_err();
+        assert!(
+            e.contains("/ribbon_actuator")
+                && e.contains("permissions.p7s: its signature")
+                && e.contains("not starting unsecured"),
+            "{e}"
+        );
+        let permissive = &[("ROS_SECURITY_ENABLE", "true"), ("ROS_SECURITY_STRATEGY", "Permissive")];
+        let (none, notes) = security(env(permissive, ks.clone()), Some("/ribbon_actuator"), bad).unwrap();
+        assert!(
+            none.is_none() && notes[0].contains("permissions.p7s") && notes[0].contains("WITHOUT security"),
+            "{notes:?}"
         );
         let _ = std::fs::remove_dir_all(&dir);
     }

@@ -1,7 +1,19 @@
 //! The ROS 2 adapter: message mirrors, command-line arguments, and the node. The simulation
 //! core does not depend on this module.
 
+/// Writes one line to standard error, as `eprintln!` does, but never panics: a line that
+/// cannot be written (whoever read the node's stderr has gone: a closed pipe) is dropped, and
+/// the node goes on. Every log line of the node goes through it.
+#[macro_export]
+macro_rules! log_line {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 pub mod args;
+pub mod enclave;
 pub mod msg;
 pub mod node;
 pub mod record;

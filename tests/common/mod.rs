@@ -42,16 +42,38 @@ impl NodeProcess {
     /// The node binary with the ROS arguments `ros_args`, its standard error into `log` if
     /// given (else inherited).
     fn launch(domain: u16, ros_args: &[String], log: Option<&std::path::Path>) -> Self {
+        let stderr = log.map(|log| std::fs::File::create(log).expect("the log file").into());
+        Self::launch_with(domain, ros_args, stderr)
+    }
+
+    /// The node binary with the ROS arguments `ros_args`, its standard error `stderr` if
+    /// given (else inherited).
+    fn launch_with(domain: u16, ros_args: &[String], stderr: Option<std::process::Stdio>) -> Self {
         let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"));
         command
             .arg("--ros-args")
             .args(ros_args)
             .env("ROS_DOMAIN_ID", domain.to_string())
             .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST");
-        if let Some(log) = log {
-            command.stderr(std::fs::File::create(log).expect("the log file"));
+        if let Some(stderr) = stderr {
+            command.stderr(stderr);
         }
         NodeProcess(command.spawn().expect("the node starts"))
+    }
+
+    /// Starts the node with parameters `name:=value`, its standard error a pipe whose reading
+    /// end is closed at once (the launcher that read it gone): every line it writes fails.
+    #[allow(dead_code)]
+    pub fn start_with_closed_stderr(domain: u16, params: &[&str]) -> Self {
+        let mut node = Self::launch_with(domain, &param_args(params), Some(std::process::Stdio::piped()));
+        drop(node.0.stderr.take());
+        node
+    }
+
+    /// Whether the node is still running.
+    #[allow(dead_code)]
+    pub fn running(&mut self) -> bool {
+        self.0.try_wait().expect("the node's status").is_none()
     }
 
     /// Starts the node with `ros_args`.

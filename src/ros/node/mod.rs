@@ -69,9 +69,9 @@ impl Warner {
             .is_none_or(|t| now.duration_since(t) >= Duration::from_secs(1))
         {
             if self.suppressed > 0 {
-                eprintln!("ribbon_actuator: {what} (and {} more like it)", self.suppressed);
+                crate::log_line!("ribbon_actuator: {what} (and {} more like it)", self.suppressed);
             } else {
-                eprintln!("ribbon_actuator: {what}");
+                crate::log_line!("ribbon_actuator: {what}");
             }
             self.last = Some(now);
             self.suppressed = 0;
@@ -144,7 +144,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
     let context = super::secure_context(settings.domain, settings.localhost_only, settings.enclave.as_deref())
         .map_err(NodeError::Ros)?;
     if let Some(dir) = &settings.enclave {
-        eprintln!("ribbon_actuator: DDS Security on, enclave {}", dir.display());
+        crate::log_line!("ribbon_actuator: DDS Security on, enclave {}", dir.display());
     }
     let link = Arc::new(Link::default());
     let (options, started) = parameters::options(params, link.clone());
@@ -193,7 +193,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         )
         .map_err(ros_err)?;
 
-    eprintln!(
+    crate::log_line!(
         "ribbon_actuator: node {} on ROS domain {}{}, clock {}; publishing joint_states, centerline, left_stage/wrench, right_stage/wrench, state, snap_events{}; commands on commands, left_stage/command, right_stage/command; service reset",
         node.fully_qualified_name(),
         settings.domain,
@@ -207,13 +207,13 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
     );
     let (used, left_out) = crate::scene::terms(&cfg);
     for t in &used {
-        eprintln!("ribbon_actuator: term in: {} ({})", t.name, t.reason);
+        crate::log_line!("ribbon_actuator: term in: {} ({})", t.name, t.reason);
     }
     for t in &left_out {
-        eprintln!("ribbon_actuator: term out: {} ({})", t.name, t.reason);
+        crate::log_line!("ribbon_actuator: term out: {} ({})", t.name, t.reason);
     }
     if let Some(name) = &stream_name {
-        eprintln!("ribbon_actuator: the full state of every step on the iceoryx2 service {name}");
+        crate::log_line!("ribbon_actuator: the full state of every step on the iceoryx2 service {name}");
     }
 
     // The recording, if asked for: a file that cannot be created stops the start-up (a user
@@ -229,7 +229,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
             stamper.epoch(),
         )
         .map_err(NodeError::Record)?;
-        eprintln!("ribbon_actuator: recording inputs and outputs to {record_path} (MCAP)");
+        crate::log_line!("ribbon_actuator: recording inputs and outputs to {record_path} (MCAP)");
         (Some(r), Some(f))
     };
 
@@ -260,8 +260,8 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
     drop(recorder);
     if let Some(f) = record_file {
         match f.finish() {
-            Ok(n) => eprintln!("ribbon_actuator: recorded {n} messages to {record_path}"),
-            Err(e) => eprintln!("ribbon_actuator: {e}"),
+            Ok(n) => crate::log_line!("ribbon_actuator: recorded {n} messages to {record_path}"),
+            Err(e) => crate::log_line!("ribbon_actuator: {e}"),
         }
     }
     Ok(())

@@ -79,7 +79,7 @@ pub fn options(params: &ParamMap, link: Arc<Link>) -> (NodeOptions, impl FnOnce(
         if action_started.load(Ordering::SeqCst) {
             link.lock().params = Some(p.clone());
             link.wake();
-            eprintln!("ribbon_actuator: parameter {name} set; it applies at the next reset");
+            crate::log_line!("ribbon_actuator: parameter {name} set; it applies at the next reset");
         }
         Ok(())
     }));

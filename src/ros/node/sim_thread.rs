@@ -120,7 +120,7 @@ fn reset(actuator: &mut Actuator, params: &ParamMap) -> Result<Vec<crate::actuat
 /// that fails every period would otherwise log a thousand lines a second).
 fn tell(notice: &Notice, restarts: &mut Warner) {
     match notice {
-        Notice::SelfContact { stage, gap_over_h } => eprintln!(
+        Notice::SelfContact { stage, gap_over_h } => crate::log_line!(
             "ribbon_actuator: self-contact at phi = ({:.2}, {:.2}) deg (cross-sections {:.2} h apart); the model does not resolve contact",
             stage[0].to_degrees(),
             stage[1].to_degrees(),
@@ -238,7 +238,7 @@ impl Core {
                 Ok(())
             }
             Err(why) => {
-                eprintln!("ribbon_actuator: reset refused: {why}");
+                crate::log_line!("ribbon_actuator: reset refused: {why}");
                 Err(why)
             }
         });
@@ -323,7 +323,7 @@ pub fn run(
     let mut stream = stream_name.and_then(|name| match StatePublisher::open(&name) {
         Ok(p) => Some(p),
         Err(e) => {
-            eprintln!("ribbon_actuator: {e}; the zero-copy state stream is off");
+            crate::log_line!("ribbon_actuator: {e}; the zero-copy state stream is off");
             None
         }
     });
