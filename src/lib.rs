@@ -42,6 +42,7 @@ pub mod linalg;
 pub mod observe;
 pub mod params;
 pub mod phase;
+pub mod picture;
 pub mod ribbon;
 pub mod rod;
 #[cfg(feature = "middleware")]

@@ -232,6 +232,54 @@ fn segment_distance(p: Vector3<Real>, u: Vector3<Real>, q: Vector3<Real>, v: Vec
     (d + a * u - b * v).norm()
 }
 
+/// The easy-axis curvature `Omega2` (1/m) at vertex `v` (1..=N, joining edges `v - 1` and
+/// `v`): the curvature binormal along the vertex's mean width direction, over the rest
+/// length. `1/R` in the base arch, negative where the ribbon is inside out.
+pub fn vertex_omega2(model: &RodModel, kin: &crate::rod::frames::Kinematics, v: usize) -> Real {
+    let d2 = kin.d2[v - 1] + kin.d2[v];
+    kin.kb[v - 1].dot(&d2) / (d2.norm() * model.rest_length)
+}
+
+/// The ribbon as a strip of width `w` along `d2`: what a picture of a state needs (the
+/// centerline, the width direction, and which face is on the outside of the bend).
+///
+/// Vertex `v` (1..=N) owns the piece of the strip between the cross-sections at the middles
+/// of its two edges (`sections[v - 1]` and `sections[v]`; the first and the last are the
+/// clamp centres), so the N pieces tile the arch from clamp to clamp, and a change of the sign
+/// of `Omega2` between two vertices falls on the cross-section between their pieces.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Strip {
+    /// The ribbon's width `w` (m).
+    pub width: Real,
+    /// The arch radius `R` (m).
+    pub arch_radius: Real,
+    /// The N + 1 cross-sections at the edges' middles: centre and unit width direction `d2`.
+    pub sections: Vec<(Vector3<Real>, Vector3<Real>)>,
+    /// The N vertices: position, unit mean width direction, `Omega2` (1/m).
+    pub vertices: Vec<(Vector3<Real>, Vector3<Real>, Real)>,
+}
+
+/// Computes the [`Strip`] of `state`, given an evaluation at `state.q` (its kinematics).
+pub fn strip(model: &RodModel, state: &RodState, eval: &Evaluation) -> Strip {
+    let kin = &eval.kin;
+    let n = model.segments;
+    let sections = (0..=n)
+        .map(|j| (0.5 * (state.node(j) + state.node(j + 1)), kin.d2[j].normalize()))
+        .collect();
+    let vertices = (1..=n)
+        .map(|v| {
+            let d2 = (kin.d2[v - 1] + kin.d2[v]).normalize();
+            (state.node(v), d2, vertex_omega2(model, kin, v))
+        })
+        .collect();
+    Strip {
+        width: model.ribbon.width,
+        arch_radius: model.ribbon.arch_radius,
+        sections,
+        vertices,
+    }
+}
+
 /// Computes the [`Shape`] of `state`, given an evaluation at `state.q` (its kinematics).
 pub fn shape(model: &RodModel, state: &RodState, eval: &Evaluation) -> Shape {
     let kin = &eval.kin;
@@ -259,10 +307,7 @@ pub fn shape(model: &RodModel, state: &RodState, eval: &Evaluation) -> Shape {
     let dip = (z_max - z_mid) / r.arch_radius;
     // Vertex v (1..=N) joins edges v - 1 and v, at s = ((v - 1/2)/N - 1/2) L_d; average the
     // three vertices nearest to each fraction of the arch.
-    let omega2 = |v: usize| {
-        let d2 = kin.d2[v - 1] + kin.d2[v];
-        kin.kb[v - 1].dot(&d2) / (d2.norm() * model.rest_length)
-    };
+    let omega2 = |v: usize| vertex_omega2(model, kin, v);
     let at = |frac: Real| {
         let v = ((frac * n as Real + 0.5).round() as usize).clamp(2, n - 1);
         (omega2(v - 1) + omega2(v) + omega2(v + 1)) / 3.0 * r.arch_radius

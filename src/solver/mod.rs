@@ -376,6 +376,12 @@ impl Solver {
         crate::observe::shape(&self.model, state, &self.eval)
     }
 
+    /// The strip of `state`, for a picture of it (evaluates its gradient).
+    pub fn strip(&mut self, state: &mut RodState) -> crate::observe::Strip {
+        self.evaluate(state, Level::Gradient);
+        crate::observe::strip(&self.model, state, &self.eval)
+    }
+
     /// [`Solver::observe`] and [`Solver::shape`] from one evaluation.
     pub fn observe_with_shape(&mut self, state: &mut RodState) -> (Observables, crate::observe::Shape) {
         self.evaluate(state, Level::Gradient);

@@ -197,6 +197,15 @@ pub fn sweep(
     options: SweepOptions,
     mut progress: impl FnMut(&Sample),
 ) -> Result<SweepResult, SweepError> {
+    sweep_with_states(solver, options, |s, _| progress(s))
+}
+
+/// [`sweep`], handing `progress` each sample's state too (for a picture of it).
+pub fn sweep_with_states(
+    solver: &mut Solver,
+    options: SweepOptions,
+    mut progress: impl FnMut(&Sample, &RodState),
+) -> Result<SweepResult, SweepError> {
     let model = solver.model.clone();
     let dir = options.unit_direction().unwrap_or([1.0, 1.0]);
     let mut state = model.base_state();
@@ -220,7 +229,7 @@ pub fn sweep(
             negative_eigenvalues: neg,
             lowest_eigenvalue: cont.lowest_eigenvalue(),
         };
-        progress(&s);
+        progress(&s, state);
         s
     };
     samples.push(sample_here(&mut cont, &mut state, 0.0));

@@ -116,3 +116,48 @@ pub fn rays(text: &str) -> Result<usize, String> {
 pub fn method(text: &str) -> Result<Method, String> {
     text.parse()
 }
+
+/// `sweep --at-deg A,B,...`: the stage angles of the pictures (deg), finite, at most 48.
+pub fn angles_deg(text: &str) -> Result<Vec<f64>, String> {
+    let bad = || "must be a list of finite angles in deg, e.g. 0,60,110,119,150,180 (at most 48)".to_string();
+    let values: Vec<f64> = text
+        .split(',')
+        .map(|a| a.trim().parse::<f64>().map_err(|_| bad()))
+        .collect::<Result<_, _>>()?;
+    if values.is_empty() || values.len() > 48 || values.iter().any(|a| !a.is_finite()) {
+        return Err(bad());
+    }
+    Ok(values)
+}
+
+/// `--views front,top,oblique`: the views of a picture, at least one, none twice.
+pub fn views(text: &str) -> Result<Vec<ribbon_actuator::picture::View>, String> {
+    let bad = || "must be a list of front, top, oblique (each at most once)".to_string();
+    let views: Vec<_> = text
+        .split(',')
+        .map(|v| ribbon_actuator::picture::View::parse(v).ok_or_else(bad))
+        .collect::<Result<_, _>>()?;
+    let distinct = views.iter().enumerate().all(|(i, v)| !views[..i].contains(v));
+    if views.is_empty() || !distinct {
+        return Err(bad());
+    }
+    Ok(views)
+}
+
+/// `--layout panels|overlay`.
+pub fn layout(text: &str) -> Result<ribbon_actuator::picture::Layout, String> {
+    ribbon_actuator::picture::Layout::parse(text).ok_or_else(|| "must be panels or overlay".to_string())
+}
+
+/// `run --frames K`, `--animation-frames K`: frames of a picture or an animation, 1 to 400.
+pub fn frames(text: &str) -> Result<usize, String> {
+    match text.trim().parse::<usize>() {
+        Ok(n) if (1..=400).contains(&n) => Ok(n),
+        _ => Err("must be in [1, 400]".to_string()),
+    }
+}
+
+/// `run --every S`: the interval between the pictures' frames (s of simulated time).
+pub fn every(text: &str) -> Result<f64, String> {
+    number(text, |x| x.is_finite() && x > 0.0, "finite and > 0 (s)")
+}

@@ -13,6 +13,7 @@ mod input;
 mod map;
 mod pareto;
 mod phase;
+mod pictures;
 #[cfg(feature = "middleware")]
 mod replay;
 mod run;
@@ -59,6 +60,18 @@ enum Command {
         /// Print one JSON object on stdout instead of a table.
         #[arg(long)]
         json: bool,
+        /// Draw the ribbon at the --at-deg angles to this SVG file.
+        #[arg(long, value_name = "FILE.svg")]
+        pictures: Option<PathBuf>,
+        /// The stage angles of the pictures (deg): the nearest samples are drawn.
+        #[arg(long, default_value = "0,60,110,119,150,180", value_parser = input::angles_deg)]
+        at_deg: std::vec::Vec<f64>,
+        /// The pictures' views: front (x-z), top (x-y), oblique.
+        #[arg(long, default_value = "front,top", value_parser = input::views)]
+        views: std::vec::Vec<ribbon_actuator::picture::View>,
+        /// panels (a grid: a row per view, a column per angle) or overlay (stroboscopic).
+        #[arg(long, default_value = "panels", value_parser = input::layout)]
+        layout: ribbon_actuator::picture::Layout,
     },
     /// The snap map: the fold curves of the base and the inverted branch in the plane of the
     /// two stage angles, by continuation along rays, and the bistable region between them.
@@ -129,6 +142,32 @@ enum Command {
         /// Print one JSON object on stdout instead of a table.
         #[arg(long)]
         json: bool,
+        /// Draw the ribbon at chosen times to this SVG file (--frames through the first
+        /// snap, or --every S).
+        #[arg(long, value_name = "FILE.svg")]
+        pictures: Option<PathBuf>,
+        /// Frames of the pictures, evenly through the snap of --snap (from its onset to the
+        /// end of its transit and as long again), or through the whole run without it.
+        #[arg(long, default_value = "8", value_parser = input::frames)]
+        frames: usize,
+        /// A frame every S seconds of simulated time instead (at most 400).
+        #[arg(long, value_name = "S", value_parser = input::every)]
+        every: Option<f64>,
+        /// An animation of the snap of --snap (SMIL-animated SVG; the whole run without it).
+        #[arg(long, value_name = "FILE.svg")]
+        animation: Option<PathBuf>,
+        /// Frames of the animation.
+        #[arg(long, default_value = "32", value_parser = input::frames)]
+        animation_frames: usize,
+        /// Which snap --frames and --animation show (1, the first).
+        #[arg(long, default_value = "1", value_parser = input::frames)]
+        snap: usize,
+        /// The views: front (x-z), top (x-y), oblique.
+        #[arg(long, default_value = "front,top", value_parser = input::views)]
+        views: std::vec::Vec<ribbon_actuator::picture::View>,
+        /// panels (a grid: a row per view, a column per frame) or overlay (stroboscopic).
+        #[arg(long, default_value = "panels", value_parser = input::layout)]
+        layout: ribbon_actuator::picture::Layout,
     },
     /// Re-simulates a node's recording (`record.path`, MCAP) from its recorded inputs; with
     /// --check, compares every recorded output bit for bit: exit 0 when identical, 1 naming
@@ -168,8 +207,20 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             step_deg,
             direction,
             json,
+            pictures,
+            at_deg,
+            views,
+            layout,
         } => match valid(config_of(&config, &set)) {
-            Some(cfg) => sweep::run(&cfg, to_deg, step_deg, direction.0, json),
+            Some(cfg) => {
+                let pics = pictures::Options {
+                    pictures,
+                    animation: None,
+                    views,
+                    layout,
+                };
+                sweep::run(&cfg, to_deg, step_deg, direction.0, json, &pics, &at_deg)
+            }
             None => invalid(),
         },
         Command::Map {
@@ -194,7 +245,27 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             integrator,
             dt,
             json,
+            pictures,
+            frames,
+            every,
+            animation,
+            animation_frames,
+            snap,
+            views,
+            layout,
         } => {
+            let pics = pictures::Options {
+                pictures,
+                animation,
+                views,
+                layout,
+            };
+            let selection = run::Selection {
+                every,
+                frames,
+                animation_frames,
+                snap,
+            };
             let checked = config_of(&config, &set).and_then(|mut cfg| {
                 if let Some(m) = integrator {
                     cfg.integrator = m;
@@ -212,7 +283,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
                 Ok(cfg)
             });
             match valid(checked) {
-                Some(cfg) => run::run(&cfg, to_deg, rate, direction.0, json),
+                Some(cfg) => run::run(&cfg, to_deg, rate, direction.0, json, &pics, selection),
                 None => invalid(),
             }
         }

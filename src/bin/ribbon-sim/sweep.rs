@@ -1,17 +1,32 @@
 //! `ribbon-sim sweep`: the paper's protocol, quasi-static along a stage path, as a table or
 //! one JSON object.
 
+use crate::pictures;
 use anyhow::Result;
 use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::rod::RodModel;
+use ribbon_actuator::rod::RodState;
 use ribbon_actuator::solver::Solver;
-use ribbon_actuator::solver::sweep::{SweepOptions, SweepResult, sweep};
+use ribbon_actuator::solver::sweep::{SweepOptions, SweepResult, sweep_with_states};
 use ribbon_actuator::theory;
 use serde_json::json;
 use std::io::{IsTerminal, Write};
 use std::process::ExitCode;
 
-pub fn run(cfg: &SimConfig, to_deg: f64, step_deg: f64, dir: [f64; 2], json: bool) -> Result<ExitCode> {
+pub fn run(
+    cfg: &SimConfig,
+    to_deg: f64,
+    step_deg: f64,
+    dir: [f64; 2],
+    json: bool,
+    pics: &pictures::Options,
+    at_deg: &[f64],
+) -> Result<ExitCode> {
+    if pics.any()
+        && let Some(a) = at_deg.iter().find(|a| **a < 0.0 || **a > to_deg + 1e-9)
+    {
+        anyhow::bail!("--at-deg {a} is outside the sweep's 0 to {to_deg} deg");
+    }
     let model = RodModel::new(cfg)?;
     let ribbon = model.ribbon;
     let r = ribbon.arch_radius;
@@ -26,8 +41,15 @@ pub fn run(cfg: &SimConfig, to_deg: f64, step_deg: f64, dir: [f64; 2], json: boo
     let start = std::time::Instant::now();
     let mut next_report = 10.0;
     let progress = !json && std::io::stderr().is_terminal();
-    let res = sweep(&mut solver, options, |s| {
+    // For the pictures: the sample nearest to each of `at_deg`, and its state.
+    let mut nearest: Vec<Option<(f64, RodState)>> = vec![None; if pics.any() { at_deg.len() } else { 0 }];
+    let res = sweep_with_states(&mut solver, options, |s, state| {
         let deg = s.phi.to_degrees();
+        for (slot, a) in nearest.iter_mut().zip(at_deg) {
+            if slot.as_ref().is_none_or(|(d, _)| (deg - a).abs() < (d - a).abs()) {
+                *slot = Some((deg, state.clone()));
+            }
+        }
         if progress && deg + 1e-9 >= next_report {
             eprint!("\r  phi = {deg:6.1} deg of {to_deg:.1}");
             let _ = std::io::stderr().flush();
@@ -37,6 +59,16 @@ pub fn run(cfg: &SimConfig, to_deg: f64, step_deg: f64, dir: [f64; 2], json: boo
     let wall_ms = start.elapsed().as_secs_f64() * 1e3;
     if progress {
         eprint!("\r{:40}\r", "");
+    }
+    if pics.any() {
+        let states = nearest
+            .into_iter()
+            .flatten()
+            .map(|(deg, state)| (format!("phi = {deg:.1} deg"), state))
+            .collect();
+        let frames = pictures::frames(&mut solver, states);
+        let title = format!("sweep: {}", pictures::describe(cfg));
+        pictures::draw(pics, &frames, &title)?;
     }
     let th = theory::model_response(&solver.model);
     if json {
