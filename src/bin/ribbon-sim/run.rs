@@ -196,7 +196,7 @@ fn snap_interval(sim: &Simulation, kept: &[Kept], k: usize) -> (f64, f64) {
     }
 }
 
-/// Draws `--pictures` and `--animation` from the kept states (time, left stage in deg, state).
+/// Draws `--pictures` and `--animation` from the states kept of each control period.
 fn draw(
     sim: &mut Simulation,
     cfg: &SimConfig,
