@@ -284,10 +284,15 @@ pub fn picture(frames: &[Frame], views: &[View], layout: Layout, title: &str) ->
         let y = top + panel[1] * row as Real;
         match layout {
             Layout::Panels => {
+                // Fitted once to every frame: one scale across a row, so the frames compare;
+                // each column's origin is the first's, moved by the panels before it.
+                let first = Placement::fit(&strips, view, [0.0, y], panel);
                 for (col, f) in frames.iter().enumerate() {
-                    // Fitted to every frame: one scale across a row, so the frames compare.
                     let corner = [panel[0] * col as Real, y];
-                    let placement = Placement::fit(&strips, view, corner, panel);
+                    let placement = Placement {
+                        origin: [first.origin[0] + corner[0], first.origin[1]],
+                        scale: first.scale,
+                    };
                     open_panel(
                         &mut svg,
                         view,

@@ -402,15 +402,20 @@ fn commanded_across_the_whole_max_angle_range_the_node_snaps_at_every_half_turn(
                 .await
                 .is_err()
         );
-        let mut states = Box::pin(state.async_stream());
-        let s = tokio::time::timeout(Duration::from_secs(10), states.next())
-            .await
-            .unwrap()
-            .unwrap()
-            .unwrap()
-            .0;
+        let s = next_state(&state).await;
         assert_eq!(s.rejected_commands, 1, "the command past the limit is counted");
     });
+}
+
+/// The next `state` of `sub`, within 10 s.
+async fn next_state(sub: &ros2_client::Subscription<msg::RibbonState>) -> msg::RibbonState {
+    let mut states = Box::pin(sub.async_stream());
+    tokio::time::timeout(Duration::from_secs(10), states.next())
+        .await
+        .expect("a state within 10 s")
+        .unwrap()
+        .unwrap()
+        .0
 }
 
 #[test]
@@ -454,13 +459,7 @@ fn with_its_stderr_closed_the_node_drops_its_log_lines_and_goes_on() {
             .unwrap()
             .0;
         assert_eq!((e.sequence, e.kind.as_str()), (1, "flip"), "{e:?}");
-        let mut states = Box::pin(state.async_stream());
-        let s = tokio::time::timeout(Duration::from_secs(10), states.next())
-            .await
-            .unwrap()
-            .unwrap()
-            .unwrap()
-            .0;
+        let s = next_state(&state).await;
         assert_eq!(s.rejected_commands, 1, "the NaN command is refused and counted");
     });
     assert!(node.running(), "the node exited with its stderr closed");

@@ -46,16 +46,23 @@ fn keystore(tag: &str) -> PathBuf {
 /// The node on `domain`, secured with the enclave /ribbon_actuator of `keystore`, Enforce.
 struct SecureNode(Child);
 
+/// The node binary on `domain` (fast clock, no stream), secured with `enclave` of
+/// `keystore` under `strategy`.
+fn node_command(domain: u16, keystore: &Path, enclave: &str, strategy: &str) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"));
+    c.args(["--ros-args", "--enclave", enclave, "-p", "clock.mode:=fast"])
+        .args(["-p", "iceoryx2.enabled:=false"])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env("ROS_SECURITY_ENABLE", "true")
+        .env("ROS_SECURITY_STRATEGY", strategy)
+        .env("ROS_SECURITY_KEYSTORE", keystore);
+    c
+}
+
 impl SecureNode {
     fn start(domain: u16, keystore: &Path) -> Self {
-        let child = Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
-            .args(["--ros-args", "--enclave", "/ribbon_actuator", "-p", "clock.mode:=fast"])
-            .args(["-p", "iceoryx2.enabled:=false"])
-            .env("ROS_DOMAIN_ID", domain.to_string())
-            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-            .env("ROS_SECURITY_ENABLE", "true")
-            .env("ROS_SECURITY_STRATEGY", "Enforce")
-            .env("ROS_SECURITY_KEYSTORE", keystore)
+        let child = node_command(domain, keystore, "/ribbon_actuator", "Enforce")
             .spawn()
             .expect("the node starts");
         SecureNode(child)
@@ -394,14 +401,7 @@ fn encrypted_traffic_shows_no_plaintext_command() {
 /// The node's exit status and standard error when started on `keystore` with `enclave` and
 /// `strategy`, within 60 s (a start that does not end is stopped and reported as running).
 fn start_up(domain: u16, keystore: &Path, enclave: &str, strategy: &str) -> (Option<i32>, String) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
-        .args(["--ros-args", "--enclave", enclave, "-p", "clock.mode:=fast"])
-        .args(["-p", "iceoryx2.enabled:=false"])
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        .env("ROS_SECURITY_ENABLE", "true")
-        .env("ROS_SECURITY_STRATEGY", strategy)
-        .env("ROS_SECURITY_KEYSTORE", keystore)
+    let mut child = node_command(domain, keystore, enclave, strategy)
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("the node starts");
@@ -488,14 +488,7 @@ fn a_start_up_that_cannot_be_secured_names_the_file_and_what_is_wrong() {
     }
     // Permissive: the same reason, then the node runs, unsecured: a plain participant sees its
     // joint_states.
-    let mut node = Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"))
-        .args(["--ros-args", "--enclave", &cases[0].0, "-p", "clock.mode:=fast"])
-        .args(["-p", "iceoryx2.enabled:=false"])
-        .env("ROS_DOMAIN_ID", "118")
-        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        .env("ROS_SECURITY_ENABLE", "true")
-        .env("ROS_SECURITY_STRATEGY", "Permissive")
-        .env("ROS_SECURITY_KEYSTORE", &ks)
+    let mut node = node_command(118, &ks, &cases[0].0, "Permissive")
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("the node starts");
