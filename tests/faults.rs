@@ -6,13 +6,15 @@
 //! - a reader that never reads, on every topic, at 1000 Hz;
 //! - 100 participants joining and leaving the domain;
 //! - the stages commanded across the whole `command.max_angle` range;
-//! - the node's standard error closed (the launcher that read it gone).
+//! - the node's standard error closed (the launcher that read it gone);
+//! - a control period that runs for seconds (a configuration far outside the physical): a
+//!   reset and the stop do not wait for its end, and the recording replays as it ran.
 //!
-//! Domains 104-108, 117.
+//! Domains 104-108, 117, 120.
 
 mod common;
 
-use common::{NodeProcess, controller, matched, runtime, subscribe, topic};
+use common::{NodeProcess, call, client, controller, matched, replay_check, runtime, subscribe, topic};
 use futures::StreamExt;
 use ribbon_actuator::ros::msg;
 use ribbon_actuator::ros::{default_qos, latched_qos};
@@ -463,4 +465,69 @@ fn with_its_stderr_closed_the_node_drops_its_log_lines_and_goes_on() {
         assert_eq!(s.rejected_commands, 1, "the NaN command is refused and counted");
     });
     assert!(node.running(), "the node exited with its stderr closed");
+}
+
+/// Waits up to `limit` until the node's log `log` has `n` lines containing `what`; its text.
+fn log_has(log: &std::path::Path, what: &str, n: usize, limit: Duration) -> String {
+    let start = Instant::now();
+    loop {
+        let text = std::fs::read_to_string(log).unwrap_or_default();
+        if text.matches(what).count() >= n {
+            return text;
+        }
+        assert!(
+            start.elapsed() < limit,
+            "no {n} lines with '{what}' in {limit:?}; the log:\n{text}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn a_control_period_that_runs_for_seconds_gives_way_to_a_reset_and_to_the_stop() {
+    // Fixed BDF2 steps of 1e-8 s, the smallest dynamics.dt accepts, and no quasi-static
+    // tracking: 1e5 implicit steps a control period, about a second of work at N = 50 on
+    // this machine (each step at rest one gradient and one solve, docs/BENCHMARKS.md). The
+    // node used to finish the period before it looked at a reset or the stop; now, past
+    // LONG_PERIOD (0.1 s) of work, the period gives way to either (and says so), and the
+    // recording keeps where, so that the replay interrupts it after the same steps.
+    // Generous waits only: nothing here is timed.
+    let domain = 120;
+    let dir = std::env::temp_dir().join(format!("ribbon-long-period-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (file, log) = (dir.join("run.mcap"), dir.join("node.log"));
+    let record = format!("record.path:={}", file.display());
+    let mut node = NodeProcess::start_logged(
+        domain,
+        &[
+            "clock.mode:=fast",
+            "dynamics.integrator:=bdf2",
+            "dynamics.adaptive:=false",
+            "dynamics.dt:=1.0e-8",
+            "iceoryx2.enabled:=false",
+            &record,
+        ],
+        &log,
+    );
+    let long = "one control period has taken 1 s of work so far";
+    log_has(&log, long, 1, Duration::from_secs(120));
+    runtime().block_on(async {
+        let mut c = controller(domain);
+        let reset = client::<msg::TriggerRequest, msg::TriggerResponse>(&mut c, "/", "reset", "std_srvs", "Trigger");
+        tokio::spawn(c.spinner().unwrap().spin());
+        let reply = call(&reset, msg::TriggerRequest::default()).await;
+        assert!(reply.success, "{reply:?}");
+    });
+    let text = log_has(&log, "gave way to a reset", 1, Duration::from_secs(60));
+    // The reset took its period's place; the next period runs long again, and the stop
+    // (SIGINT) ends it too.
+    log_has(&log, long, text.matches(long).count() + 1, Duration::from_secs(120));
+    assert!(node.interrupt().success());
+    let text = log_has(&log, "gave way to the stop", 1, Duration::from_secs(1));
+    eprintln!("{text}");
+    let (code, json, stderr) = replay_check(&file);
+    assert_eq!(code, 0, "replay --check: {json} {stderr}");
+    assert_eq!(json["identical"], true, "{json}");
+    assert_eq!(json["interrupted_periods"], 2, "{json}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

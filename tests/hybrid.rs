@@ -6,6 +6,7 @@ mod common;
 use common::{kirchhoff, run_sweep, solver};
 use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::dynamics::hybrid::{Mode, SimError, Simulation, SnapKind};
+use ribbon_actuator::dynamics::stage::StageDrive;
 use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
 
 /// Runs `cfg` from its equilibrium at `from` deg with the setpoints ramping at `rate` deg/s
@@ -164,14 +165,18 @@ fn switch_to_dynamics_and_back(adaptive: bool) {
     assert!(sim.counters.mode_switches >= 2);
     assert!(sim.events.is_empty(), "no snap below the fold: {:?}", sim.events);
     // The settled state is the static equilibrium at 30 deg.
-    let mut s = solver(&cfg);
+    assert!((sim.observe().y0 - static_y0(&cfg, 30.0)).abs() < 1e-3 * cfg.ribbon.arch_radius);
+}
+
+/// `y0` of the static equilibrium of `cfg` with both stages at `deg`, by continuation.
+fn static_y0(cfg: &SimConfig, deg: f64) -> f64 {
+    let mut s = solver(cfg);
     let mut st = s.model.base_state();
     s.newton(&mut st).unwrap();
     Continuation::new(&mut s, &mut st, ContinuationOptions::default())
-        .advance(&mut st, [1.0, 1.0], 30f64.to_radians())
+        .advance(&mut st, [1.0, 1.0], deg.to_radians())
         .unwrap();
-    let y_static = s.observe(&mut st).y0;
-    assert!((sim.observe().y0 - y_static).abs() < 1e-3 * cfg.ribbon.arch_radius);
+    s.observe(&mut st).y0
 }
 
 #[test]
@@ -213,4 +218,59 @@ fn a_dynamic_run_does_not_take_the_ramp_for_a_snap() {
         (onset - static_phi).abs() <= 0.01,
         "onset {onset}, static fold {static_phi}"
     );
+}
+
+#[test]
+fn an_interrupted_advance_stops_consistent_and_its_step_count_reproduces_it() {
+    // The node interrupts a control period that has run long when a stop or a reset waits
+    // (the wall clock decides when), and a replay interrupts it after the same count of
+    // dynamic steps: the two must stop at the same state, bit for bit, and both go on from
+    // a consistent one. With adaptive and with fixed steps.
+    for adaptive in [true, false] {
+        let cfg = kirchhoff(|c| {
+            c.segments = 20;
+            c.damping.drag = 2.0;
+            c.adaptive = adaptive;
+            c.dt = if adaptive { c.dt } else { 1e-4 };
+        });
+        let run = |interrupt: &mut dyn FnMut(usize, f64) -> bool| {
+            let mut sim = Simulation::new(&cfg).unwrap();
+            sim.command([30f64.to_radians(); 2]).unwrap();
+            sim.advance(0.02).unwrap();
+            let r = sim.advance_with(0.05, interrupt);
+            (sim, r)
+        };
+        // "The wall clock": a condition the replay does not know, on the simulated time.
+        let (mut a, ra) = run(&mut |_, t| t > 0.04);
+        let Err(SimError::Interrupted { time, steps }) = ra else {
+            panic!("not interrupted: {ra:?}");
+        };
+        assert!(steps > 0 && time > 0.04 && time < 0.07, "{steps} steps, t = {time}");
+        assert_eq!(a.time(), time);
+        let (mut b, rb) = run(&mut |k, _| k == steps);
+        assert_eq!(rb, ra);
+        assert_eq!(a.state.rod.q, b.state.rod.q);
+        assert_eq!(a.state.v, b.state.v);
+        assert_eq!(a.drive, b.drive);
+        // Consistent: the stages where their own motion puts them at the time reached (the
+        // trapezoidal profile from rest, computed here in one go), not at the end of the
+        // interval the step was in (up to TRACK_STEPS dt = 10 ms later: some 1e-2 rad at
+        // the speed limit). 1e-9 rad allows the round-off of the run's many short advances.
+        let mut drive = StageDrive::at_rest([0.0; 2], cfg.stage);
+        drive.target = [30f64.to_radians(); 2];
+        drive.advance(time);
+        for i in 0..2 {
+            let gap = (a.drive.angle[i] - drive.angle[i]).abs();
+            assert!(gap < 1e-9, "stage {i}: {gap:e} rad from its profile at t = {time}");
+        }
+        // Both go on from there to the same settled state, the statics' at 30 deg (as in
+        // `fast_stages_switch_to_dynamics_and_back`).
+        for sim in [&mut a, &mut b] {
+            sim.advance(1.0).unwrap();
+            assert_eq!(sim.mode, Mode::QuasiStatic, "{:?}", sim.counters);
+        }
+        assert_eq!(a.state.rod.q, b.state.rod.q);
+        assert!((a.observe().y0 - static_y0(&cfg, 30.0)).abs() < 1e-3 * cfg.ribbon.arch_radius);
+        assert!((a.drive.angle[0] - 30f64.to_radians()).abs() < 1e-12);
+    }
 }

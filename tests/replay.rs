@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{NodeProcess, call, client, controller, matched, runtime, subscribe, topic};
+use common::{NodeProcess, call, client, controller, matched, replay_check, runtime, subscribe, topic};
 use futures::StreamExt;
 use ribbon_actuator::ros::msg;
 use ribbon_actuator::ros::record::Topic;
@@ -16,20 +16,6 @@ use ribbon_actuator::ros::{default_qos, latched_qos};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
-
-/// `ribbon-sim replay FILE --check --json`: its exit code, JSON and standard error.
-fn replay_check(file: &Path) -> (i32, serde_json::Value, String) {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_ribbon-sim"))
-        .args(["replay", file.to_str().unwrap(), "--check", "--json"])
-        .output()
-        .expect("ribbon-sim runs");
-    let json = serde_json::from_slice(&out.stdout).unwrap_or(serde_json::Value::Null);
-    (
-        out.status.code().unwrap_or(-1),
-        json,
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 /// A copy of the MCAP file `from` at `to`, every message passed through `edit` (its topic,
 /// its index among that topic's messages, its bytes; none drops it).

@@ -85,6 +85,12 @@ pub enum Notice {
     },
     /// A step failed; the actuator restarted from the equilibrium at the stage angles.
     Restarted(String),
+    /// The caller's interrupt stopped the period after this many dynamic steps
+    /// ([`Actuator::period_with`]).
+    Interrupted {
+        /// Dynamic steps taken in the period.
+        steps: usize,
+    },
 }
 
 /// The hybrid simulation with its observers, stepped by [`Actuator::period`].
@@ -195,7 +201,22 @@ impl Actuator {
     /// [`View`]. A failed step never stops the actuator: it starts again from the
     /// equilibrium at the current stage angles (same configuration), and says so.
     pub fn period(&mut self, period: Real) -> Option<Notice> {
-        let e = self.sim.advance(period).map(|()| self.sim.catch_up()).err()?;
+        self.period_with(period, &mut |_, _| false)
+    }
+
+    /// [`Actuator::period`], with an interrupt asked before each dynamic step
+    /// ([`Simulation::advance_with`]): an interrupted period stops where it is, consistent,
+    /// and says after how many steps ([`Notice::Interrupted`]); the next period goes on from
+    /// there.
+    pub fn period_with(&mut self, period: Real, interrupt: &mut dyn FnMut(usize, Real) -> bool) -> Option<Notice> {
+        let e = self
+            .sim
+            .advance_with(period, interrupt)
+            .map(|()| self.sim.catch_up())
+            .err()?;
+        if let SimError::Interrupted { steps, .. } = e {
+            return Some(Notice::Interrupted { steps });
+        }
         let stage = self.sim.state.rod.stage;
         let time = self.sim.time();
         if let Ok(mut s) = Simulation::new(&self.cfg) {

@@ -10,7 +10,10 @@
 //!   `/parameter_events` (all of them at the start, as `new_parameters`, then each accepted
 //!   change, as `changed_parameters`);
 //! - what it published: `joint_states`, `state` and `snap_events`, each at the simulated
-//!   time of the snapshot (or snap) it shows.
+//!   time of the snapshot (or snap) it shows;
+//! - the control periods that a stop or a reset interrupted after they had run long
+//!   ([`Topic::Interrupted`], not a topic of the node: std_msgs/UInt64, the dynamic steps
+//!   the period took, at its start), so that a replay interrupts them where the node did.
 //!
 //! Log and publish times are simulated time in nanoseconds. A metadata record
 //! `ribbon_actuator` holds what a replay needs besides: the stamps' epoch (0 in fast mode,
@@ -54,6 +57,8 @@ pub enum Topic {
     State,
     /// Out: `snap_events`.
     SnapEvents,
+    /// The node's own: a control period interrupted after this many dynamic steps.
+    Interrupted,
 }
 
 const TIME: &str = "MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n";
@@ -61,7 +66,7 @@ const RULE: &str = "============================================================
 
 impl Topic {
     /// Every topic.
-    pub const ALL: [Topic; 8] = [
+    pub const ALL: [Topic; 9] = [
         Topic::Commands,
         Topic::LeftCommand,
         Topic::RightCommand,
@@ -70,6 +75,7 @@ impl Topic {
         Topic::JointStates,
         Topic::State,
         Topic::SnapEvents,
+        Topic::Interrupted,
     ];
 
     /// The name, relative to the node's namespace (absolute for `/parameter_events`).
@@ -83,6 +89,7 @@ impl Topic {
             Topic::JointStates => "joint_states",
             Topic::State => "state",
             Topic::SnapEvents => "snap_events",
+            Topic::Interrupted => "_recording/interrupted_periods",
         }
     }
 
@@ -96,6 +103,7 @@ impl Topic {
             Topic::JointStates => "sensor_msgs/msg/JointState",
             Topic::State => "ribbon_actuator/msg/RibbonState",
             Topic::SnapEvents => "ribbon_actuator/msg/SnapEvent",
+            Topic::Interrupted => "std_msgs/msg/UInt64",
         }
     }
 
@@ -118,6 +126,7 @@ impl Topic {
             ),
             Topic::State => format!("{}{RULE}{TIME}", definition(include_str!("../../msg/RibbonState.msg"))),
             Topic::SnapEvents => format!("{}{RULE}{TIME}", definition(include_str!("../../msg/SnapEvent.msg"))),
+            Topic::Interrupted => "uint64 data\n".into(),
         }
     }
 
@@ -403,6 +412,12 @@ impl Recorder {
         }
     }
 
+    /// Records that the control period begun at `t` was interrupted after `steps` dynamic
+    /// steps.
+    pub fn interrupted(&self, t: Real, steps: usize) {
+        self.record(Topic::Interrupted, t, &(steps as u64));
+    }
+
     /// Records the answer to the resets taken at `t`.
     pub fn reset_reply(&self, t: Real, reply: &msg::TriggerResponse) {
         let n = self.requests.load(std::sync::atomic::Ordering::SeqCst);
@@ -458,6 +473,9 @@ pub struct Recording {
     pub start: u64,
     /// The inputs of each control period that had any, by its start (simulated, ns).
     pub inputs: BTreeMap<u64, Inputs>,
+    /// The control periods interrupted, by their start (simulated, ns): the dynamic steps
+    /// each took.
+    pub interrupted: BTreeMap<u64, usize>,
     /// The answers to resets, by the control period that took them.
     pub reset_replies: Vec<(u64, msg::TriggerResponse)>,
     /// What the node published, in the order it was written.
@@ -499,6 +517,7 @@ impl Recording {
         let mut start = 0;
         let mut inputs = BTreeMap::<u64, Inputs>::new();
         let mut reset_replies = Vec::new();
+        let mut interrupted = BTreeMap::new();
         let mut published = Vec::new();
         let mut counts = BTreeMap::new();
         for m in mcap::MessageStream::new(&bytes).map_err(|e| format!("{shown}: {e}"))? {
@@ -560,6 +579,11 @@ impl Recording {
                         inputs.entry(t).or_default().params = Some(p);
                     }
                 }
+                Topic::Interrupted => {
+                    let steps: u64 = from_cdr(&m.data).map_err(|e| at("an interrupted period", e))?;
+                    let steps = usize::try_from(steps).map_err(|e| at("an interrupted period", e.to_string()))?;
+                    interrupted.insert(t, steps);
+                }
                 Topic::JointStates | Topic::State | Topic::SnapEvents => published.push(Published {
                     topic,
                     time: t,
@@ -573,6 +597,7 @@ impl Recording {
             params: params.ok_or(format!("{shown}: no parameters recorded at the start"))?,
             start,
             inputs,
+            interrupted,
             reset_replies,
             published,
             counts,

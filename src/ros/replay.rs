@@ -39,6 +39,8 @@ pub struct Report {
     pub sim_time: Real,
     /// Control periods that took recorded inputs.
     pub input_periods: usize,
+    /// Control periods interrupted as the recording says.
+    pub interrupted: usize,
     /// The replay's snap events, as it would publish them.
     pub events: Vec<msg::SnapEvent>,
     /// Recorded outputs compared, by topic name.
@@ -116,6 +118,7 @@ pub fn replay(rec: &Recording, check: bool) -> Result<Report, String> {
     let recorded_events: Vec<&Published> = rec.published.iter().filter(|p| p.topic == Topic::SnapEvents).collect();
     let end = [
         rec.inputs.keys().last().copied(),
+        rec.interrupted.keys().last().copied(),
         timed.last().map(|p| p.time),
         rec.reset_replies.last().map(|r| r.0),
         recorded_events.iter().map(|p| p.time).max(),
@@ -139,11 +142,21 @@ pub fn replay(rec: &Recording, check: bool) -> Result<Report, String> {
             report.input_periods += 1;
             applied.insert(t);
         }
-        let period = core.period(inputs);
+        // A period the node interrupted stops after the same steps here, at the same state.
+        let interrupted = rec.interrupted.get(&t).copied();
+        let period = match interrupted {
+            Some(steps) => core.period_with(inputs, &mut |k, _| k == steps),
+            None => core.period(inputs),
+        };
         report.periods += 1;
         if let Some(r) = &period.reset {
             replies.push((t, reset_reply(r)));
         }
+        let as_recorded = match (&period.output, interrupted) {
+            (Output::Interrupted { steps: k, .. }, Some(steps)) => *k == steps,
+            (Output::Interrupted { .. }, None) => false,
+            (_, interrupted) => interrupted.is_none(),
+        };
         match period.output {
             Output::Idle {
                 time,
@@ -155,6 +168,17 @@ pub fn replay(rec: &Recording, check: bool) -> Result<Report, String> {
                 }
             }
             Output::Snapshot(s, _) => latest = Some(s),
+            Output::Interrupted { .. } => report.interrupted += 1,
+        }
+        if check
+            && difference.is_none()
+            && !as_recorded
+            && let Some(steps) = interrupted
+        {
+            difference = Some(format!(
+                "the control period at t = {:.9} s: interrupted after {steps} dynamic steps in the recording, not in the replay (it took fewer)",
+                t as Real * 1e-9
+            ));
         }
         report
             .events

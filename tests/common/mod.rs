@@ -229,3 +229,17 @@ pub async fn matched<M: ros2_client::Message>(publisher: &ros2_client::Publisher
     }
     panic!("no subscription matched the publisher in 30 s");
 }
+
+/// `ribbon-sim replay FILE --check --json`: its exit code, JSON and standard error.
+pub fn replay_check(file: &std::path::Path) -> (i32, serde_json::Value, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_ribbon-sim"))
+        .args(["replay", file.to_str().unwrap(), "--check", "--json"])
+        .output()
+        .expect("ribbon-sim runs");
+    let json = serde_json::from_slice(&out.stdout).unwrap_or(serde_json::Value::Null);
+    (
+        out.status.code().unwrap_or(-1),
+        json,
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}

@@ -23,6 +23,7 @@ pub fn run(file: &Path, check: bool, json: bool) -> Result<ExitCode> {
             "periods": report.periods,
             "sim_time": report.sim_time,
             "input_periods": report.input_periods,
+            "interrupted_periods": report.interrupted,
             "recorded": Topic::ALL
                 .iter()
                 .map(|t| (t.name().to_string(), serde_json::json!(recorded(*t))))
@@ -42,12 +43,13 @@ pub fn run(file: &Path, check: bool, json: bool) -> Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
-            "{}: node {}, {} control periods to t = {:.3} s, {} with inputs",
+            "{}: node {}, {} control periods to t = {:.3} s, {} with inputs, {} interrupted",
             file.display(),
             rec.node,
             report.periods,
             report.sim_time,
-            report.input_periods
+            report.input_periods,
+            report.interrupted
         );
         for t in Topic::ALL {
             println!(

@@ -149,6 +149,16 @@ pub enum SimError {
         /// The interval (s).
         interval: Real,
     },
+    /// The caller's interrupt stopped an interval of the dynamics before its end
+    /// ([`Simulation::advance_with`]); the simulation is consistent at `time` and goes on
+    /// from there.
+    #[error("interrupted at t = {time:.6e} s after {steps} dynamic steps of this advance")]
+    Interrupted {
+        /// Simulated time reached (s).
+        time: Real,
+        /// Dynamic steps taken in this advance before the interrupt.
+        steps: usize,
+    },
     /// A command was not finite.
     #[error("stage command {0:?} is not finite")]
     NonFiniteCommand([Real; 2]),
@@ -205,6 +215,8 @@ pub struct Simulation {
     trace: Vec<(Real, [Real; 2])>,
     pending: Option<Pending>,
     requested_time: Real,
+    /// Dynamic steps since the current advance began (what an interrupt is keyed on).
+    advance_steps: usize,
     kinetic: Real,
     kinetic_envelope: Real,
     elastic: Real,
@@ -282,6 +294,7 @@ impl Simulation {
             trace: vec![(0.0, stage)],
             pending: None,
             requested_time: 0.0,
+            advance_steps: 0,
             kinetic: 0.0,
             kinetic_envelope: 0.0,
             elastic,
@@ -356,7 +369,23 @@ impl Simulation {
     /// every [`TRACK_PERIOD`] of simulated time (or [`TRACK_STEPS`] steps) and at each stage
     /// reversal, however the caller slices the time.
     pub fn advance(&mut self, duration: Real) -> Result<(), SimError> {
+        self.advance_with(duration, &mut |_, _| false)
+    }
+
+    /// [`Simulation::advance`], asking `interrupt` before each dynamic step whether to stop
+    /// (its arguments: the dynamic steps this advance has taken so far and the simulated
+    /// time). When it says yes the advance ends with [`SimError::Interrupted`]: the state,
+    /// the stages and the clock are consistent at the time reached, and a later advance goes
+    /// on from there. The steps before an interrupt depend on the inputs alone, so an
+    /// interrupt keyed on their count (`|k, _| k == steps`) stops a re-run at the same state
+    /// bit for bit: how a replay reproduces a run that the wall clock interrupted.
+    pub fn advance_with(
+        &mut self,
+        duration: Real,
+        interrupt: &mut dyn FnMut(usize, Real) -> bool,
+    ) -> Result<(), SimError> {
         self.requested_time += duration;
+        self.advance_steps = 0;
         loop {
             let remaining = self.requested_time - self.state.time;
             let h = match self.mode {
@@ -367,7 +396,7 @@ impl Simulation {
                 Mode::Dynamic if remaining >= self.dt * (1.0 - CLOCK_SLACK) => self.dt,
                 _ => break,
             };
-            self.step(h)?;
+            self.step(h, interrupt)?;
         }
         Ok(())
     }
@@ -400,8 +429,20 @@ impl Simulation {
         self.drive.speed.iter().any(|v| v.abs() * self.t_b > FAST_STAGE)
     }
 
-    /// One step of `h` (s).
-    fn step(&mut self, h: Real) -> Result<(), SimError> {
+    /// One step of `h` (s). An interrupt leaves the stages where they are at the time
+    /// reached.
+    fn step(&mut self, h: Real, interrupt: &mut dyn FnMut(usize, Real) -> bool) -> Result<(), SimError> {
+        let drive_before = self.drive;
+        let t0 = self.state.time;
+        let result = self.step_inner(h, interrupt);
+        if let Err(SimError::Interrupted { time, .. }) = result {
+            self.drive = drive_before;
+            self.drive.advance(time - t0);
+        }
+        result
+    }
+
+    fn step_inner(&mut self, h: Real, interrupt: &mut dyn FnMut(usize, Real) -> bool) -> Result<(), SimError> {
         self.observed = None;
         self.counters.steps += 1;
         let t0 = self.state.time;
@@ -415,13 +456,13 @@ impl Simulation {
             self.counters.quasi_static_updates += 1;
             self.trace.push((t0 + h, end));
             return match self.update_tracker() {
-                Some((t_on, fold)) => self.snap_from_rest(t_on, fold, end, t0 + h),
+                Some((t_on, fold)) => self.snap_from_rest(t_on, fold, end, t0 + h, interrupt),
                 None if self.tracker_lost => {
                     // The followed equilibrium was lost without a fold: the dynamics decides
                     // where the ribbon goes (a settled state re-seats the tracker).
                     self.tracker_lost = false;
                     self.switch_to_dynamic();
-                    self.dynamic_steps(start, end, h)
+                    self.dynamic_steps(start, end, h, interrupt)
                 }
                 None => {
                     // Still on the branch: the state is the followed equilibrium.
@@ -431,7 +472,7 @@ impl Simulation {
                 }
             };
         }
-        self.dynamic_steps(start, end, h)?;
+        self.dynamic_steps(start, end, h, interrupt)?;
         // A stage that reversed or stopped: bring the followed equilibrium to the turning
         // point, so that it follows the stages' path, not its chord.
         let v = self.drive.speed;
@@ -446,7 +487,14 @@ impl Simulation {
     /// A snap that began during quasi-static tracking: the motion starts from the last
     /// stable state at the moment `t_on` the stages passed the fold `fold`, and runs to
     /// `t_end` with the stages moving on linearly to `end`.
-    fn snap_from_rest(&mut self, t_on: Real, fold: [Real; 2], end: [Real; 2], t_end: Real) -> Result<(), SimError> {
+    fn snap_from_rest(
+        &mut self,
+        t_on: Real,
+        fold: [Real; 2],
+        end: [Real; 2],
+        t_end: Real,
+        interrupt: &mut dyn FnMut(usize, Real) -> bool,
+    ) -> Result<(), SimError> {
         let lost = self.pending.as_ref().map(|p| p.lost.clone()).expect("a snap began");
         self.state = DynState::at_rest(lost, t_on);
         self.mode = Mode::Dynamic;
@@ -455,7 +503,7 @@ impl Simulation {
         self.kinetic_envelope = 0.0;
         let rest = t_end - t_on;
         if rest > CLOCK_SLACK * self.dt {
-            self.dynamic_steps(fold, end, rest)
+            self.dynamic_steps(fold, end, rest, interrupt)
         } else {
             self.state.time = t_end;
             Ok(())
@@ -463,8 +511,15 @@ impl Simulation {
     }
 
     /// Dynamic steps over `h`, the stages moving linearly from `start` to `end`: adaptive
-    /// ones landing on its end, or sub-steps of equal length, at most `dt`.
-    fn dynamic_steps(&mut self, start: [Real; 2], end: [Real; 2], h: Real) -> Result<(), SimError> {
+    /// ones landing on its end, or sub-steps of equal length, at most `dt`; `interrupt` is
+    /// asked before each.
+    fn dynamic_steps(
+        &mut self,
+        start: [Real; 2],
+        end: [Real; 2],
+        h: Real,
+        interrupt: &mut dyn FnMut(usize, Real) -> bool,
+    ) -> Result<(), SimError> {
         let t_start = self.state.time;
         let path = StagePath {
             t0: t_start,
@@ -477,6 +532,16 @@ impl Simulation {
         let mut k = 0;
         let mut adaptive_steps = 0usize;
         loop {
+            let finished = match fixed {
+                Some(count) => k == count,
+                None => path.t1 - self.state.time <= 1e-12 * self.dt,
+            };
+            if !finished && interrupt(self.advance_steps, self.state.time) {
+                return Err(SimError::Interrupted {
+                    time: self.state.time,
+                    steps: self.advance_steps,
+                });
+            }
             let stats = match fixed {
                 Some(count) if k == count => break,
                 Some(count) => {
@@ -499,6 +564,7 @@ impl Simulation {
                         .advance_adaptive(&mut self.solver, &mut self.state, &path, path.t1)?
                 }
             };
+            self.advance_steps += 1;
             self.count(&stats);
             let stage = self.state.rod.stage;
             if self.trace.last().is_some_and(|p| p.1 != stage) {
@@ -515,7 +581,7 @@ impl Simulation {
                             self.state.rod.clone_from(&self.tracker.state);
                             self.set_quasi_static_rates(t_start + h);
                         }
-                        Some((t_on, fold)) => return self.snap_from_rest(t_on, fold, end, t_start + h),
+                        Some((t_on, fold)) => return self.snap_from_rest(t_on, fold, end, t_start + h, interrupt),
                     }
                 }
                 break;

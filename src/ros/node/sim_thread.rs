@@ -23,6 +23,12 @@ pub const CONTROL_PERIOD: Real = 1e-3;
 /// at once.
 pub const IDLE_SLEEP_MS: u64 = 5;
 
+/// Wall time after which a control period's simulation gives way to a stop or a reset asked
+/// for meanwhile, and says how long it has taken (once a second of work). A period of the
+/// default ribbon takes well under a millisecond; one of a configuration far outside the
+/// physical can take seconds (up to `MAX_ADAPTIVE_STEPS` steps per interval).
+pub const LONG_PERIOD: Duration = Duration::from_millis(100);
+
 /// Most the realtime simulation may fall behind the wall clock (s) before it gives up the
 /// backlog: past this it re-anchors its clock (simulated time then runs slower than wall
 /// time, and says so) instead of racing to catch up.
@@ -127,6 +133,8 @@ fn tell(notice: &Notice, restarts: &mut Warner) {
             gap_over_h
         ),
         Notice::Restarted(why) => restarts.warn(why),
+        // Said by the loop, which knows why.
+        Notice::Interrupted { .. } => {}
     }
 }
 
@@ -168,6 +176,14 @@ pub enum Output {
     /// A new snapshot (its wall-clock fields zero: the caller's clock fills them), and
     /// whether a snap began in this period (also one that ends the snap before it).
     Snapshot(Snapshot, bool),
+    /// The interrupt stopped the period at `time` after `steps` dynamic steps
+    /// ([`Core::period_with`]): no view, and the period's events wait for the next.
+    Interrupted {
+        /// Simulated time reached (s).
+        time: Real,
+        /// Dynamic steps taken.
+        steps: usize,
+    },
 }
 
 /// A control period's results.
@@ -226,6 +242,14 @@ impl Core {
     /// onto the setpoints, then [`CONTROL_PERIOD`] of simulation and its view. At rest (no
     /// command, no reset, the stages settled, no event) no view is made.
     pub fn period(&mut self, inputs: Inputs) -> Period {
+        self.period_with(inputs, &mut |_, _| false)
+    }
+
+    /// [`Core::period`] with `interrupt` asked before each dynamic step (with the steps
+    /// taken so far in the period and the simulated time): if it says yes the period ends
+    /// there ([`Output::Interrupted`]). Keyed on the count of steps, the same interrupt
+    /// stops a replay of the period at the same state.
+    pub fn period_with(&mut self, inputs: Inputs, interrupt: &mut dyn FnMut(usize, Real) -> bool) -> Period {
         if let Some(p) = inputs.params {
             self.params = p;
         }
@@ -250,8 +274,19 @@ impl Core {
         {
             self.rejected += 1;
         }
-        if let Some(notice) = self.actuator.period(CONTROL_PERIOD) {
-            tell(&notice, &mut self.restarts);
+        match self.actuator.period_with(CONTROL_PERIOD, interrupt) {
+            Some(Notice::Interrupted { steps }) => {
+                return Period {
+                    output: Output::Interrupted {
+                        time: self.actuator.time(),
+                        steps,
+                    },
+                    events,
+                    reset: reset_result,
+                };
+            }
+            Some(notice) => tell(&notice, &mut self.restarts),
+            None => {}
         }
         if idle && !self.actuator.has_events() {
             return Period {
@@ -353,7 +388,10 @@ pub fn run(
             r.inputs(t, &inputs, core.params());
         }
         let work = Instant::now();
-        let period = core.period(inputs);
+        let mut reported = 0;
+        let period = core.period_with(inputs, &mut |steps, sim_time| {
+            long_period(link, &mut clock, work, &mut reported, steps, sim_time)
+        });
         let time = core.time();
         if let Some(result) = &period.reset {
             if result.is_ok() {
@@ -413,8 +451,59 @@ pub fn run(
                 clock.tick(time, work.elapsed());
                 clock.pace(time);
             }
+            Output::Interrupted { time, steps } => {
+                let why = if link.lock().stop { "the stop" } else { "a reset" };
+                crate::log_line!(
+                    "ribbon_actuator: the control period at t = {t:.6} s gave way to {why} after {:.2} s of work ({steps} dynamic steps, to t = {time:.6} s)",
+                    work.elapsed().as_secs_f64()
+                );
+                if let Some(r) = &recorder {
+                    r.interrupted(t, steps);
+                }
+                clock.tick(time, work.elapsed());
+                let mut s = link.lock();
+                if let Some(snap) = s.snapshot.as_mut() {
+                    snap.rtf = clock.real_time_factor();
+                    snap.overruns = clock.overruns;
+                }
+                s.events.extend(period.events);
+            }
         }
     }
+}
+
+/// The interrupt of a control period begun at wall time `started`, asked before each of its
+/// dynamic steps: past [`LONG_PERIOD`] it gives way to a stop or a reset waiting in `link`,
+/// and once a second of work it says so and brings the published real-time factor up to
+/// date (the period's partial progress counts).
+fn long_period(
+    link: &Link,
+    clock: &mut Timekeeper,
+    started: Instant,
+    reported: &mut u64,
+    steps: usize,
+    sim_time: Real,
+) -> bool {
+    let work = started.elapsed();
+    if work < LONG_PERIOD {
+        return false;
+    }
+    if work.as_secs() > *reported {
+        *reported = work.as_secs();
+        clock.progress(sim_time);
+        crate::log_line!(
+            "ribbon_actuator: one control period has taken {} s of work so far (simulated time {sim_time:.6} s, {steps} dynamic steps); a stop or a reset interrupts it",
+            *reported
+        );
+        let mut s = link.lock();
+        if let Some(snap) = s.snapshot.as_mut() {
+            snap.rtf = clock.real_time_factor();
+            // This period, still running, is over already.
+            snap.overruns = clock.overruns + u64::from(!clock.fast);
+        }
+    }
+    let s = link.lock();
+    s.stop || !s.reset.is_empty()
 }
 
 /// Sends one step on the stream; a failure is logged (rate limited) and the step goes on.
@@ -490,16 +579,7 @@ impl Timekeeper {
     /// `sim_time`: counts an overrun, says when the simulation is behind, and re-anchors the
     /// realtime clock past [`MAX_LAG`].
     fn tick(&mut self, sim_time: Real, work: Duration) {
-        let now = Instant::now();
-        self.latest = sim_time;
-        let span = now.duration_since(self.window.0).as_secs_f64();
-        if span >= 1.0 {
-            self.rtf = Some((sim_time - self.window.1) / span);
-            self.window = (now, sim_time);
-        } else if sim_time < self.window.1 {
-            // A reset moved nothing back (the clock goes on), but be safe.
-            self.window = (now, sim_time);
-        }
+        self.progress(sim_time);
         if self.fast {
             return;
         }
@@ -518,6 +598,20 @@ impl Timekeeper {
         }
         if lag > MAX_LAG {
             self.restart(sim_time);
+        }
+    }
+
+    /// Takes in the simulated time `sim_time` reached: the real-time factor's window.
+    fn progress(&mut self, sim_time: Real) {
+        let now = Instant::now();
+        self.latest = sim_time;
+        let span = now.duration_since(self.window.0).as_secs_f64();
+        if span >= 1.0 {
+            self.rtf = Some((sim_time - self.window.1) / span);
+            self.window = (now, sim_time);
+        } else if sim_time < self.window.1 {
+            // A reset moved nothing back (the clock goes on), but be safe.
+            self.window = (now, sim_time);
         }
     }
 
