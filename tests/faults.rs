@@ -6,11 +6,12 @@
 //! - a reader that never reads, on every topic, at 1000 Hz;
 //! - 100 participants joining and leaving the domain;
 //! - the stages commanded across the whole `command.max_angle` range;
-//! - the node's standard error closed (the launcher that read it gone);
+//! - the node's standard error closed (the launcher that read it gone), or full and never
+//!   read;
 //! - a control period that runs for seconds (a configuration far outside the physical): a
 //!   reset and the stop do not wait for its end, and the recording replays as it ran.
 //!
-//! Domains 104-108, 117, 120.
+//! Domains 104-108, 117, 120, 121.
 
 mod common;
 
@@ -424,11 +425,53 @@ async fn next_state(sub: &ros2_client::Subscription<msg::RibbonState>) -> msg::R
 fn with_its_stderr_closed_the_node_drops_its_log_lines_and_goes_on() {
     // The launcher that read the node's standard error is gone (a closed pipe), so every log
     // line fails to write: the start-up's, the warning of a refused command, a flip's. The
-    // node drops them and goes on (it used to panic at its first line). Checked: a NaN
-    // command is refused and counted, a valid one past the fold moves the stages there and
-    // flips the ribbon (its event arrives), and the process still runs at the end.
+    // node drops them and goes on (it used to panic at its first line).
     let domain = 117;
     let mut node = NodeProcess::start_with_closed_stderr(domain, &["clock.mode:=fast"]);
+    goes_on_with_its_log_lost(domain);
+    assert!(node.running(), "the node exited with its stderr closed");
+}
+
+#[test]
+fn with_its_stderr_full_and_never_read_the_node_goes_on() {
+    // The launcher keeps the node's stderr open and never reads it (a Popen(stderr=PIPE)
+    // nobody drains): the pipe is full before the node writes its first line. A plain
+    // eprintln! then blocks the thread that logs, for good: the node never came up (its
+    // start-up line is written before DDS). Now the log's own thread waits, the lines past
+    // its queue are dropped, and the node works.
+    let domain = 121;
+    let (reader, writer) = std::io::pipe().unwrap();
+    let mut filler = writer.try_clone().unwrap();
+    let written = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let count = written.clone();
+    // Left blocked on the full pipe for the rest of the test process.
+    std::thread::spawn(move || {
+        use std::io::Write as _;
+        let chunk = [b'x'; 512];
+        while filler.write_all(&chunk).is_ok() {
+            count.fetch_add(chunk.len(), std::sync::atomic::Ordering::SeqCst);
+        }
+    });
+    // Full: nothing more written for half a second.
+    let mut last = usize::MAX;
+    loop {
+        std::thread::sleep(Duration::from_millis(500));
+        let now = written.load(std::sync::atomic::Ordering::SeqCst);
+        if now == last && now > 0 {
+            break;
+        }
+        last = now;
+    }
+    let mut node = NodeProcess::start_with_stderr(domain, &["clock.mode:=fast"], writer.into());
+    goes_on_with_its_log_lost(domain);
+    assert!(node.running(), "the node exited with its stderr full");
+    drop(reader);
+}
+
+/// The node on `domain`, whose log nobody reads, still works: a NaN command is refused and
+/// counted, a valid one past the fold moves the stages there and flips the ribbon (its
+/// event arrives).
+fn goes_on_with_its_log_lost(domain: u16) {
     runtime().block_on(async {
         let mut c = controller(domain);
         let spinner = c.spinner().unwrap();
@@ -464,7 +507,6 @@ fn with_its_stderr_closed_the_node_drops_its_log_lines_and_goes_on() {
         let s = next_state(&state).await;
         assert_eq!(s.rejected_commands, 1, "the NaN command is refused and counted");
     });
-    assert!(node.running(), "the node exited with its stderr closed");
 }
 
 /// Waits up to `limit` until the node's log `log` has `n` lines containing `what`; its text.

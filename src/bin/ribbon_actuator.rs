@@ -10,6 +10,14 @@ use ribbon_actuator::ros::node::{NodeSettings, run};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    let code = node();
+    // The last lines (the shutdown's, the recording's) reach a reader that reads; a stderr
+    // nobody reads does not hold the exit.
+    ribbon_actuator::ros::log::flush(std::time::Duration::from_secs(2));
+    code
+}
+
+fn node() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let ros = match RosArgs::parse(&args) {
         Ok(r) => r,

@@ -1,19 +1,21 @@
 //! The ROS 2 adapter: message mirrors, command-line arguments, and the node. The simulation
 //! core does not depend on this module.
 
-/// Writes one line to standard error, as `eprintln!` does, but never panics: a line that
-/// cannot be written (whoever read the node's stderr has gone: a closed pipe) is dropped, and
-/// the node goes on. Every log line of the node goes through it.
+/// Logs one line to standard error, as `eprintln!` does, but never blocks and never panics
+/// ([`log::line`]): the line is written by the log's own thread; one that cannot be written
+/// (whoever read the node's stderr has gone: a closed pipe) is dropped, and so is one that
+/// finds the queue full (a stderr nobody reads), counted. Every log line of the node goes
+/// through it.
 #[macro_export]
 macro_rules! log_line {
     ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stderr(), $($arg)*);
+        $crate::ros::log::line(format!($($arg)*));
     }};
 }
 
 pub mod args;
 pub mod enclave;
+pub mod log;
 pub mod msg;
 pub mod node;
 pub mod record;

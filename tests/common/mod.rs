@@ -70,6 +70,11 @@ impl NodeProcess {
         node
     }
 
+    /// Starts the node with parameters `name:=value` and its standard error `stderr`.
+    pub fn start_with_stderr(domain: u16, params: &[&str], stderr: std::process::Stdio) -> Self {
+        Self::launch_with(domain, &param_args(params), Some(stderr))
+    }
+
     /// Whether the node is still running.
     #[allow(dead_code)]
     pub fn running(&mut self) -> bool {
