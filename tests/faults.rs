@@ -254,9 +254,12 @@ fn a_reader_that_never_reads_any_topic_at_1000_hz_stalls_nothing() {
         matched(&cmd, &c).await;
         let mut js = Box::pin(js.async_stream());
         joint_state_where(&mut js, Duration::from_secs(30), |_| true).await;
-        // Two seconds of joint_states at 1000 Hz: the healthy reader gets them at the rate
-        // (at least half of the 2000 on this loaded 2-core machine: the publisher does not
-        // wait for the stuck reader's full queue, which would hold it to a trickle).
+        // Two seconds of joint_states at 1000 Hz: the healthy reader gets them at about the
+        // rate. A publisher that waited for the stuck reader's full queue would be held to a
+        // trickle (a reliable write into a full window waits up to 100 ms, ros2-client's
+        // `WhenFull::DEFAULT`: some 20 samples in 2 s); 200, a tenth of the rate and ten
+        // times that trickle, tells the two apart with room for a loaded 2-core machine (976
+        // of 2000 were seen beside the soak and the rest of this file's nodes).
         let start = Instant::now();
         let mut n = 0usize;
         while start.elapsed() < Duration::from_secs(2) {
@@ -264,7 +267,7 @@ fn a_reader_that_never_reads_any_topic_at_1000_hz_stalls_nothing() {
                 n += 1;
             }
         }
-        assert!(n >= 1000, "{n} joint_states in 2 s at 1000 Hz beside a stuck reader");
+        assert!(n >= 200, "{n} joint_states in 2 s at 1000 Hz beside a stuck reader");
         // And a command still moves the stages.
         let m = msg::Float64MultiArray {
             layout: Default::default(),

@@ -145,7 +145,7 @@ pub fn replay(rec: &Recording, check: bool) -> Result<Report, String> {
         // A period the node interrupted stops after the same steps here, at the same state.
         let interrupted = rec.interrupted.get(&t).copied();
         let period = match interrupted {
-            Some(steps) => core.period_with(inputs, &mut |k, _| k == steps),
+            Some(steps) => core.period_with(inputs, &mut |_| {}, &mut |k, _| k == steps),
             None => core.period(inputs),
         };
         report.periods += 1;

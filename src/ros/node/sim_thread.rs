@@ -242,14 +242,21 @@ impl Core {
     /// onto the setpoints, then [`CONTROL_PERIOD`] of simulation and its view. At rest (no
     /// command, no reset, the stages settled, no event) no view is made.
     pub fn period(&mut self, inputs: Inputs) -> Period {
-        self.period_with(inputs, &mut |_, _| false)
+        self.period_with(inputs, &mut |_| {}, &mut |_, _| false)
     }
 
-    /// [`Core::period`] with `interrupt` asked before each dynamic step (with the steps
-    /// taken so far in the period and the simulated time): if it says yes the period ends
-    /// there ([`Output::Interrupted`]). Keyed on the count of steps, the same interrupt
-    /// stops a replay of the period at the same state.
-    pub fn period_with(&mut self, inputs: Inputs, interrupt: &mut dyn FnMut(usize, Real) -> bool) -> Period {
+    /// [`Core::period`], telling `answer` the reset's outcome as soon as it is known (before
+    /// the period is simulated: a reset's requester does not wait for a long period), and
+    /// with `interrupt` asked before each dynamic step (with the steps taken so far in the
+    /// period and the simulated time): if it says yes the period ends there
+    /// ([`Output::Interrupted`]). Keyed on the count of steps, the same interrupt stops a
+    /// replay of the period at the same state.
+    pub fn period_with(
+        &mut self,
+        inputs: Inputs,
+        answer: &mut dyn FnMut(&Result<(), String>),
+        interrupt: &mut dyn FnMut(usize, Real) -> bool,
+    ) -> Period {
         if let Some(p) = inputs.params {
             self.params = p;
         }
@@ -266,6 +273,9 @@ impl Core {
                 Err(why)
             }
         });
+        if let Some(r) = &reset_result {
+            answer(r);
+        }
         let (setpoint, refused) = fold(self.actuator.setpoint(), &inputs.commands);
         self.rejected += refused;
         let idle = self.actuator.at_rest() && setpoint.is_none() && reset_result.is_none() && self.has_snapshot;
@@ -389,21 +399,23 @@ pub fn run(
         }
         let work = Instant::now();
         let mut reported = 0;
-        let period = core.period_with(inputs, &mut |steps, sim_time| {
-            long_period(link, &mut clock, work, &mut reported, steps, sim_time)
-        });
+        let mut replies = Some(replies);
+        let period = core.period_with(
+            inputs,
+            &mut |result| {
+                let reply = reset_reply(result);
+                if let Some(r) = &recorder {
+                    r.reset_reply(t, &reply);
+                }
+                for r in replies.take().into_iter().flatten() {
+                    let _ = r.send(reply.clone());
+                }
+            },
+            &mut |steps, sim_time| long_period(link, &mut clock, work, &mut reported, steps, sim_time),
+        );
         let time = core.time();
-        if let Some(result) = &period.reset {
-            if result.is_ok() {
-                clock.restart(time);
-            }
-            let reply = reset_reply(result);
-            if let Some(r) = &recorder {
-                r.reset_reply(t, &reply);
-            }
-            for r in replies {
-                let _ = r.send(reply.clone());
-            }
+        if period.reset.as_ref().is_some_and(|r| r.is_ok()) {
+            clock.restart(time);
         }
         match period.output {
             Output::Idle {
