@@ -9,9 +9,10 @@
 //! - the node's standard error closed (the launcher that read it gone), or full and never
 //!   read;
 //! - a control period that runs for seconds (a configuration far outside the physical): a
-//!   reset and the stop do not wait for its end, and the recording replays as it ran.
+//!   reset and the stop do not wait for its end, and the recording replays as it ran;
+//! - SIGTERM (`kill`, `docker stop`, systemd): as clean a shutdown as Ctrl-C.
 //!
-//! Domains 104-108, 117, 120, 121.
+//! Domains 104-108, 117, 120-122.
 
 mod common;
 
@@ -574,5 +575,36 @@ fn a_control_period_that_runs_for_seconds_gives_way_to_a_reset_and_to_the_stop()
     assert_eq!(code, 0, "replay --check: {json} {stderr}");
     assert_eq!(json["identical"], true, "{json}");
     assert_eq!(json["interrupted_periods"], 2, "{json}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn sigterm_shuts_the_node_down_as_cleanly_as_sigint() {
+    // What `kill`, `docker stop` and systemd send. The node used to die of it at once (the
+    // signal's default action): its recording left without a summary, its iceoryx2
+    // resources to the next start's clean-up. Now: exit 0, the recording finished.
+    let domain = 122;
+    let dir = std::env::temp_dir().join(format!("ribbon-sigterm-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (file, log) = (dir.join("run.mcap"), dir.join("node.log"));
+    let record = format!("record.path:={}", file.display());
+    let mut node = NodeProcess::start_logged(domain, &["clock.mode:=fast", &record], &log);
+    runtime().block_on(async {
+        let mut c = controller(domain);
+        let state =
+            subscribe::<msg::RibbonState>(&mut c, "/", "state", "ribbon_actuator", "RibbonState", &default_qos());
+        tokio::spawn(c.spinner().unwrap().spin());
+        let mut states = Box::pin(state.async_stream());
+        tokio::time::timeout(Duration::from_secs(60), states.next())
+            .await
+            .expect("a state within 60 s");
+    });
+    let status = node.terminate();
+    assert!(status.success(), "SIGTERM: {status:?}");
+    let text = log_has(&log, "shutting down (SIGTERM)", 1, Duration::from_secs(1));
+    assert!(text.contains("recorded"), "{text}");
+    let bytes = std::fs::read(&file).expect("the recording exists");
+    let summary = mcap::Summary::read(&bytes).unwrap();
+    assert!(summary.is_some(), "the recording has no summary: it was not finished");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -2,7 +2,8 @@
 //!
 //! `ribbon_actuator [--ros-args --params-file FILE -p name:=value -r __ns:=/ns -r __node:=name]`
 //! Reads ROS_DOMAIN_ID; with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (or OFF) it talks over
-//! 127.0.0.1 only, with SUBNET (the default) on every interface. Ctrl-C stops it.
+//! 127.0.0.1 only, with SUBNET (the default) on every interface. Ctrl-C (SIGINT) or SIGTERM
+//! stops it cleanly.
 
 use ribbon_actuator::ros::args::{RosArgs, discovery, domain_id, security};
 use ribbon_actuator::ros::enclave;
@@ -85,9 +86,24 @@ fn node() -> ExitCode {
             return ExitCode::from(1);
         }
     };
+    // SIGINT (Ctrl-C) and SIGTERM (what `kill`, `docker stop`, systemd and a launcher's
+    // escalation send) both shut down cleanly: the recording finished, the iceoryx2
+    // resources released. A handler that cannot be installed leaves that signal's default.
     let shutdown = async {
-        let _ = tokio::signal::ctrl_c().await;
-        ribbon_actuator::log_line!("ribbon_actuator: shutting down");
+        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+        let terminated = async {
+            match term.as_mut() {
+                Some(t) => {
+                    t.recv().await;
+                }
+                None => std::future::pending::<()>().await,
+            }
+        };
+        let which = tokio::select! {
+            _ = tokio::signal::ctrl_c() => "SIGINT",
+            () = terminated => "SIGTERM",
+        };
+        ribbon_actuator::log_line!("ribbon_actuator: shutting down ({which})");
     };
     match runtime.block_on(run(settings, shutdown)) {
         Ok(()) => ExitCode::SUCCESS,

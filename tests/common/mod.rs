@@ -109,16 +109,28 @@ impl NodeProcess {
     /// SIGINT, as Ctrl-C: the node shuts down cleanly (and finishes its recording). Its exit
     /// status, within 30 s.
     pub fn interrupt(&mut self) -> std::process::ExitStatus {
+        self.signal("INT")
+    }
+
+    /// SIGTERM, as `kill`, `docker stop` or systemd send: the same clean shutdown. Its exit
+    /// status, within 30 s.
+    pub fn terminate(&mut self) -> std::process::ExitStatus {
+        self.signal("TERM")
+    }
+
+    fn signal(&mut self, name: &str) -> std::process::ExitStatus {
         let pid = self.0.id().to_string();
-        let sent = std::process::Command::new("kill").args(["-INT", &pid]).status();
-        assert!(sent.is_ok_and(|s| s.success()), "kill -INT {pid}");
+        let sent = std::process::Command::new("kill")
+            .args([&format!("-{name}"), &pid])
+            .status();
+        assert!(sent.is_ok_and(|s| s.success()), "kill -{name} {pid}");
         for _ in 0..3000 {
             if let Some(status) = self.0.try_wait().expect("the node's status") {
                 return status;
             }
             std::thread::sleep(std::time::Duration::from_millis(10));
         }
-        panic!("the node did not exit within 30 s of SIGINT");
+        panic!("the node did not exit within 30 s of SIG{name}");
     }
 
     /// SIGKILL: the node leaves its resources behind, as a crash would.
