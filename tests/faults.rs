@@ -147,9 +147,10 @@ fn a_node_killed_under_load_rejoins_cleanly_with_its_stream_and_event_history() 
     let node = NodeProcess::spawn(domain, &args);
     // Load: a commander at 1 kHz toward the fold and beyond (3 rad = 172 deg: one flip).
     let _load = Commander::start(domain, 3.0);
-    let stream =
-        ribbon_actuator::stream::StateSubscriber::open(&ribbon_actuator::stream::service_name("/", "ribbon_actuator"))
-            .expect("the stream opens");
+    // The stream of this node's name (it was the default name's, which this node does not
+    // use: the test passed only while another test's node published there).
+    let stream = ribbon_actuator::stream::StateSubscriber::open(&ribbon_actuator::stream::service_name("/", &name))
+        .expect("the stream opens");
     runtime().block_on(async {
         let mut c = controller(domain);
         let t_js = topic(&c, "/", "joint_states", "sensor_msgs", "JointState", &default_qos());
@@ -157,6 +158,8 @@ fn a_node_killed_under_load_rejoins_cleanly_with_its_stream_and_event_history() 
         let mut js = Box::pin(js.async_stream());
         joint_state_where(&mut js, Duration::from_secs(30), |j| j.position[0] > 0.5).await;
         node.crash();
+        // What the killed node sent before it died, drained: what arrives later is the new one's.
+        while let Ok(Some(_)) = stream.receive() {}
         // Restarted on the same domain, same name, while the commander keeps sending.
         let _node = NodeProcess::spawn(domain, &args);
         // A clean rejoin: joint_states of the new node (its clock from 0) reaching the target.
