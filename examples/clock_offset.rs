@@ -1,8 +1,10 @@
 //! The first flip's onset against the offset of the simulation clock: the same ramp (both
 //! stages from rest at 0 to 180 deg at their speed limit, the default ribbon) started at
-//! simulated times from 0 to 65537 s. The physics does not depend on the clock's origin;
-//! the arithmetic does, through the resolution of the absolute time (its ulp doubles at each
-//! power of two seconds): this prints by how much (docs/RELIABILITY.md, "Soak").
+//! simulated times from 0 to 12 days. The physics does not depend on the clock's origin;
+//! arithmetic on an absolute clock does, through its resolution (its ulp doubles at each
+//! power of two seconds). The simulation runs on the time since its last rest, so this
+//! prints zeros; on the absolute clock it printed up to -3.9e-6 deg (docs/RELIABILITY.md,
+//! "Soak"; `tests/hybrid.rs` holds it to the bit).
 //!
 //! `cargo run --release --example clock_offset`
 

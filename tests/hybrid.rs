@@ -274,3 +274,34 @@ fn an_interrupted_advance_stops_consistent_and_its_step_count_reproduces_it() {
         assert!((a.drive.angle[0] - 30f64.to_radians()).abs() < 1e-12);
     }
 }
+
+#[test]
+fn the_onset_does_not_depend_on_the_clocks_origin() {
+    // The same ramp (both stages from rest to 180 deg at their speed limit) started on a
+    // clock at 0, 65537 s and 1048577 s (12 days): the same flip, to the bit. The simulation
+    // runs on the time since its last rest; on the absolute f64 clock it used to, the onset
+    // moved by 2.1e-7 deg at 65537 s and -3.9e-6 deg at 1048577 s (`examples/clock_offset`),
+    // as the clock's resolution fell.
+    let cfg = kirchhoff(|c| c.segments = 30);
+    let flip = |offset: f64| {
+        let mut sim = Simulation::new(&cfg).unwrap();
+        sim.shift_clock(offset);
+        sim.command([std::f64::consts::PI; 2]).unwrap();
+        while sim.events.is_empty() && sim.time() < offset + 5.0 {
+            sim.advance(1e-3).unwrap();
+            sim.catch_up();
+        }
+        let e = sim.events.remove(0);
+        (e.stage_at_onset, e.y0_after, e.time - offset)
+    };
+    let (stage, y0, t) = flip(0.0);
+    for offset in [65537.0, 1048577.0] {
+        let (s, y, dt) = flip(offset);
+        assert_eq!((s, y), (stage, y0), "clock at {offset} s");
+        // Its time is the same to the clock's own resolution there (ulp(2^20 s) = 2.3e-10 s).
+        assert!(
+            (dt - t).abs() <= 4.0 * f64::EPSILON * offset,
+            "clock at {offset} s: {dt} against {t}"
+        );
+    }
+}

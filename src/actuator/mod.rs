@@ -135,7 +135,7 @@ impl Actuator {
         let mut next = Self::new(cfg, max_angle)?;
         self.sim.finish();
         let unfinished = self.take_events();
-        next.sim.shift_clock(self.sim.state.time);
+        next.sim.shift_clock(self.sim.time());
         *self = next;
         Ok(unfinished)
     }

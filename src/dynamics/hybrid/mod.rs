@@ -215,6 +215,11 @@ pub struct Simulation {
     trace: Vec<(Real, [Real; 2])>,
     pending: Option<Pending>,
     requested_time: Real,
+    /// The clock's origin: [`Simulation::time`] is `epoch + state.time`. The simulation runs
+    /// on the time since its last rest ([`Simulation::rebase`]), so that its arithmetic
+    /// does not lose resolution as the clock grows (an absolute `f64` clock moved the
+    /// onsets by 4e-6 deg after 12 days: `examples/clock_offset`).
+    epoch: Real,
     /// Dynamic steps since the current advance began (what an interrupt is keyed on).
     advance_steps: usize,
     kinetic: Real,
@@ -294,6 +299,7 @@ impl Simulation {
             trace: vec![(0.0, stage)],
             pending: None,
             requested_time: 0.0,
+            epoch: 0.0,
             advance_steps: 0,
             kinetic: 0.0,
             kinetic_envelope: 0.0,
@@ -316,16 +322,38 @@ impl Simulation {
     /// Moves the clock to `time` (s), keeping the state: for a simulation that continues
     /// another one's timeline.
     pub fn shift_clock(&mut self, time: Real) {
-        self.state.time = time;
-        self.requested_time = time;
+        self.epoch = time;
+        self.state.time = 0.0;
+        self.requested_time = 0.0;
         for p in &mut self.trace {
-            p.0 = time;
+            p.0 = 0.0;
         }
     }
 
     /// Simulation time (s).
     pub fn time(&self) -> Real {
-        self.state.time
+        self.epoch + self.state.time
+    }
+
+    /// At rest (tracking, the stages settled, no snap under way), moves the clock's origin
+    /// to now: the internal times start again from 0, [`Simulation::time`] is unchanged.
+    /// Nothing of the motion depends on the times then (one trace point, no step history).
+    fn rebase(&mut self) {
+        let t = self.state.time;
+        if t == 0.0
+            || self.mode != Mode::QuasiStatic
+            || !self.drive.settled()
+            || self.pending.is_some()
+            || self.lost.is_some()
+        {
+            return;
+        }
+        self.epoch += t;
+        self.state.time = 0.0;
+        self.requested_time -= t;
+        for p in &mut self.trace {
+            p.0 -= t;
+        }
     }
 
     /// Whether the motion has settled: no snap in progress, and quasi-static (hybrid) or
@@ -337,7 +365,7 @@ impl Simulation {
 
     /// The onset (stage angles, time) of a snap in progress, if any.
     pub fn snap_in_progress(&self) -> Option<([Real; 2], Real)> {
-        self.pending.as_ref().map(|p| (p.stage, p.time))
+        self.pending.as_ref().map(|p| (p.stage, self.epoch + p.time))
     }
 
     /// The followed quasi-static equilibrium (at the stages' angles as of its last update).
@@ -384,6 +412,7 @@ impl Simulation {
         duration: Real,
         interrupt: &mut dyn FnMut(usize, Real) -> bool,
     ) -> Result<(), SimError> {
+        self.rebase();
         self.requested_time += duration;
         self.advance_steps = 0;
         loop {
@@ -435,9 +464,9 @@ impl Simulation {
         let drive_before = self.drive;
         let t0 = self.state.time;
         let result = self.step_inner(h, interrupt);
-        if let Err(SimError::Interrupted { time, .. }) = result {
+        if let Err(SimError::Interrupted { .. }) = result {
             self.drive = drive_before;
-            self.drive.advance(time - t0);
+            self.drive.advance(self.state.time - t0);
         }
         result
     }
@@ -536,9 +565,9 @@ impl Simulation {
                 Some(count) => k == count,
                 None => path.t1 - self.state.time <= 1e-12 * self.dt,
             };
-            if !finished && interrupt(self.advance_steps, self.state.time) {
+            if !finished && interrupt(self.advance_steps, self.time()) {
                 return Err(SimError::Interrupted {
-                    time: self.state.time,
+                    time: self.time(),
                     steps: self.advance_steps,
                 });
             }
@@ -553,7 +582,7 @@ impl Simulation {
                 None if path.t1 - self.state.time <= 1e-12 * self.dt => break,
                 None if adaptive_steps == MAX_ADAPTIVE_STEPS => {
                     return Err(SimError::StepBudget {
-                        time: self.state.time,
+                        time: self.time(),
                         steps: adaptive_steps,
                         interval: h,
                     });

@@ -336,7 +336,7 @@ impl Simulation {
         self.lost = None;
         let duration = self.state.time - p.time;
         self.events.push(SnapEvent {
-            time: p.time,
+            time: self.epoch + p.time,
             stage_at_onset: p.stage,
             y0_before: p.before.y0,
             y0_after: after.y0,
