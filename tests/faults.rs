@@ -516,6 +516,16 @@ fn goes_on_with_its_log_lost(domain: u16) {
     });
 }
 
+/// A fresh folder `tag`-PID for a test's recording and log: the folder, `run.mcap`,
+/// `node.log` and the parameter that records to the file.
+fn recorded(tag: &str) -> (std::path::PathBuf, std::path::PathBuf, std::path::PathBuf, String) {
+    let dir = std::env::temp_dir().join(format!("{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (file, log) = (dir.join("run.mcap"), dir.join("node.log"));
+    let record = format!("record.path:={}", file.display());
+    (dir, file, log, record)
+}
+
 /// Waits up to `limit` until the node's log `log` has `n` lines containing `what`; its text.
 fn log_has(log: &std::path::Path, what: &str, n: usize, limit: Duration) -> String {
     let start = Instant::now();
@@ -542,10 +552,7 @@ fn a_control_period_that_runs_for_seconds_gives_way_to_a_reset_and_to_the_stop()
     // recording keeps where, so that the replay interrupts it after the same steps.
     // Generous waits only: nothing here is timed.
     let domain = 120;
-    let dir = std::env::temp_dir().join(format!("ribbon-long-period-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let (file, log) = (dir.join("run.mcap"), dir.join("node.log"));
-    let record = format!("record.path:={}", file.display());
+    let (dir, file, log, record) = recorded("ribbon-long-period");
     let mut node = NodeProcess::start_logged(
         domain,
         &[
@@ -587,10 +594,7 @@ fn sigterm_shuts_the_node_down_as_cleanly_as_sigint() {
     // signal's default action): its recording left without a summary, its iceoryx2
     // resources to the next start's clean-up. Now: exit 0, the recording finished.
     let domain = 122;
-    let dir = std::env::temp_dir().join(format!("ribbon-sigterm-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let (file, log) = (dir.join("run.mcap"), dir.join("node.log"));
-    let record = format!("record.path:={}", file.display());
+    let (dir, file, log, record) = recorded("ribbon-sigterm");
     let mut node = NodeProcess::start_logged(domain, &["clock.mode:=fast", &record], &log);
     runtime().block_on(async {
         let mut c = controller(domain);
