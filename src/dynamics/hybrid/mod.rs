@@ -565,21 +565,22 @@ impl Simulation {
                 Some(count) => k == count,
                 None => path.t1 - self.state.time <= 1e-12 * self.dt,
             };
-            if !finished && interrupt(self.advance_steps, self.time()) {
+            if finished {
+                break;
+            }
+            if interrupt(self.advance_steps, self.time()) {
                 return Err(SimError::Interrupted {
                     time: self.time(),
                     steps: self.advance_steps,
                 });
             }
             let stats = match fixed {
-                Some(count) if k == count => break,
                 Some(count) => {
                     k += 1;
                     let sub = h / count as Real;
                     let stage = path.at(t_start + k as Real * sub);
                     self.dynamics.step(&mut self.solver, &mut self.state, stage, sub)?
                 }
-                None if path.t1 - self.state.time <= 1e-12 * self.dt => break,
                 None if adaptive_steps == MAX_ADAPTIVE_STEPS => {
                     return Err(SimError::StepBudget {
                         time: self.time(),
