@@ -106,6 +106,48 @@ fn quasi_static_update(c: &mut Criterion) {
     g.finish();
 }
 
+/// The hybrid's quasi-static update: the followed equilibrium (`Tracker::follow`) brought
+/// on by 0.1 deg (both stages), from 60 deg onward, with the branch's memory in place (the
+/// quadratic predictor from the previous point, the lowest mode for the fold's test), as
+/// `Simulation` makes it. Onward, not back and forth: a reversal forgets the previous
+/// point. Started again at 60 deg whenever it passes 100 deg, well before the fold: about
+/// four updates' work once in 400 updates, a 1 % bias.
+fn tracker_follow(c: &mut Criterion) {
+    use ribbon_actuator::solver::continuation::{Continuation, Tracker};
+    let mut g = c.benchmark_group("tracker_follow_0.1deg");
+    for n in [50, 100] {
+        let cfg = config(n);
+        let mut solver = Solver::new(RodModel::new(&cfg).unwrap(), cfg.solver);
+        let mut start = solver.model.base_state();
+        solver.newton(&mut start).unwrap();
+        Continuation::new(&mut solver, &mut start, Default::default())
+            .advance(&mut start, [1.0, 1.0], 60f64.to_radians())
+            .unwrap();
+        let step = 0.1f64.to_radians();
+        let fresh = |solver: &Solver| {
+            let mut t = Tracker::new(solver.clone(), start.clone(), Default::default());
+            // Two updates, so that the branch remembers a previous point.
+            for k in 1..=2 {
+                let phi = start.stage[0] + k as f64 * step;
+                t.follow([phi, phi]).unwrap();
+            }
+            t
+        };
+        let mut tracker = fresh(&solver);
+        g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter(|| {
+                if tracker.state.stage[0] > 100f64.to_radians() {
+                    tracker = fresh(&solver);
+                }
+                let phi = tracker.state.stage[0] + step;
+                tracker.follow([phi, phi]).unwrap();
+                black_box(tracker.state.q[10])
+            })
+        });
+    }
+    g.finish();
+}
+
 /// One dynamic step (BDF2, dt = t_b/20) during free ringing at N = 50, and the explicit
 /// step at 0.9 of its limit.
 fn dynamic_step(c: &mut Criterion) {
@@ -143,6 +185,7 @@ criterion_group!(
     equilibrium_solve,
     full_sweep,
     quasi_static_update,
+    tracker_follow,
     dynamic_step
 );
 criterion_main!(benches);

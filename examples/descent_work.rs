@@ -1,15 +1,44 @@
 //! The work of the static path, as deterministic counts (not times): the whole default
 //! sweep (0 -> 180 deg, phi* to 0.01 deg) at N = 50 and 100, and the one landing descent in
-//! it, from the fold to the flipped equilibrium (`Solver::stats`: Hessians, gradients,
-//! energies, factorizations, solves).
+//! it, from the fold to the flipped equilibrium; the continuation's steps away from the
+//! fold (0 -> 110 deg, at the sweep's 0.5 deg); and a quasi-static update, both as
+//! `benches/equilibrium.rs` measures it (`Solver::track` by 0.1 deg, back and forth: a
+//! tangent predictor and the corrector) and as the hybrid makes it (`Tracker::follow` by
+//! 0.1 and 0.01 deg, onward: the quadratic predictor, the corrector and the lowest mode
+//! for the fold's test). Counts from `Solver::stats`: Hessians, gradients, energies,
+//! factorizations, solves; wall times are of one run, for orientation only.
 //!
 //! `cargo run --release --example descent_work`
 
 use ribbon_actuator::config::SimConfig;
-use ribbon_actuator::rod::RodModel;
-use ribbon_actuator::solver::Solver;
-use ribbon_actuator::solver::continuation::LANDING_NUDGE;
+use ribbon_actuator::rod::{RodModel, RodState};
+use ribbon_actuator::solver::continuation::{Continuation, LANDING_NUDGE, Tracker};
 use ribbon_actuator::solver::sweep::{SweepOptions, sweep};
+use ribbon_actuator::solver::{Solver, SolverStats};
+
+/// Work per unit: `after - before` divided by `units`.
+fn per(after: SolverStats, before: SolverStats, units: usize) -> String {
+    let u = units as f64;
+    format!(
+        "{:.2} Hessians, {:.2} gradients, {:.2} energies, {:.2} factorizations, {:.2} solves",
+        (after.hessians - before.hessians) as f64 / u,
+        (after.gradients - before.gradients) as f64 / u,
+        (after.energies - before.energies) as f64 / u,
+        (after.factorizations - before.factorizations) as f64 / u,
+        (after.solves - before.solves) as f64 / u
+    )
+}
+
+/// A solver of `cfg` and its equilibrium at `deg` on the branch from the arch at rest.
+fn equilibrium_at(cfg: &SimConfig, deg: f64) -> (Solver, RodState) {
+    let mut s = Solver::new(RodModel::new(cfg).unwrap(), cfg.solver);
+    let mut st = s.model.base_state();
+    s.newton(&mut st).unwrap();
+    Continuation::new(&mut s, &mut st, Default::default())
+        .advance(&mut st, [1.0, 1.0], deg.to_radians())
+        .unwrap();
+    (s, st)
+}
 
 fn main() {
     for n in [50, 100] {
@@ -41,5 +70,51 @@ fn main() {
             "N = {n}: landing descent {} iterations to y0/R {y0:.6}, {:?} minus {:?} ({wall:.1} ms)",
             report.iterations, d.stats, before
         );
+        // The continuation away from the fold: 220 steps of 0.5 deg.
+        let (mut c, mut st) = equilibrium_at(&cfg, 0.0);
+        let before = c.stats;
+        Continuation::new(&mut c, &mut st, Default::default())
+            .advance(&mut st, [1.0, 1.0], 110f64.to_radians())
+            .unwrap();
+        println!(
+            "N = {n}: continuation 0 -> 110 deg, per 0.5 deg step: {}",
+            per(c.stats, before, 220)
+        );
+        // The bench's update: back and forth by 0.1 deg about 60 deg.
+        let (mut c, mut st) = equilibrium_at(&cfg, 60.0);
+        let step = 0.1f64.to_radians();
+        let updates = 1000;
+        let mut sign = 1.0;
+        let before = c.stats;
+        for _ in 0..updates {
+            st = c.track(&mut st, [sign, sign], step, None).unwrap();
+            sign = -sign;
+        }
+        println!(
+            "N = {n}: Solver::track by 0.1 deg (the bench's update), per update: {}",
+            per(c.stats, before, updates)
+        );
+        // The hybrid's update: the tracker brought on by 0.1 or 0.01 deg at a time.
+        for step_deg in [0.1, 0.01] {
+            let (c, st) = equilibrium_at(&cfg, 60.0);
+            let mut phi = st.stage[0];
+            let mut tracker = Tracker::new(c, st, Default::default());
+            let step = f64::to_radians(step_deg);
+            // Warm up: the branch's memory (the previous point, the step) in place.
+            for _ in 0..10 {
+                phi += step;
+                tracker.follow([phi, phi]).unwrap();
+            }
+            let before = tracker.solver.stats;
+            let updates = 100;
+            for _ in 0..updates {
+                phi += step;
+                tracker.follow([phi, phi]).unwrap();
+            }
+            println!(
+                "N = {n}: Tracker::follow by {step_deg} deg (the hybrid's update), per update: {}",
+                per(tracker.solver.stats, before, updates)
+            );
+        }
     }
 }
