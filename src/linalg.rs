@@ -139,45 +139,16 @@ impl BandLdlt {
         }
         let (n, bw) = (a.n, a.bw);
         let w = bw + 1;
-        self.work.resize(w, 0.0);
-        self.negative = 0;
-        self.zero = 0;
         let scale = (0..n).map(|i| a.data[i * w].abs()).fold(0.0, Real::max);
         let tiny = 1e-300_f64.max(Real::EPSILON * 1e-4 * scale);
         let data = &mut self.f.data[..];
-        let col = &mut self.work[..];
-        // Right-looking: pivot j, then the rank-one update of the trailing band triangle.
-        // (Exclusive ranges throughout: inclusive ones compile to slow loops here.)
-        for j in 0..n {
-            let mut d = data[j * w];
-            if d.abs() <= tiny || !d.is_finite() {
-                self.zero += 1;
-                // Keep the factorization usable: a tiny pivot of the right sign.
-                d = if d < 0.0 { -1e-300 } else { 1e-300 };
-            }
-            if d < 0.0 {
-                self.negative += 1;
-            }
-            data[j * w] = d;
-            let m = bw.min(n - 1 - j);
-            let inv = 1.0 / d;
-            // col[t] = A[j + t][j]; L[j + t][j] = col[t] / d.
-            for t in 1..m + 1 {
-                let idx = (j + t) * w + t;
-                col[t] = data[idx];
-                data[idx] *= inv;
-            }
-            // A[j + t][j + u] -= col[t] col[u] / d for 1 <= u <= t <= m, stored at
-            // data[(j + t) w + (t - u)]: row[k] pairs with col[t - k], k = 0..t.
-            for t in 1..m + 1 {
-                let f = col[t] * inv;
-                let row = &mut data[(j + t) * w..(j + t) * w + t];
-                let c = &col[1..t + 1];
-                for (k, a) in row.iter_mut().enumerate() {
-                    *a -= f * c[t - 1 - k];
-                }
-            }
-        }
+        let (negative, zero) = if bw == crate::rod::BANDWIDTH {
+            factor_fixed::<{ crate::rod::BANDWIDTH }>(data, n, tiny)
+        } else {
+            factor_general(data, n, bw, tiny, &mut self.work)
+        };
+        self.negative = negative;
+        self.zero = zero;
     }
 
     /// Number of negative pivots, i.e. negative eigenvalues of the factorized matrix.
@@ -192,24 +163,118 @@ impl BandLdlt {
 
     /// Solves `A x = b` in place.
     pub fn solve_in_place(&self, b: &mut [Real]) {
-        let (n, bw) = (self.f.n, self.f.bw);
-        let w = bw + 1;
-        let data = &self.f.data;
-        for j in 0..n {
-            let mut v = b[j];
-            for i in j.saturating_sub(bw)..j {
-                v -= data[j * w + (j - i)] * b[i];
-            }
-            b[j] = v;
+        solve_general(&self.f.data, self.f.n, self.f.bw, b);
+    }
+}
+
+/// The pivot `d` as used: a zero or non-finite one replaced by a tiny one of its sign, so
+/// that the factorization stays usable; and whether it was replaced.
+#[inline]
+fn usable_pivot(d: Real, tiny: Real) -> (Real, bool) {
+    if d.abs() <= tiny || !d.is_finite() {
+        (if d < 0.0 { -1e-300 } else { 1e-300 }, true)
+    } else {
+        (d, false)
+    }
+}
+
+/// `L D Lᵀ` in place of the band layout of [`BandMatrix`] (`data`, dimension `n`,
+/// half-bandwidth `bw`), right-looking: pivot `j`, then the rank-one update of the trailing
+/// band triangle. Returns the counts of negative and of zero pivots.
+fn factor_general(data: &mut [Real], n: usize, bw: usize, tiny: Real, col: &mut Vec<Real>) -> (usize, usize) {
+    let w = bw + 1;
+    col.resize(w, 0.0);
+    let (mut negative, mut zero) = (0, 0);
+    // (Exclusive ranges throughout: inclusive ones compile to slow loops here.)
+    for j in 0..n {
+        let (d, replaced) = usable_pivot(data[j * w], tiny);
+        zero += usize::from(replaced);
+        negative += usize::from(d < 0.0);
+        data[j * w] = d;
+        let m = bw.min(n - 1 - j);
+        let inv = 1.0 / d;
+        // col[t] = A[j + t][j]; L[j + t][j] = col[t] / d.
+        for t in 1..m + 1 {
+            let idx = (j + t) * w + t;
+            col[t] = data[idx];
+            data[idx] *= inv;
         }
-        for j in 0..n {
-            b[j] /= data[j * w];
-        }
-        for j in (0..n).rev() {
-            let v = b[j];
-            for i in j.saturating_sub(bw)..j {
-                b[i] -= data[j * w + (j - i)] * v;
+        // A[j + t][j + u] -= col[t] col[u] / d for 1 <= u <= t <= m, stored at
+        // data[(j + t) w + (t - u)]: row[k] pairs with col[t - k], k = 0..t.
+        for t in 1..m + 1 {
+            let f = col[t] * inv;
+            let row = &mut data[(j + t) * w..(j + t) * w + t];
+            let c = &col[1..t + 1];
+            for (k, a) in row.iter_mut().enumerate() {
+                *a -= f * c[t - 1 - k];
             }
+        }
+    }
+    (negative, zero)
+}
+
+/// [`factor_general`] for the half-bandwidth `B` known at compile time, the same
+/// operations in the same order (so the same result to the bit): the pivot's column is
+/// kept reversed, `r[B + 1 - t] = A[j + t][j]`, so that each row of the update pairs with
+/// a contiguous run of it, and the loops over the band have fixed bounds away from the end.
+fn factor_fixed<const B: usize>(data: &mut [Real], n: usize, tiny: Real) -> (usize, usize) {
+    let w = B + 1;
+    let (mut negative, mut zero) = (0, 0);
+    let mut r = [0.0; 16];
+    assert!(B < r.len());
+    for j in 0..n {
+        let (d, replaced) = usable_pivot(data[j * w], tiny);
+        zero += usize::from(replaced);
+        negative += usize::from(d < 0.0);
+        data[j * w] = d;
+        let inv = 1.0 / d;
+        let m = B.min(n - 1 - j);
+        if m == B {
+            // Away from the end: the same loops with bounds known at compile time.
+            update_fixed::<B>(&mut data[(j + 1) * w..(j + 1 + B) * w], &mut r, inv, B);
+        } else {
+            update_fixed::<B>(&mut data[(j + 1) * w..(j + 1 + m) * w], &mut r, inv, m);
+        }
+    }
+    (negative, zero)
+}
+
+/// The rank-one update of the `m` rows `trailing` below a pivot of inverse `inv` (see
+/// [`factor_fixed`]).
+#[inline(always)]
+fn update_fixed<const B: usize>(trailing: &mut [Real], r: &mut [Real; 16], inv: Real, m: usize) {
+    let w = B + 1;
+    for t in 1..m + 1 {
+        let a = &mut trailing[(t - 1) * w + t];
+        r[B + 1 - t] = *a;
+        *a *= inv;
+    }
+    for t in 1..m + 1 {
+        let f = r[B + 1 - t] * inv;
+        let row = &mut trailing[(t - 1) * w..(t - 1) * w + t];
+        for (a, c) in row.iter_mut().zip(&r[B + 1 - t..B + 1]) {
+            *a -= f * c;
+        }
+    }
+}
+
+/// Solves with the factors in the layout of [`factor_general`].
+fn solve_general(data: &[Real], n: usize, bw: usize, b: &mut [Real]) {
+    let w = bw + 1;
+    for j in 0..n {
+        let mut v = b[j];
+        for i in j.saturating_sub(bw)..j {
+            v -= data[j * w + (j - i)] * b[i];
+        }
+        b[j] = v;
+    }
+    for j in 0..n {
+        b[j] /= data[j * w];
+    }
+    for j in (0..n).rev() {
+        let v = b[j];
+        for i in j.saturating_sub(bw)..j {
+            b[i] -= data[j * w + (j - i)] * v;
         }
     }
 }
@@ -263,6 +328,43 @@ mod tests {
             let tol = if shift >= 3.0 { 1e-12 } else { 1e-8 };
             for i in 0..40 {
                 assert!((ax[i] - rhs[i]).abs() < tol, "seed {seed} row {i}");
+            }
+        }
+    }
+
+    /// The factorization for the rod's bandwidth, with its bounds fixed at compile time,
+    /// gives the general one's result to the bit: the same operations in the same order. On
+    /// sizes below, at and above the bandwidth, definite, indefinite and singular.
+    #[test]
+    fn fixed_bandwidth_factorization_equals_the_general_one_to_the_bit() {
+        let bw = crate::rod::BANDWIDTH;
+        for (seed, n, shift) in [
+            (1, 1, 1.0),
+            (2, 5, 2.0),
+            (3, bw, 0.0),
+            (4, bw + 1, -1.0),
+            (5, bw + 2, 3.0),
+            (6, 40, 0.5),
+            (7, 193, 4.0),
+            (8, 193, 0.0),
+        ] {
+            let (mut b, _) = random_band(n, bw, seed, shift);
+            if seed == 8 {
+                // A zero pivot on the way: a zero first row and column.
+                for j in 0..=bw.min(n - 1) {
+                    b.data[j * (bw + 1) + j] = 0.0;
+                }
+            }
+            let mut fixed = BandLdlt::new();
+            fixed.factor(&b);
+            let mut data = b.data.clone();
+            let scale = (0..n).map(|i| b.data[i * (bw + 1)].abs()).fold(0.0, Real::max);
+            let tiny = 1e-300_f64.max(Real::EPSILON * 1e-4 * scale);
+            let counts = factor_general(&mut data, n, bw, tiny, &mut Vec::new());
+            assert_eq!(fixed.f.data, data, "seed {seed}, n {n}");
+            assert_eq!((fixed.negative_pivots(), fixed.zero_pivots()), counts, "seed {seed}");
+            if seed == 8 {
+                assert!(fixed.zero_pivots() > 0);
             }
         }
     }
