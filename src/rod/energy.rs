@@ -332,7 +332,15 @@ pub fn evaluate_terms(
                 for b in 0..3 {
                     let c = total.d2f[a][b];
                     if c != 0.0 {
-                        h8 += (strains.grad[a] * strains.grad[b].transpose()) * c;
+                        // h8 += (grad_a grad_bᵀ) c, entry by entry in the same order, without
+                        // the two 8x8 temporaries.
+                        let (ga, gb) = (&strains.grad[a], &strains.grad[b]);
+                        for j in 0..8 {
+                            let gbj = gb[j];
+                            for i in 0..8 {
+                                h8[(i, j)] += ga[i] * gbj * c;
+                            }
+                        }
                     }
                 }
             }
