@@ -495,6 +495,24 @@ fn goes_on_with_its_log_lost(domain: u16) {
             layout: Default::default(),
             data: vec![v, v],
         };
+        // First a harmless setpoint, until the node's state shows it: the publisher seeing
+        // the node's reader is not the reader knowing the publisher yet, and a sample sent
+        // in between is lost (this test failed so once in a full run on a loaded machine).
+        let ready = command(0.01);
+        let mut states = Box::pin(state.async_stream());
+        tokio::time::timeout(Duration::from_secs(60), async {
+            loop {
+                cmd.async_publish(ready.clone()).await.unwrap();
+                let s = states.next().await.unwrap().unwrap().0;
+                if s.setpoint_left == 0.01 {
+                    break;
+                }
+                tokio::time::sleep(Duration::from_millis(100)).await;
+            }
+        })
+        .await
+        .expect("the node takes a setpoint within 60 s");
+        drop(states);
         cmd.async_publish(command(f64::NAN)).await.unwrap();
         // 2.5 rad = 143 deg: past the flip at 115.6 deg.
         cmd.async_publish(command(2.5)).await.unwrap();
@@ -511,8 +529,20 @@ fn goes_on_with_its_log_lost(domain: u16) {
             .unwrap()
             .0;
         assert_eq!((e.sequence, e.kind.as_str()), (1, "flip"), "{e:?}");
-        let s = next_state(&state).await;
-        assert_eq!(s.rejected_commands, 1, "the NaN command is refused and counted");
+        // The reader keeps the last 10 states, which can predate the NaN: the first one that
+        // counts a refused command.
+        let mut states = Box::pin(state.async_stream());
+        let s = tokio::time::timeout(Duration::from_secs(20), async {
+            loop {
+                let s = states.next().await.unwrap().unwrap().0;
+                if s.rejected_commands > 0 {
+                    return s;
+                }
+            }
+        })
+        .await
+        .expect("a state counting the NaN command within 20 s");
+        assert_eq!(s.rejected_commands, 1, "the NaN command is refused and counted once");
     });
 }
 
