@@ -3,7 +3,8 @@
 //!
 //! A path is `phi(t) = phi_0 + t dphi` in the plane of the two stage angles. Each step is a
 //! tangent predictor (`dq/dt = -H⁻¹ dg/dt` from the factorization of the last equilibrium,
-//! with a quadratic term from the previous point) and a shifted Newton corrector bounded in
+//! with quadratic and cubic terms through the previous two points, or a quadratic one through
+//! the previous point when it is the only one) and a shifted Newton corrector bounded in
 //! distance and iterations. A failed step is halved; when a step of at most `locate_tol`
 //! fails, the followed equilibrium has been lost between the last stable angle and that
 //! one: a fold of the branch. The snap angle is the midpoint of that interval, so it is
@@ -122,8 +123,8 @@ pub const CORRECTOR_ITERATIONS: usize = 12;
 pub const SAME_BRANCH_DISTANCE: Real = 1e-4;
 
 /// What a continuation remembers of its branch between calls: the lowest eigenvalue and its
-/// history (for the fold's normal form), the step, and the previous point (for the
-/// quadratic predictor).
+/// history (for the fold's normal form), the step, and the previous two points (for the
+/// predictor).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Branch {
     lambda_max: Real,
@@ -134,6 +135,9 @@ pub struct Branch {
     /// The previous equilibrium on the branch (free DOFs), its lowest eigenvalue, and the
     /// stage travel from it (rad, along `dir`).
     previous: Option<(Vec<Real>, Real, Real)>,
+    /// The equilibrium before `previous` (free DOFs) and the stage travel from it to
+    /// `previous`.
+    older: Option<(Vec<Real>, Real)>,
     /// How fast the state moved in the last step, per unit of stage travel.
     speed: Real,
 }
@@ -219,7 +223,8 @@ impl<'a> Continuation<'a> {
         t: Real,
     ) -> Result<(RodState, TrackReport), SolveError> {
         let previous = self.branch.previous.as_ref().map(|(q, _, tp)| (q.as_slice(), *tp));
-        self.solver.track_with_report(state, dir, t, previous)
+        let older = self.branch.older.as_ref().map(|(q, to)| (q.as_slice(), *to));
+        self.solver.track_with_history(state, dir, t, previous, older)
     }
 
     /// Whether an accepted step of `h` shows a sign of a landing on another branch, so
@@ -229,7 +234,7 @@ impl<'a> Continuation<'a> {
     /// fast per unit of stage travel as in the previous step (a fold steepens the branch
     /// like `1/sqrt(distance)`, which doubles the rate only within a quarter of the
     /// previous distance, where the step control has already made the steps short). On
-    /// the default sweep 3 of 380 steps are tested; the cusp's jumps show the first or the
+    /// the default sweep 4 of its 368 steps are tested; the cusp's jumps show the first or the
     /// last sign (`tests/cusp.rs`).
     fn suspicious(&self, lambda: Real, report: &TrackReport, h: Real) -> bool {
         let falling = self
@@ -302,6 +307,7 @@ impl<'a> Continuation<'a> {
         let t_total = t_total * dir_norm;
         if unit != self.branch.dir {
             self.branch.previous = None;
+            self.branch.older = None;
             self.branch.dir = unit;
         }
         let max_dt = self.options.max_step;
@@ -342,6 +348,7 @@ impl<'a> Continuation<'a> {
                     retrying = false;
                     self.branch.speed = speed;
                     let free = self.solver.model.free_range();
+                    self.branch.older = self.branch.previous.take().map(|(q, _, tp)| (q, tp));
                     self.branch.previous = Some((state.q[free].to_vec(), self.branch.lambda, h));
                     *state = next;
                     done += h;
@@ -374,6 +381,7 @@ impl<'a> Continuation<'a> {
                     };
                     done += h;
                     self.branch.previous = None;
+                    self.branch.older = None;
                     if self.same_branch(&jump.state_before, &jump.state_after, unit, h) {
                         // A stable equilibrium of the same branch: the corrector's basin
                         // had only shrunk near the fold. Go on along it.

@@ -934,20 +934,51 @@ impl Solver {
         t: Real,
         previous: Option<(&[Real], Real)>,
     ) -> Result<(RodState, TrackReport), SolveError> {
+        self.track_with_history(state, dir, t, previous, None)
+    }
+
+    /// [`Solver::track_with_report`] with, besides `previous`, the equilibrium before it
+    /// (`older`: its free DOFs and the path distance from it to `previous`): the predictor is
+    /// then the cubic tangent at `state` through both, whose error is `O(t⁴)` where the
+    /// quadratic's is `O(t³)`. Along the default sweep (0.5° steps) its corrections stay
+    /// below [`FACTOR_REUSE_DISTANCE`] more often, so that the corrector's one factorization
+    /// serves the step's inertia and lowest mode too: 1.72 Hessians a step against 2.15
+    /// (`examples/descent_work`).
+    pub fn track_with_history(
+        &mut self,
+        state: &mut RodState,
+        dir: [Real; 2],
+        t: Real,
+        previous: Option<(&[Real], Real)>,
+        older: Option<(&[Real], Real)>,
+    ) -> Result<(RodState, TrackReport), SolveError> {
         let tangent = self.predictor_tangent(state, dir);
         let mut trial = state.clone();
         self.advance(&mut trial, &tangent, t);
         let free = self.model.free_range();
         // Extrapolating far beyond the previous step would amplify its error.
-        if let Some((q_prev, t_prev)) = previous.filter(|(_, tp)| t <= 4.0 * tp) {
-            // q(s) = q + s q' + c s², with q(-t_prev) = q_prev.
-            let scale = (t / t_prev).powi(2);
-            for ((q, qp), (q0, d)) in trial.q[free.clone()]
-                .iter_mut()
-                .zip(q_prev)
-                .zip(state.q[free.clone()].iter().zip(&tangent))
-            {
-                *q += scale * (qp - q0 + t_prev * d);
+        if let Some((q_prev, a)) = previous.filter(|(_, tp)| t <= 4.0 * tp) {
+            let q = &mut trial.q[free.clone()];
+            let start = state.q[free.clone()].iter().zip(&tangent);
+            match older.filter(|(_, to)| *to > 0.0) {
+                Some((q_old, to)) => {
+                    // q(s) = q + s q' + c2 s² + c3 s³ through q(-a) = q_prev, q(-b) = q_old.
+                    let b = a + to;
+                    let det = a * a * b * b * (a - b);
+                    for ((q, (qp, qo)), (q0, d)) in q.iter_mut().zip(q_prev.iter().zip(q_old)).zip(start) {
+                        let (ra, rb) = (qp - q0 + a * d, qo - q0 + b * d);
+                        let c2 = (a * a * a * rb - b * b * b * ra) / det;
+                        let c3 = (a * a * rb - b * b * ra) / det;
+                        *q += c2 * t * t + c3 * t * t * t;
+                    }
+                }
+                None => {
+                    // q(s) = q + s q' + c s², with q(-a) = q_prev.
+                    let scale = (t / a).powi(2);
+                    for ((q, qp), (q0, d)) in q.iter_mut().zip(q_prev).zip(start) {
+                        *q += scale * (qp - q0 + a * d);
+                    }
+                }
             }
         }
         let stage = [state.stage[0] + t * dir[0], state.stage[1] + t * dir[1]];
