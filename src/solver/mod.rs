@@ -253,6 +253,10 @@ pub struct Solver {
     mass_free: Vec<Real>,
     step: Vec<Real>,
     eigvec: Vec<Real>,
+    /// The start of the lowest mode's inverse iteration, `1 + 0.1 sin(0.7 k)` over the free
+    /// DOFs `k`, and its norm in the mass metric ([`Solver::lowest_mode`]).
+    seed: Vec<Real>,
+    seed_norm: Real,
     work: Vec<Real>,
     trial_q: Vec<Real>,
     /// Whether `ldlt` holds the unshifted free-DOF Hessian of the state `factored_q`.
@@ -277,6 +281,13 @@ impl Solver {
         let mass = model.mass_diagonal();
         let free = model.free_range();
         let nf = free.len();
+        let seed: Vec<Real> = (0..nf).map(|k| 1.0 + 0.1 * (k as Real * 0.7).sin()).collect();
+        let seed_norm = seed
+            .iter()
+            .zip(&mass[free.clone()])
+            .map(|(x, m)| x * x * m)
+            .sum::<Real>()
+            .sqrt();
         Self {
             eval: Evaluation::new(&model),
             stats: SolverStats::default(),
@@ -290,6 +301,8 @@ impl Solver {
             mass,
             step: vec![0.0; nf],
             eigvec: Vec::new(),
+            seed,
+            seed_norm,
             work: vec![0.0; nf],
             trial_q: Vec::new(),
             factor_current: false,
@@ -801,9 +814,8 @@ impl Solver {
         // the cusp) would never be found. A seed of both parities, at 1e-2 of the warm
         // start, grows by the eigenvalue ratio per iteration once it is the softest, and its
         // share changes the Rayleigh quotient by 1e-4 relative, well above the stopping test.
-        let seed = |k: usize| 1.0 + 0.1 * (k as Real * 0.7).sin();
         if self.eigvec.len() != nf {
-            self.eigvec = (0..nf).map(seed).collect();
+            self.eigvec.clone_from(&self.seed);
         } else {
             let norm = |v: &[Real]| {
                 v.iter()
@@ -812,9 +824,9 @@ impl Solver {
                     .sum::<Real>()
                     .sqrt()
             };
-            let scale = 1e-2 * norm(&self.eigvec) / norm(&(0..nf).map(seed).collect::<Vec<_>>());
-            for (k, x) in self.eigvec.iter_mut().enumerate() {
-                *x += scale * seed(k);
+            let scale = 1e-2 * norm(&self.eigvec) / self.seed_norm;
+            for (x, s) in self.eigvec.iter_mut().zip(&self.seed) {
+                *x += scale * s;
             }
         }
         let mut v = std::mem::take(&mut self.eigvec);
