@@ -80,18 +80,25 @@ fn full_sweep(c: &mut Criterion) {
     g.finish();
 }
 
+/// A solver of the default ribbon at `n` segments and its equilibrium at 60 deg (both
+/// stages), followed there from the arch at rest.
+fn at_60_deg(n: usize) -> (Solver, ribbon_actuator::rod::RodState) {
+    let cfg = config(n);
+    let mut solver = Solver::new(RodModel::new(&cfg).unwrap(), cfg.solver);
+    let mut state = solver.model.base_state();
+    solver.newton(&mut state).unwrap();
+    ribbon_actuator::solver::continuation::Continuation::new(&mut solver, &mut state, Default::default())
+        .advance(&mut state, [1.0, 1.0], 60f64.to_radians())
+        .unwrap();
+    (solver, state)
+}
+
 /// The hybrid simulation's quasi-static update: the equilibrium re-solved after a stage
 /// move of 0.1 deg (both stages), from a tracked state at 60 deg.
 fn quasi_static_update(c: &mut Criterion) {
     let mut g = c.benchmark_group("quasi_static_update_0.1deg");
     for n in [50, 100] {
-        let cfg = config(n);
-        let mut solver = Solver::new(RodModel::new(&cfg).unwrap(), cfg.solver);
-        let mut state = solver.model.base_state();
-        solver.newton(&mut state).unwrap();
-        ribbon_actuator::solver::continuation::Continuation::new(&mut solver, &mut state, Default::default())
-            .advance(&mut state, [1.0, 1.0], 60f64.to_radians())
-            .unwrap();
+        let (mut solver, mut state) = at_60_deg(n);
         let step = 0.1f64.to_radians();
         let mut sign = 1.0;
         g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
@@ -108,25 +115,19 @@ fn quasi_static_update(c: &mut Criterion) {
 
 /// The hybrid's quasi-static update: the followed equilibrium (`Tracker::follow`) brought
 /// on by 0.1 deg (both stages), from 60 deg onward, with the branch's memory in place (the
-/// quadratic predictor from the previous point, the lowest mode for the fold's test), as
+/// cubic predictor through the previous two points, the lowest mode for the fold's test), as
 /// `Simulation` makes it. Onward, not back and forth: a reversal forgets the previous
-/// point. Started again at 60 deg whenever it passes 100 deg, well before the fold: about
+/// points. Started again at 60 deg whenever it passes 100 deg, well before the fold: about
 /// four updates' work once in 400 updates, a 1 % bias.
 fn tracker_follow(c: &mut Criterion) {
-    use ribbon_actuator::solver::continuation::{Continuation, Tracker};
+    use ribbon_actuator::solver::continuation::Tracker;
     let mut g = c.benchmark_group("tracker_follow_0.1deg");
     for n in [50, 100] {
-        let cfg = config(n);
-        let mut solver = Solver::new(RodModel::new(&cfg).unwrap(), cfg.solver);
-        let mut start = solver.model.base_state();
-        solver.newton(&mut start).unwrap();
-        Continuation::new(&mut solver, &mut start, Default::default())
-            .advance(&mut start, [1.0, 1.0], 60f64.to_radians())
-            .unwrap();
+        let (solver, start) = at_60_deg(n);
         let step = 0.1f64.to_radians();
         let fresh = |solver: &Solver| {
             let mut t = Tracker::new(solver.clone(), start.clone(), Default::default());
-            // Two updates, so that the branch remembers a previous point.
+            // Two updates, so that the branch remembers two previous points.
             for k in 1..=2 {
                 let phi = start.stage[0] + k as f64 * step;
                 t.follow([phi, phi]).unwrap();
