@@ -190,6 +190,10 @@ const EXACT_STEP: Real = 1e-6;
 /// chord steps ([`Solver::finish_with_chords`]).
 const CHORD_START: Real = 1e-3;
 
+/// The shortest extrapolation of a full step worth an energy evaluation: the parabola's
+/// minimum must lie beyond 1.5 steps.
+const EXTRAPOLATE_MIN: Real = 1.5;
+
 /// Chord steps continue while each is below this fraction of the one before (a quarter:
 /// fast enough that a gradient and a solve beat a fresh Hessian).
 const CHORD_CONTRACTION: Real = 0.25;
@@ -542,7 +546,7 @@ impl Solver {
             let e1 = self.trial_objective(state);
             if e1.is_finite() && e1 <= e0 + ARMIJO * alpha * slope + slack {
                 if alpha == 1.0 && max_alpha > 1.0 {
-                    return Ok(self.extrapolate(state, e1, max_alpha));
+                    return Ok(self.extrapolate(state, e0, slope, e1, max_alpha));
                 }
                 return Ok(alpha);
             }
@@ -551,10 +555,29 @@ impl Solver {
         Err(SolveError::LineSearch)
     }
 
-    /// After a full step was accepted, doubles it while the energy keeps decreasing, up
-    /// to `max_alpha`: on a long descent (a snap) the quadratic model's reach is short.
-    fn extrapolate(&mut self, state: &RodState, mut e_best: Real, max_alpha: Real) -> Real {
+    /// After a full step was accepted (objective `e0` and slope `slope` at `state`, `e1` at
+    /// the full step), a longer one, up to `max_alpha`: on a long descent (a snap) the
+    /// quadratic model's reach is short. Where the objective curves up along the step, one
+    /// trial at the minimum of the parabola through `e0`, `slope` and `e1`, taken if it is
+    /// lower (one energy where doubling took two to four, and 28 % fewer factorizations in
+    /// the landing descent: `examples/descent_work`); where it does not, doubling while the
+    /// objective keeps falling.
+    fn extrapolate(&mut self, state: &RodState, e0: Real, slope: Real, e1: Real, max_alpha: Real) -> Real {
         let free = self.model.free_range();
+        let curvature = e1 - e0 - slope;
+        if curvature > 0.0 {
+            let a = (-slope / (2.0 * curvature)).min(max_alpha);
+            if a <= EXTRAPOLATE_MIN {
+                return 1.0;
+            }
+            self.trial_q.clone_from(&state.q);
+            for (q, s) in self.trial_q[free.clone()].iter_mut().zip(&self.step) {
+                *q += a * s;
+            }
+            let e = self.trial_objective(state);
+            return if e.is_finite() && e < e1 { a } else { 1.0 };
+        }
+        let mut e_best = e1;
         let mut alpha = 1.0;
         while 2.0 * alpha <= max_alpha {
             self.trial_q.clone_from(&state.q);
