@@ -995,7 +995,10 @@ impl Solver {
         if let Some((q_prev, a)) = previous.filter(|(_, tp)| t <= 4.0 * tp) {
             let q = &mut trial.q[free.clone()];
             let start = state.q[free.clone()].iter().zip(&tangent);
-            match older.filter(|(_, to)| *to > 0.0) {
+            // The cubic only on intervals of comparable length: through two points much
+            // closer together than the previous step (a sliver of a stage stop), its terms
+            // would be a difference quotient amplifying their errors.
+            match older.filter(|(_, to)| 4.0 * to >= a) {
                 Some((q_old, to)) => {
                     // q(s) = q + s q' + c2 s² + c3 s³ through q(-a) = q_prev, q(-b) = q_old.
                     let b = a + to;
