@@ -1021,10 +1021,10 @@ impl Solver {
         }
         let stage = [state.stage[0] + t * dir[0], state.stage[1] + t * dir[1]];
         trial.set_stage(&self.model, stage);
-        // The corrector fixes an O(t³) error of the predictor; a jump to another branch
-        // moves O(1). Allow a few predictor steps, and at least 1e-2. A correction converges
-        // in a few Newton steps; sliding along a valley for more means the followed
-        // equilibrium is gone.
+        // The corrector fixes an O(t³) (the cubic's: O(t⁴)) error of the predictor; a jump
+        // to another branch moves O(1). Allow a few predictor steps, and at least 1e-2. A
+        // correction converges in a few Newton steps; sliding along a valley for more means
+        // the followed equilibrium is gone.
         let max_travel = (4.0 * self.size_of(&tangent) * t).max(1e-2);
         let predicted = trial.clone();
         let report = self.descend_within(&mut trial, max_travel, continuation::CORRECTOR_ITERATIONS)?;
