@@ -560,8 +560,8 @@ impl Solver {
     /// quadratic model's reach is short. Where the objective curves up along the step, one
     /// trial at the minimum of the parabola through `e0`, `slope` and `e1`, taken if it is
     /// lower (one energy where doubling took two to four; the landing descent then takes 32 %
-    /// fewer energies and 28 % fewer factorizations: `examples/descent_work`); where it does not, doubling while the
-    /// objective keeps falling.
+    /// fewer energies and 28 % fewer factorizations: `examples/descent_work`); where it does
+    /// not, doubling while the objective keeps falling.
     fn extrapolate(&mut self, state: &RodState, e0: Real, slope: Real, e1: Real, max_alpha: Real) -> Real {
         let free = self.model.free_range();
         let curvature = e1 - e0 - slope;
