@@ -128,6 +128,66 @@ fn after_the_flip_the_arch_is_inside_out_at_180_deg() {
     assert_eq!(last.negative_eigenvalues, 0);
 }
 
+/// The branch the flip lands on is the base branch mirrored: turning every director by pi
+/// adds 180 deg to both stage angles and changes no energy, and the mirror y -> -y changes
+/// their signs, so the equilibrium at phi past the flip is the base branch's at 180 - phi
+/// with y reversed: y0(phi) = -y0(180 - phi), the stage torque reversed, the same energy.
+/// Both branches come from one sweep (the landing by descent from the fold, then
+/// continuation), so this holds the landing and the continuation to an exact symmetry, at
+/// N = 50 and 100, with ribbon stretch (the default terms) and without.
+#[test]
+fn past_the_flip_the_branch_is_the_base_branch_mirrored() {
+    for (segments, stretch) in [(50, false), (50, true), (100, false)] {
+        let cfg = if stretch {
+            let mut cfg = ribbon_actuator::config::SimConfig::default_config();
+            cfg.segments = segments;
+            cfg
+        } else {
+            kirchhoff(|c| c.segments = segments)
+        };
+        let res = run_sweep(&cfg, 180.0);
+        let (r, c) = (cfg.ribbon.arch_radius, cfg.ribbon.twist_stiffness());
+        let phi_star = res.phi_star.unwrap().to_degrees();
+        let at = |deg: f64| {
+            res.samples
+                .iter()
+                .find(|s| (s.phi.to_degrees() - deg).abs() < 1e-9)
+                .unwrap_or_else(|| panic!("a sample at {deg} deg"))
+        };
+        let mut checked = 0;
+        for after in res.samples.iter().filter(|s| s.phi.to_degrees() > phi_star + 0.5) {
+            let deg = after.phi.to_degrees();
+            let before = at(180.0 - deg);
+            // Both solve the same equations to the Newton tolerance (1e-9 of R on the
+            // DOFs): y0 and the torque (1e-9 C/R) to that, the energy, stationary, to its
+            // square. Measured at most 1.1e-12 R, 3.1e-12 C/R and 8.9e-16 relative.
+            let (a, b) = (&after.obs, &before.obs);
+            assert!(
+                (a.y0 + b.y0).abs() < 1e-9 * r,
+                "N {segments} at {deg}: y0 {} vs {}",
+                a.y0,
+                b.y0
+            );
+            for i in 0..2 {
+                let (ta, tb) = (a.stage_torque[i], b.stage_torque[i]);
+                assert!(
+                    (ta + tb).abs() < 1e-9 * c / r,
+                    "N {segments} at {deg}: torque {ta} vs {tb}"
+                );
+            }
+            let (ea, eb) = (a.energy.elastic(), b.energy.elastic());
+            assert!(
+                (ea / eb - 1.0).abs() < 1e-12,
+                "N {segments} at {deg}: energy {ea} vs {eb}"
+            );
+            assert_eq!(after.negative_eigenvalues, 0);
+            checked += 1;
+        }
+        // From past the fold (115.6 deg) to 180 deg at 0.5 deg: about 128 samples.
+        assert!(checked > 120, "N {segments}: {checked} samples past the flip");
+    }
+}
+
 #[test]
 fn nearly_square_section_flips_continuously_at_90_deg() {
     // The symmetry argument below holds whatever nu: at nu = 0, 0.3 and 0.5; and for an odd
