@@ -1,6 +1,6 @@
 //! The snap of the paper's protocol: phi*, its independence of R, E and N, the continuous
 //! transition of a nearly square section, the inside-out arch at 180 deg, mirror symmetry,
-//! and the clamps' global balance.
+//! the branch past the flip as the base branch mirrored, and the clamps' global balance.
 
 mod common;
 
