@@ -224,7 +224,7 @@ impl<'a> Continuation<'a> {
     ) -> Result<(RodState, TrackReport), SolveError> {
         let previous = self.branch.previous.as_ref().map(|(q, _, tp)| (q.as_slice(), *tp));
         let older = self.branch.older.as_ref().map(|(q, to)| (q.as_slice(), *to));
-        self.solver.track_with_history(state, dir, t, previous, older)
+        self.solver.track_with_report(state, dir, t, previous, older)
     }
 
     /// Whether an accepted step of `h` shows a sign of a landing on another branch, so

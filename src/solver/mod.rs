@@ -279,6 +279,11 @@ pub struct Solver {
     implicit_factor: Option<(Real, Real)>,
 }
 
+/// `sqrt(vᵀ M v)` for the diagonal mass metric `m`.
+fn mass_norm(v: &[Real], m: &[Real]) -> Real {
+    v.iter().zip(m).map(|(x, m)| x * x * m).sum::<Real>().sqrt()
+}
+
 impl Solver {
     /// A solver for `model`.
     pub fn new(model: RodModel, params: SolverParams) -> Self {
@@ -286,12 +291,7 @@ impl Solver {
         let free = model.free_range();
         let nf = free.len();
         let seed: Vec<Real> = (0..nf).map(|k| 1.0 + 0.1 * (k as Real * 0.7).sin()).collect();
-        let seed_norm = seed
-            .iter()
-            .zip(&mass[free.clone()])
-            .map(|(x, m)| x * x * m)
-            .sum::<Real>()
-            .sqrt();
+        let seed_norm = mass_norm(&seed, &mass[free.clone()]);
         Self {
             eval: Evaluation::new(&model),
             stats: SolverStats::default(),
@@ -379,6 +379,17 @@ impl Solver {
             e += quad.value(&self.trial_q[self.model.free_range()], None, &mut self.qwork);
         }
         e
+    }
+
+    /// The objective at `alpha` along `self.step` from `state` ([`Solver::trial_objective`]
+    /// of that point, left in `self.trial_q`).
+    fn objective_along(&mut self, state: &RodState, alpha: Real) -> Real {
+        let free = self.model.free_range();
+        self.trial_q.clone_from(&state.q);
+        for (q, s) in self.trial_q[free].iter_mut().zip(&self.step) {
+            *q += alpha * s;
+        }
+        self.trial_objective(state)
     }
 
     /// Observables of `state` (evaluates its gradient).
@@ -539,11 +550,7 @@ impl Solver {
         let slack = ENERGY_ROUNDOFF * e0.abs().max(self.model.energy_scale());
         let mut alpha = 1.0;
         for _ in 0..LINE_SEARCH_HALVINGS {
-            self.trial_q.clone_from(&state.q);
-            for (q, s) in self.trial_q[free.clone()].iter_mut().zip(&self.step) {
-                *q += alpha * s;
-            }
-            let e1 = self.trial_objective(state);
+            let e1 = self.objective_along(state, alpha);
             if e1.is_finite() && e1 <= e0 + ARMIJO * alpha * slope + slack {
                 if alpha == 1.0 && max_alpha > 1.0 {
                     return Ok(self.extrapolate(state, e0, slope, e1, max_alpha));
@@ -563,28 +570,19 @@ impl Solver {
     /// fewer energies and 28 % fewer factorizations: `examples/descent_work`); where it does
     /// not, doubling while the objective keeps falling.
     fn extrapolate(&mut self, state: &RodState, e0: Real, slope: Real, e1: Real, max_alpha: Real) -> Real {
-        let free = self.model.free_range();
         let curvature = e1 - e0 - slope;
         if curvature > 0.0 {
             let a = (-slope / (2.0 * curvature)).min(max_alpha);
             if a <= EXTRAPOLATE_MIN {
                 return 1.0;
             }
-            self.trial_q.clone_from(&state.q);
-            for (q, s) in self.trial_q[free.clone()].iter_mut().zip(&self.step) {
-                *q += a * s;
-            }
-            let e = self.trial_objective(state);
+            let e = self.objective_along(state, a);
             return if e.is_finite() && e < e1 { a } else { 1.0 };
         }
         let mut e_best = e1;
         let mut alpha = 1.0;
         while 2.0 * alpha <= max_alpha {
-            self.trial_q.clone_from(&state.q);
-            for (q, s) in self.trial_q[free.clone()].iter_mut().zip(&self.step) {
-                *q += 2.0 * alpha * s;
-            }
-            let e = self.trial_objective(state);
+            let e = self.objective_along(state, 2.0 * alpha);
             if !(e.is_finite() && e < e_best) {
                 break;
             }
@@ -840,14 +838,7 @@ impl Solver {
         if self.eigvec.len() != nf {
             self.eigvec.clone_from(&self.seed);
         } else {
-            let norm = |v: &[Real]| {
-                v.iter()
-                    .zip(&self.mass_free)
-                    .map(|(x, m)| x * x * m)
-                    .sum::<Real>()
-                    .sqrt()
-            };
-            let scale = 1e-2 * norm(&self.eigvec) / self.seed_norm;
+            let scale = 1e-2 * mass_norm(&self.eigvec, &self.mass_free) / self.seed_norm;
             for (x, s) in self.eigvec.iter_mut().zip(&self.seed) {
                 *x += scale * s;
             }
@@ -864,13 +855,7 @@ impl Solver {
             }
             self.ldlt.solve_in_place(&mut self.work);
             self.stats.solves += 1;
-            let norm = self
-                .work
-                .iter()
-                .zip(&self.mass_free)
-                .map(|(y, m)| y * y * m)
-                .sum::<Real>()
-                .sqrt();
+            let norm = mass_norm(&self.work, &self.mass_free);
             if !norm.is_finite() || norm == 0.0 {
                 break;
             }
@@ -958,28 +943,17 @@ impl Solver {
         t: Real,
         previous: Option<(&[Real], Real)>,
     ) -> Result<RodState, SolveError> {
-        self.track_with_report(state, dir, t, previous).map(|(s, _)| s)
+        self.track_with_report(state, dir, t, previous, None).map(|(s, _)| s)
     }
 
-    /// [`Solver::track`], with what the corrector did.
+    /// [`Solver::track`], with what the corrector did, and besides `previous` the
+    /// equilibrium before it, if known (`older`: its free DOFs and the path distance from it
+    /// to `previous`): the predictor is then the cubic tangent at `state` through both, whose
+    /// error is `O(t⁴)` where the quadratic's is `O(t³)`. Along the default sweep (0.5°
+    /// steps) its corrections stay below [`FACTOR_REUSE_DISTANCE`] more often, so that the
+    /// corrector's one factorization serves the step's inertia and lowest mode too: 1.72
+    /// Hessians a step against 2.15 (`examples/descent_work`).
     pub fn track_with_report(
-        &mut self,
-        state: &mut RodState,
-        dir: [Real; 2],
-        t: Real,
-        previous: Option<(&[Real], Real)>,
-    ) -> Result<(RodState, TrackReport), SolveError> {
-        self.track_with_history(state, dir, t, previous, None)
-    }
-
-    /// [`Solver::track_with_report`] with, besides `previous`, the equilibrium before it
-    /// (`older`: its free DOFs and the path distance from it to `previous`): the predictor is
-    /// then the cubic tangent at `state` through both, whose error is `O(t⁴)` where the
-    /// quadratic's is `O(t³)`. Along the default sweep (0.5° steps) its corrections stay
-    /// below [`FACTOR_REUSE_DISTANCE`] more often, so that the corrector's one factorization
-    /// serves the step's inertia and lowest mode too: 1.72 Hessians a step against 2.15
-    /// (`examples/descent_work`).
-    pub fn track_with_history(
         &mut self,
         state: &mut RodState,
         dir: [Real; 2],
