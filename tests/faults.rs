@@ -90,18 +90,27 @@ async fn joint_state_where<S>(js: &mut S, limit: Duration, ok: impl Fn(&msg::Joi
 where
     S: futures::Stream<Item = ros2_client::ReadResult<(msg::JointState, ros2_client::MessageInfo)>> + Unpin,
 {
+    message_where(js, "joint_states", limit, ok).await
+}
+
+/// Waits (up to `limit`) for a message on `topic` (named in the panic) that satisfies `ok`;
+/// returns it.
+async fn message_where<M, S>(stream: &mut S, topic: &str, limit: Duration, ok: impl Fn(&M) -> bool) -> M
+where
+    S: futures::Stream<Item = ros2_client::ReadResult<(M, ros2_client::MessageInfo)>> + Unpin,
+{
     let found = tokio::time::timeout(limit, async {
-        while let Some(r) = js.next().await {
-            if let Ok((j, _)) = r
-                && ok(&j)
+        while let Some(r) = stream.next().await {
+            if let Ok((m, _)) = r
+                && ok(&m)
             {
-                return j;
+                return m;
             }
         }
-        panic!("joint_states ended");
+        panic!("{topic} ended");
     })
     .await;
-    found.unwrap_or_else(|_| panic!("no such joint_states within {limit:?}"))
+    found.unwrap_or_else(|_| panic!("no such {topic} within {limit:?}"))
 }
 
 #[test]
@@ -532,16 +541,10 @@ fn goes_on_with_its_log_lost(domain: u16) {
         // The reader keeps the last 10 states, which can predate the NaN: the first one that
         // counts a refused command.
         let mut states = Box::pin(state.async_stream());
-        let s = tokio::time::timeout(Duration::from_secs(20), async {
-            loop {
-                let s = states.next().await.unwrap().unwrap().0;
-                if s.rejected_commands > 0 {
-                    return s;
-                }
-            }
+        let s = message_where(&mut states, "state", Duration::from_secs(20), |s: &msg::RibbonState| {
+            s.rejected_commands > 0
         })
-        .await
-        .expect("a state counting the NaN command within 20 s");
+        .await;
         assert_eq!(s.rejected_commands, 1, "the NaN command is refused and counted once");
     });
 }
