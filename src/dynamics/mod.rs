@@ -114,6 +114,9 @@ pub struct Previous {
     pub v: Vec<Real>,
     /// The step from there (s).
     pub dt: Real,
+    /// That step's solution minus its Taylor predictor, `C h³ q⁽³⁾` to leading order:
+    /// scaled by the cube of the step ratio it corrects the next step's predictor.
+    pub defect: Vec<Real>,
 }
 
 impl DynState {
@@ -350,6 +353,7 @@ struct StepWork {
     vn: Vec<Real>,
     an: Vec<Real>,
     pred: Vec<Real>,
+    defect: Vec<Real>,
     trial: Option<RodState>,
     quadratic: Option<Quadratic>,
 }
@@ -769,6 +773,14 @@ impl Dynamics {
         trial.clone_from(&state.rod);
         trial.set_stage(&solver.model, stage_end);
         trial.q[free.clone()].copy_from_slice(&w.pred);
+        if let (Rule::Bdf2 { omega }, Some(p)) = (rule, &state.previous)
+            && p.defect.len() == n
+        {
+            let c = omega * omega * omega;
+            for (q, d) in trial.q[free.clone()].iter_mut().zip(&p.defect) {
+                *q += c * d;
+            }
+        }
         solver.set_quadratic(Some(quad));
         let mut result = solver
             .implicit_newton(
@@ -802,10 +814,11 @@ impl Dynamics {
         // axial and twist modes, which the L-stable BDF2 damps to their slaved values
         // whatever the step; unfiltered, the twists' share would hold the step to
         // microseconds through a snap.
+        w.defect.clear();
+        w.defect
+            .extend(free.clone().enumerate().map(|(k, f)| trial.q[f] - w.pred[k]));
         let error = if estimate {
-            for (k, f) in free.clone().enumerate() {
-                w.pred[k] = trial.q[f] - w.pred[k];
-            }
+            w.pred.clone_from(&w.defect);
             solver.filter_error(&mut w.pred);
             rule.error_share() * error_norm(&solver.model, &w.pred)
         } else {
@@ -857,10 +870,12 @@ impl Dynamics {
             q: Vec::new(),
             v: Vec::new(),
             dt,
+            defect: Vec::new(),
         });
         previous.q.clone_from(qn);
         previous.v.clone_from(vn);
         previous.dt = dt;
+        previous.defect.clone_from(&w.defect);
         state.previous = Some(previous);
         // The clamped twists move with the stages (theta = -phi).
         let [il, ir] = solver.model.clamp_theta_indices();

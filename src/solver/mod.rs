@@ -155,6 +155,14 @@ pub const IMPLICIT_REUSE_SCALE: Real = 0.3;
 /// third of a Hessian and its factorization (`docs/BENCHMARKS.md`), so a chord iteration
 /// at this rate gains as much per unit of work as a fresh Newton iteration.
 pub const IMPLICIT_RATE: Real = 0.3;
+/// The most implicit steps that start with a fresh factorization after a factorization
+/// carried over from an earlier step contracted too slowly (the backoff doubles with each
+/// such failure, from 1, and a carried factorization that converges resets it): through
+/// the ringing after a snap the Hessian changes too much between steps for reuse to pay,
+/// and a failed reuse costs a gradient and a solve on top of the factorization it ends up
+/// needing anyway (`examples/node_budget -- 100 3 adaptive`: 16 gives 12 % fewer Newton
+/// iterations than 8 and as many as never reusing after a failure; docs/BENCHMARKS.md).
+pub const REUSE_BACKOFF_MAX: u32 = 16;
 
 /// Armijo's sufficient decrease: a step is accepted when the energy falls by at least this
 /// fraction of the linear model's decrease (the usual 1e-4: almost any decrease).
@@ -277,6 +285,10 @@ pub struct Solver {
     /// The scales `(inertia, damping)` of the quadratic whose iteration matrix `ldlt` holds,
     /// while it holds one ([`Solver::implicit_newton`]).
     implicit_factor: Option<(Real, Real)>,
+    /// Implicit steps still to start with a fresh factorization, and the current backoff
+    /// ([`REUSE_BACKOFF_MAX`]).
+    reuse_skip: u32,
+    reuse_backoff: u32,
 }
 
 /// `sqrt(vᵀ M v)` for the diagonal mass metric `m`.
@@ -316,6 +328,8 @@ impl Solver {
             approx_valid: false,
             approx_q: Vec::new(),
             implicit_factor: None,
+            reuse_skip: 0,
+            reuse_backoff: 0,
             model,
             params,
         }
@@ -718,7 +732,8 @@ impl Solver {
     /// set with [`Solver::set_quadratic`], whose inertia and damping scales are `scales`),
     /// from `state`. The iteration matrix `H + W + D` is factorized only when needed: the
     /// factorization of an earlier step is reused while the quadratic's scales are within
-    /// [`IMPLICIT_REUSE_SCALE`] of its own, and every factorization is kept while the steps
+    /// [`IMPLICIT_REUSE_SCALE`] of its own (except for the steps of the backoff after such
+    /// a reuse failed, [`REUSE_BACKOFF_MAX`]), and every factorization is kept while the steps
     /// contract by at least [`IMPLICIT_RATE`] per iteration; a slower contraction
     /// refactorizes at the current iterate. Converged when a step, or the error it leaves at
     /// the measured rate, is below `tolerance` (positions relative to R, twists in rad times
@@ -738,6 +753,12 @@ impl Solver {
         let mut factored = self
             .implicit_factor
             .is_some_and(|(w, d)| close(w, scales.0) && (d == scales.1 || close(d, scales.1)));
+        if factored && self.reuse_skip > 0 {
+            self.reuse_skip -= 1;
+            factored = false;
+        }
+        // Whether the factorization in use is one carried over from an earlier step.
+        let mut carried = factored;
         let mut report = ImplicitReport::default();
         let mut last = Real::INFINITY;
         for it in 0..max_iterations {
@@ -769,6 +790,11 @@ impl Solver {
             if rate > IMPLICIT_RATE {
                 // Too slow a contraction for this factorization: a fresh one here.
                 factored = false;
+                if carried {
+                    self.reuse_backoff = (2 * self.reuse_backoff).clamp(1, REUSE_BACKOFF_MAX);
+                    self.reuse_skip = self.reuse_backoff;
+                    carried = false;
+                }
                 continue;
             }
             for (q, s) in state.q[free.clone()].iter_mut().zip(&self.step) {
@@ -777,6 +803,9 @@ impl Solver {
             report.iterations = it + 1;
             // (rate is 0 at a factorization's first step: no measured rate yet.)
             if size < tolerance || (rate > 0.0 && rate < 1.0 && size * rate / (1.0 - rate) < tolerance) {
+                if carried {
+                    self.reuse_backoff = 0;
+                }
                 return Ok(report);
             }
             last = size;
