@@ -12,10 +12,12 @@
 
 use ribbon_actuator::config::{RibbonStretchForm, SimConfig};
 use ribbon_actuator::dynamics::hybrid::Simulation;
+use ribbon_actuator::observe::midpoint_y;
 use ribbon_actuator::rod::RodModel;
 use ribbon_actuator::solver::Solver;
 use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
 use ribbon_actuator::solver::sweep::{SweepOptions, sweep};
+use ribbon_actuator::study::Trace;
 
 /// The span of each run, in bending times: the transit (about 14 t_b from the onset) and
 /// ten bending times of its swing. Later the swing turns sensitive: two fixed-step
@@ -27,8 +29,8 @@ struct Run {
     transit: f64,
     /// Time of the passage (t_b).
     passage: f64,
-    /// (time / t_b, y0 / R) every t_b / 5.
-    y0: Vec<(f64, f64)>,
+    /// y0 / R and its rate (per t_b) every t_b / 5, over time / t_b.
+    y0: Trace,
     steps: usize,
     rejected: usize,
     factorizations: usize,
@@ -59,13 +61,21 @@ fn run(n: usize, adaptive: bool, dt: f64, tolerance: f64) -> Run {
         .unwrap();
     let mut sim = Simulation::from_equilibrium(&cfg, st).unwrap();
     sim.command([fold + 0.3f64.to_radians(); 2]).unwrap();
-    let mut y0 = vec![(0.0, sim.observe().y0 / r)];
+    // y0 and its rate from the dynamic state (the node velocities give the midpoint's by
+    // the same formula), in R and t_b.
+    let sample = |sim: &mut Simulation| {
+        let rate = midpoint_y(n, &sim.state.v) * t_b / r;
+        (sim.time() / t_b, sim.observe().y0 / r, rate)
+    };
+    let mut y0 = Trace {
+        samples: vec![sample(&mut sim)],
+    };
     let clock = std::time::Instant::now();
     // y0 sampled every t_b / 5 (no shorter than the longest step, so the samples do not
     // cut the steps).
     while sim.time() < SPAN * t_b * (1.0 - 1e-9) {
         sim.advance(t_b / 5.0).unwrap();
-        y0.push((sim.time(), sim.observe().y0 / r));
+        y0.samples.push(sample(&mut sim));
     }
     sim.finish();
     let transit = sim.events.first().and_then(|e| e.transit_time);
@@ -75,7 +85,7 @@ fn run(n: usize, adaptive: bool, dt: f64, tolerance: f64) -> Run {
     Run {
         transit: transit.expect("a snap with its transit within the span") / t_b,
         passage: (onset.unwrap() + transit.unwrap()) / t_b,
-        y0: y0.into_iter().map(|(t, y)| (t / t_b, y)).collect(),
+        y0,
         steps: c.dynamic_steps,
         rejected: c.rejected_steps,
         factorizations: c.factorizations,
@@ -85,28 +95,13 @@ fn run(n: usize, adaptive: bool, dt: f64, tolerance: f64) -> Run {
 }
 
 impl Run {
-    /// y0 / R at `t` (t_b), by cubic (Catmull-Rom) interpolation of the samples: with 22
-    /// samples per period of the swing (about 4.5 t_b) its error is about
-    /// `(omega dt)^4 / 384` of the amplitude, 1e-5 R.
-    fn y0_at(&self, t: f64) -> f64 {
-        let k = self.y0.partition_point(|s| s.0 <= t).clamp(2, self.y0.len() - 2) - 1;
-        let (p0, p1, p2, p3) = (self.y0[k - 1].1, self.y0[k].1, self.y0[k + 1].1, self.y0[k + 2].1);
-        let u = (t - self.y0[k].0) / (self.y0[k + 1].0 - self.y0[k].0);
-        0.5 * (2.0 * p1
-            + (p2 - p0) * u
-            + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * u * u
-            + (3.0 * p1 - p0 - 3.0 * p2 + p3) * u * u * u)
-    }
-
     /// The largest difference of y0 from `reference`'s over the ten bending times after
-    /// each run's own passage (the shift of the passage itself is the transit error).
+    /// each run's own passage (the shift of the passage itself is the transit error), read
+    /// every t_b / 4 by cubic Hermite interpolation ([`Trace`]: with 22 samples per period of
+    /// the swing, about 4.5 t_b, at most 1.7e-5 of its amplitude).
     fn swing_error(&self, reference: &Run) -> f64 {
-        (1..=40)
-            .map(|k| {
-                let s = k as f64 * 0.25;
-                (self.y0_at(self.passage + s) - reference.y0_at(reference.passage + s)).abs()
-            })
-            .fold(0.0, f64::max)
+        self.y0
+            .largest_difference_after(self.passage, &reference.y0, reference.passage, 10.0, 40)
     }
 }
 

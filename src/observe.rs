@@ -56,6 +56,19 @@ pub fn mid_width_direction(n: usize, d2: &[Vector3<Real>]) -> Vector3<Real> {
     }
 }
 
+/// `y(s = 0)` of the DOF vector `q` of a rod of `n` segments: the midpoint's `y`, or the
+/// mean of the two nodes about it. Linear in `q`, so applied to the velocities it gives the
+/// midpoint's `y` velocity.
+pub fn midpoint_y(n: usize, q: &[Real]) -> Real {
+    use crate::rod::frames::node;
+    if n % 2 == 0 {
+        let e = n / 2;
+        0.5 * (node(q, e)[1] + node(q, e + 1)[1])
+    } else {
+        node(q, n.div_ceil(2))[1]
+    }
+}
+
 /// Computes the observables of `state`, given an evaluation at `state.q` of level
 /// [`crate::rod::energy::Level::Gradient`] or more.
 pub fn observe(model: &RodModel, state: &RodState, eval: &Evaluation) -> Observables {
@@ -77,12 +90,7 @@ pub fn observe(model: &RodModel, state: &RodState, eval: &Evaluation) -> Observa
             torque: m.into(),
         }
     };
-    let y0 = if n % 2 == 0 {
-        let e = n / 2;
-        0.5 * (state.node(e)[1] + state.node(e + 1)[1])
-    } else {
-        state.node(n.div_ceil(2))[1]
-    };
+    let y0 = midpoint_y(n, &state.q);
     let mid_d2 = mid_width_direction(n, &kin.d2);
     // Vertex i (1..=N) sits at s = -L_d/2 + (i - 1/2) l; the outer fifths are |s| > 0.3 L_d.
     let (mut ends, mut all) = ([0.0; 2], 0.0);

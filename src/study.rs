@@ -252,3 +252,86 @@ pub fn grid(segments: &[usize], divisions: &[Real], explicit_segments: &[usize])
     }
     out
 }
+
+/// A sampled signal `(t, y, dy/dt)` (times increasing), read between its samples by
+/// cubic Hermite interpolation of values and slopes: its error is at most `h⁴ |y''''| / 384`
+/// for samples `h` apart, `(omega h)⁴ / 384` of a swing's amplitude (2.5e-5 of it at 20
+/// samples a period), where an interpolation of the values alone (Catmull–Rom, third order)
+/// leaves 5e-4 of it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Trace {
+    /// The samples.
+    pub samples: Vec<(Real, Real, Real)>,
+}
+
+impl Trace {
+    /// The signal at `t`, within the samples' span (extrapolated from the end intervals
+    /// outside it). Needs two samples.
+    pub fn at(&self, t: Real) -> Real {
+        let s = &self.samples;
+        let k = s.partition_point(|p| p.0 <= t).clamp(1, s.len() - 1) - 1;
+        let ((t0, y0, d0), (t1, y1, d1)) = (s[k], s[k + 1]);
+        let h = t1 - t0;
+        let u = (t - t0) / h;
+        let (u2, u3) = (u * u, u * u * u);
+        (2.0 * u3 - 3.0 * u2 + 1.0) * y0
+            + (u3 - 2.0 * u2 + u) * h * d0
+            + (-2.0 * u3 + 3.0 * u2) * y1
+            + (u3 - u2) * h * d1
+    }
+
+    /// The largest difference from `reference` over `span` after an event of each (this
+    /// at `t0`, the reference at `t0_reference`), read at `points` evenly spaced times: the
+    /// error of a motion once the shift of the event itself is taken out.
+    pub fn largest_difference_after(
+        &self,
+        t0: Real,
+        reference: &Trace,
+        t0_reference: Real,
+        span: Real,
+        points: usize,
+    ) -> Real {
+        (1..=points)
+            .map(|k| {
+                let s = span * k as Real / points as Real;
+                (self.at(t0 + s) - reference.at(t0_reference + s)).abs()
+            })
+            .fold(0.0, Real::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Trace;
+    use std::f64::consts::TAU;
+
+    #[test]
+    fn the_hermite_trace_is_exact_for_a_cubic_and_fourth_order_for_a_swing() {
+        // Exact for cubics: 1e-12 is round-off.
+        let cubic = |t: f64| (3.0 - 2.0 * t + 0.5 * t * t - 0.1 * t * t * t, -2.0 + t - 0.3 * t * t);
+        let trace = Trace {
+            samples: (0..10)
+                .map(|k| (k as f64, cubic(k as f64).0, cubic(k as f64).1))
+                .collect(),
+        };
+        for t in [2.3, 4.5, 8.99] {
+            assert!((trace.at(t) - cubic(t).0).abs() < 1e-12, "{t}");
+        }
+        // A sine sampled 20 times a period against one sampled 1000 times (its own error
+        // 1e-12), read after events at 0.2 and 0.57, off each other's sample grid: at most
+        // (2 pi / 20)^4 / 384 = 2.5e-5 of the amplitude, a bound the sine attains where its
+        // fourth derivative peaks (measured 2.50e-5, held to 3e-5); the values-only
+        // Catmull-Rom interpolation leaves 5.0e-4 and fails.
+        let sine = |dt: f64, shift: f64| Trace {
+            samples: (0..(3.0 / dt) as usize)
+                .map(|k| {
+                    let t = k as f64 * dt;
+                    (t + shift, (TAU * t).sin(), TAU * (TAU * t).cos())
+                })
+                .collect(),
+        };
+        let worst = sine(0.05, 0.0).largest_difference_after(0.2, &sine(0.001, 0.37), 0.57, 2.0, 97);
+        eprintln!("sampled swing: {worst:.3e}");
+        assert!(worst < 3e-5, "{worst}");
+    }
+}

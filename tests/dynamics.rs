@@ -488,43 +488,67 @@ fn variable_step_bdf2_is_second_order_with_changing_steps() {
 }
 
 #[test]
-fn an_adaptive_snap_keeps_its_transit_time_to_the_readmes_precision() {
+fn an_adaptive_snap_keeps_its_transit_time_and_its_swing_to_the_readmes_precision() {
     // docs/dynamics.md's snap table (`examples/adaptive_snap.rs`, N = 50): BDF2 from 0.5 deg below
     // the fold, the stages sent 0.3 deg past it; the transit (onset to the midpoint's passage,
     // interpolated between steps) against fixed steps of t_b/160 (whose transit agrees with
-    // t_b/320's to 1e-5 relative). docs/dynamics.md says within 1 % at every tolerance: measured +0.5 % at the
-    // default 1e-4 and -0.03 % at 1e-6, so the bounds are 1 % and 0.1 %; a wrong error
+    // t_b/320's to 1e-5 relative). docs/dynamics.md says within 1 % at every tolerance: measured -0.013 % at the
+    // default 1e-4 (+0.5 % before the reuse backoff and the defect predictor) and -0.03 % at
+    // 1e-6, so the bounds are 1 % and 0.1 %; a wrong error
     // constant or a step allowed to grow through the departure from the fold shows here.
+    // The swing: y0 over the ten t_b after each run's own passage, against the reference's
+    // (t_b/160 and t_b/320 agree to 6e-5 R there), within the 1e-3 R at tolerance
+    // 1e-6 (measured 3.1e-4 R; 4.0e-3 R at 1e-5 and 1.9e-2 R at the default 1e-4 fail it,
+    // as docs/dynamics.md says).
     use ribbon_actuator::dynamics::hybrid::Simulation;
+    use ribbon_actuator::observe::midpoint_y;
     use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
+    use ribbon_actuator::study::Trace;
     let base = kirchhoff(|c| c.damping.drag = 0.1);
     let t_b = base.ribbon.bending_time();
+    let r = base.ribbon.arch_radius;
     let mut s = solver(&base);
+    let n = s.model.segments;
     let fold = run_sweep(&base, 180.0).phi_star.unwrap();
     let mut start = s.model.base_state();
     s.newton(&mut start).unwrap();
     Continuation::new(&mut s, &mut start, ContinuationOptions::default())
         .advance(&mut start, [1.0, 1.0], fold - 0.5f64.to_radians())
         .unwrap();
-    let transit = |adaptive: bool, dt: f64, tolerance: f64| {
+    // The transit (s), the passage (t_b) and y0 (R, with its rate per t_b, every t_b / 5).
+    let run = |adaptive: bool, dt: f64, tolerance: f64| {
         let mut cfg = base.clone();
         cfg.integrator = "bdf2".parse().unwrap();
         (cfg.adaptive, cfg.dt, cfg.tolerance) = (adaptive, dt, tolerance);
         let mut sim = Simulation::from_equilibrium(&cfg, start.clone()).unwrap();
         sim.command([fold + 0.3f64.to_radians(); 2]).unwrap();
+        let sample = |sim: &mut Simulation| {
+            let rate = midpoint_y(n, &sim.state.v) * t_b / r;
+            (sim.time() / t_b, sim.observe().y0 / r, rate)
+        };
+        let mut y0 = Trace {
+            samples: vec![sample(&mut sim)],
+        };
         while sim.time() < 25.0 * t_b * (1.0 - 1e-9) {
             sim.advance(t_b / 5.0).unwrap();
+            y0.samples.push(sample(&mut sim));
         }
         sim.finish();
-        sim.events[0].transit_time.expect("the passage within 25 t_b")
+        let event = &sim.events[0];
+        let transit = event.transit_time.expect("the passage within 25 t_b");
+        (transit, (event.time + transit) / t_b, y0)
     };
-    let reference = transit(false, t_b / 160.0, 1e-4);
+    let (reference, passage, y0) = run(false, t_b / 160.0, 1e-4);
     let default = SimConfig::default_config();
     for (tolerance, bound) in [(default.tolerance, 1e-2), (1e-6, 1e-3)] {
-        let t = transit(true, default.dt, tolerance);
+        let (t, p, trace) = run(true, default.dt, tolerance);
         let error = t / reference - 1.0;
-        eprintln!("tolerance {tolerance:e}: transit error {error:+.4e}");
+        let swing = trace.largest_difference_after(p, &y0, passage, 10.0, 40);
+        eprintln!("tolerance {tolerance:e}: transit error {error:+.4e}, swing error {swing:.3e} R");
         assert!(error.abs() < bound, "tolerance {tolerance:e}: {t} vs {reference}");
+        if tolerance == 1e-6 {
+            assert!(swing < 1e-3, "tolerance 1e-6: swing error {swing:e} R");
+        }
     }
 }
 
