@@ -125,8 +125,9 @@ fn pareto_writes_its_chart_and_the_readme_reading_of_it_holds() {
     );
 
     // The adaptive runs (docs/dynamics.md): at N = 100, BDF2 at tolerance 1e-5 within the y0(t) error
-    // of fixed steps at t_b/20 (measured 9.3e-4 R against 1.3e-3 R, and t_b/40's 7.4e-4 R),
-    // and at the default 1e-4 within twice t_b/20's (2.0e-3 R). A tolerance ten times
+    // of fixed steps at t_b/20 (measured 9.8e-4 R against 1.3e-3 R, and t_b/40's 7.4e-4 R),
+    // and at the default 1e-4 within twice t_b/20's (1.2e-3 R; 2.0e-3 R before the reuse
+    // backoff and the defect predictor of 2026-12-18, 2.9e-3 R with the backoff alone). A tolerance ten times
     // tighter gives a smaller error. Every adaptive run completes.
     let adaptive = |tol: f64| {
         runs(&table, "bdf2-adaptive", 100)
