@@ -416,8 +416,9 @@ fn the_self_contact_detector_fires_where_the_ribbon_touches_itself() {
 #[test]
 fn the_elastomers_lowest_mode_periods() {
     // docs/results.md: the elastomer arch's lowest mode (2 pi / sqrt(lowest eigenvalue)) has a
-    // period of 5.0 t_b at rest and 4.4 t_b at the first sample past the flip, rising to
-    // 4.8 t_b by 164 deg. No closed form holds for a gravity-loaded twisted arch, so the
+    // period of 5.0 t_b at rest and 4.5 t_b at the first sample past the flip (measured
+    // 4.528 at N = 50; the single-vector inverse iteration had stalled on the second mode
+    // there and said 4.388), rising to 4.8 t_b by 164 deg. No closed form holds for a gravity-loaded twisted arch, so the
     // reference is the converged one: the rod's error falls as N^-2, so N = 50 and 100
     // differ by 3/4 of N = 50's error; measured 4.9818 / 4.9868 at rest (0.1 %), so each is
     // within 0.1 % of the limit and docs/results.md's two digits hold at either N (held to 0.03
@@ -425,6 +426,7 @@ fn the_elastomers_lowest_mode_periods() {
     let mut p = ParamMap::defaults();
     p.load_file(std::path::Path::new("config/elastomer.yaml")).unwrap();
     let mut at_rest = Vec::new();
+    let mut past = Vec::new();
     for n in [50, 100] {
         p.set_from_str(&format!("model.segments={n}"), "test").unwrap();
         let cfg = SimConfig::from_params(&p).unwrap();
@@ -438,13 +440,15 @@ fn the_elastomers_lowest_mode_periods() {
         at_rest.push(rest);
         let after: Vec<_> = r.samples.iter().filter(|s| s.phi > phi_star).collect();
         let first = period(after[0]);
-        assert!((first - 4.4).abs() < 0.03, "N = {n}: past the flip {first} t_b");
+        assert!((first - 4.5).abs() < 0.03, "N = {n}: past the flip {first} t_b");
         let late = after
             .iter()
             .find(|s| s.phi.to_degrees() > 163.99)
             .map(|s| period(s))
             .unwrap();
         assert!((late - 4.8).abs() < 0.03, "N = {n}: at 164 deg {late} t_b");
+        eprintln!("N = {n}: periods {rest:.4}, {first:.4}, {late:.4} t_b");
+        past.push(first);
         // Stiffening from the landing on: the periods fall no more than round-off.
         assert!(
             after
@@ -453,4 +457,7 @@ fn the_elastomers_lowest_mode_periods() {
         );
     }
     assert!((at_rest[0] / at_rest[1] - 1.0).abs() < 2e-3, "{at_rest:?}");
+    // Past the flip N = 50 and 100 differ by 0.27 % (4.528 / 4.516), so N = 50 is within
+    // 4/3 of that, 0.016 t_b, of the limit: the docs' 4.5 holds; 4e-3 bounds the difference.
+    assert!((past[0] / past[1] - 1.0).abs() < 4e-3, "{past:?}");
 }

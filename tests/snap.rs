@@ -345,3 +345,48 @@ fn clamp_wrenches_balance_and_stage_torque_is_the_axial_moment() {
     assert!((wr.torque[2] - obs.stage_torque[1]).abs() < 1e-10 * f_scale * r);
     assert!(obs.stage_torque[0] > 0.0 && obs.stage_torque[1] > 0.0);
 }
+
+/// The lowest eigenvalue is the lowest, whatever the inverse iteration starts from: the two
+/// lowest modes of the arch lie within 0.04–3 % of each other over most of the stable branch
+/// (11094.6 and 11099.0 1/s² at 64°, N = 50), where a single vector's inverse iteration
+/// contracts by their ratio and its estimates stop moving long before they reach the lowest.
+/// Along the branch, every degree from 1° to the fold, a solver that follows it (its
+/// iteration warm from the last degree's mode) and a fresh one (from its seed) on the same
+/// state, each with its own exact factorization there, agree to 1e-6 of the value (the
+/// iteration's stopping test; measured 3.8e-8 at N = 50 and 7.4e-8 at N = 100, the latter
+/// next to the fold, where the value itself falls towards zero). The former single-vector
+/// iteration fails it (first at 33° at N = 50: 4.6e-6); with the continuation's own warm
+/// start it and a fresh one differed by up to 2.3e-2 (37°).
+#[test]
+fn the_lowest_eigenvalue_is_the_lowest_whatever_the_iteration_starts_from() {
+    for segments in [50, 100] {
+        let cfg = ribbon_actuator::config::SimConfig {
+            segments,
+            ..ribbon_actuator::config::SimConfig::default_config()
+        };
+        let fold = run_sweep(&cfg, 180.0).phi_star.unwrap().to_degrees();
+        let mut s = solver(&cfg);
+        let mut st = s.model.base_state();
+        s.newton(&mut st).unwrap();
+        let mut cont = Continuation::new(&mut s, &mut st, ContinuationOptions::default());
+        let mut follower = solver(&cfg);
+        let mut worst: (f64, f64) = (0.0, 0.0);
+        let mut checked = 0;
+        for deg in 1..fold.floor() as usize {
+            cont.advance(&mut st, [1.0, 1.0], 1f64.to_radians()).unwrap();
+            let (warm, _) = follower.lowest_mode(&mut st.clone());
+            let (fresh, _) = solver(&cfg).lowest_mode(&mut st.clone());
+            let rel = (warm / fresh - 1.0).abs();
+            assert!(rel < 1e-6, "N {segments} at {deg} deg: warm {warm} vs fresh {fresh}");
+            if rel > worst.0 {
+                worst = (rel, deg as f64);
+            }
+            checked += 1;
+        }
+        eprintln!(
+            "N {segments}: worst {:.2e} at {} deg over {checked} states",
+            worst.0, worst.1
+        );
+        assert!(checked > 100);
+    }
+}

@@ -143,7 +143,8 @@ impl Quadratic {
 /// Largest distance (relative to R, rad) between the factorized Hessian's point and a
 /// converged state for the factorization to stand for the state's own (tangent, inertia,
 /// lowest mode): the soft modes' stiffness changes by about 1e4 times the distance, so this
-/// keeps the lowest eigenvalue within 0.1 %.
+/// keeps the lowest eigenvalue within about 0.1 % (the continuation's values along the
+/// default branch against a fresh solver's on each state: 1.3e-3 at most, N = 50 and 100).
 pub const FACTOR_REUSE_DISTANCE: Real = 1e-7;
 
 /// Largest relative change of the quadratic's scales for which [`Solver::implicit_newton`]
@@ -265,6 +266,8 @@ pub struct Solver {
     mass_free: Vec<Real>,
     step: Vec<Real>,
     eigvec: Vec<Real>,
+    /// The lowest mode's second vector ([`Solver::lowest_mode`]).
+    eigvec2: Vec<Real>,
     /// The start of the lowest mode's inverse iteration, `1 + 0.1 sin(0.7 k)` over the free
     /// DOFs `k`, and its norm in the mass metric ([`Solver::lowest_mode`]).
     seed: Vec<Real>,
@@ -317,6 +320,7 @@ impl Solver {
             mass,
             step: vec![0.0; nf],
             eigvec: Vec::new(),
+            eigvec2: Vec::new(),
             seed,
             seed_norm,
             work: vec![0.0; nf],
@@ -872,29 +876,76 @@ impl Solver {
                 *x += scale * s;
             }
         }
+        // The second vector of the block: the last call's second Ritz vector, or a seed of
+        // its own.
+        if self.eigvec2.len() != nf {
+            self.eigvec2 = (0..nf).map(|k| (k as Real * 0.37 + 1.0).sin()).collect();
+        }
         let mut v = std::mem::take(&mut self.eigvec);
+        let mut w = std::mem::take(&mut self.eigvec2);
+        let mut y = vec![0.0; nf];
+        let mut z = vec![0.0; nf];
         let mut lambda = 0.0;
-        // The Rayleigh quotient's error is the square of the vector's: LOWEST_MODE_TOLERANCE
-        // is ample for an estimate, and the warm start from the last call makes it a few
-        // solves.
+        // Subspace iteration on two vectors with a Rayleigh–Ritz step: the two lowest modes of
+        // the arch lie within 0.04–3 % of each other over much of the stable branch, where a
+        // single vector's inverse iteration contracts by their ratio (0.9996 at 64°) and its
+        // successive estimates stop moving long before they reach the lowest (they stopped on
+        // either mode, by the warm start: 2.3–2.7 % apart at 37°, `tests/snap.rs`). A block of two
+        // contracts by the third mode's ratio instead. The Rayleigh quotient's error is the
+        // square of the vector's: LOWEST_MODE_TOLERANCE is ample for an estimate.
         for it in 0..LOWEST_MODE_ITERATIONS {
-            // y = (H - sigma M)⁻¹ M v
+            // Y = (H - sigma M)⁻¹ M [v w], M-orthonormalised.
             for k in 0..nf {
-                self.work[k] = self.mass_free[k] * v[k];
+                y[k] = self.mass_free[k] * v[k];
+                z[k] = self.mass_free[k] * w[k];
             }
-            self.ldlt.solve_in_place(&mut self.work);
-            self.stats.solves += 1;
-            let norm = mass_norm(&self.work, &self.mass_free);
-            if !norm.is_finite() || norm == 0.0 {
+            self.ldlt.solve_in_place(&mut y);
+            self.ldlt.solve_in_place(&mut z);
+            self.stats.solves += 2;
+            let ny = mass_norm(&y, &self.mass_free);
+            if !ny.is_finite() || ny == 0.0 {
                 break;
             }
-            // Rayleigh quotient in the shifted problem: v·M v / v·M y.
-            let vmy: Real = (0..nf).map(|k| v[k] * self.mass_free[k] * self.work[k]).sum();
-            let vmv: Real = (0..nf).map(|k| v[k] * self.mass_free[k] * v[k]).sum();
-            let new = sigma + vmv / vmy;
+            y.iter_mut().for_each(|x| *x /= ny);
+            let c: Real = (0..nf).map(|k| y[k] * self.mass_free[k] * z[k]).sum();
             for k in 0..nf {
-                v[k] = self.work[k] / norm;
+                z[k] -= c * y[k];
             }
+            let nz = mass_norm(&z, &self.mass_free);
+            let two = nz.is_finite() && nz > 1e-12 * ny;
+            // The projected shifted matrix, y·A y, y·A z, z·A z, with A = H - sigma M (the
+            // matrix factored).
+            self.block.mul_vec(&y, &mut self.work);
+            let a11: Real = y.iter().zip(&self.work).map(|(a, b)| a * b).sum();
+            let new = if two {
+                z.iter_mut().for_each(|x| *x /= nz);
+                let a12: Real = z.iter().zip(&self.work).map(|(a, b)| a * b).sum();
+                self.block.mul_vec(&z, &mut self.work);
+                let a22: Real = z.iter().zip(&self.work).map(|(a, b)| a * b).sum();
+                // The 2 x 2 eigenproblem: the lower Ritz value and its vector (cos, sin).
+                let half = 0.5 * (a11 - a22);
+                let root = half.hypot(a12);
+                let theta = 0.5 * (a11 + a22) - root;
+                let (cs, sn) = if root == 0.0 {
+                    (1.0, 0.0)
+                } else if half >= 0.0 {
+                    let (p, q) = (a12, theta - a11);
+                    let n = p.hypot(q);
+                    (p / n, q / n)
+                } else {
+                    let (p, q) = (theta - a22, a12);
+                    let n = p.hypot(q);
+                    (p / n, q / n)
+                };
+                for k in 0..nf {
+                    v[k] = cs * y[k] + sn * z[k];
+                    w[k] = -sn * y[k] + cs * z[k];
+                }
+                sigma + theta
+            } else {
+                v.clone_from(&y);
+                sigma + a11
+            };
             let done =
                 it > 1 && (new - lambda).abs() <= LOWEST_MODE_TOLERANCE * new.abs().max(LOWEST_MODE_TOLERANCE * scale);
             lambda = new;
@@ -908,6 +959,7 @@ impl Solver {
             self.mark_factored(state);
         }
         self.eigvec.clone_from(&v);
+        self.eigvec2 = w;
         (lambda, v)
     }
 
