@@ -273,6 +273,7 @@ pub struct Solver {
     seed: Vec<Real>,
     seed_norm: Real,
     work: Vec<Real>,
+    work2: Vec<Real>,
     trial_q: Vec<Real>,
     /// Whether `ldlt` holds the unshifted free-DOF Hessian of the state `factored_q`.
     factor_current: bool,
@@ -324,6 +325,7 @@ impl Solver {
             seed,
             seed_norm,
             work: vec![0.0; nf],
+            work2: vec![0.0; nf],
             trial_q: Vec::new(),
             factor_current: false,
             factored_q: Vec::new(),
@@ -883,8 +885,10 @@ impl Solver {
         }
         let mut v = std::mem::take(&mut self.eigvec);
         let mut w = std::mem::take(&mut self.eigvec2);
-        let mut y = vec![0.0; nf];
-        let mut z = vec![0.0; nf];
+        let mut y = std::mem::take(&mut self.work);
+        let mut z = std::mem::take(&mut self.work2);
+        y.resize(nf, 0.0);
+        z.resize(nf, 0.0);
         let mut lambda = 0.0;
         // Subspace iteration on two vectors with a Rayleigh–Ritz step: the two lowest modes of
         // the arch lie within 0.04–3 % of each other over much of the stable branch, where a
@@ -894,64 +898,71 @@ impl Solver {
         // contracts by the third mode's ratio instead. The Rayleigh quotient's error is the
         // square of the vector's: LOWEST_MODE_TOLERANCE is ample for an estimate.
         for it in 0..LOWEST_MODE_ITERATIONS {
-            // Y = (H - sigma M)⁻¹ M [v w], M-orthonormalised.
+            // X = [v w], M-orthonormal.
+            let nv = mass_norm(&v, &self.mass_free);
+            if !nv.is_finite() || nv == 0.0 {
+                break;
+            }
+            v.iter_mut().for_each(|x| *x /= nv);
+            let c: Real = (0..nf).map(|k| v[k] * self.mass_free[k] * w[k]).sum();
+            for k in 0..nf {
+                w[k] -= c * v[k];
+            }
+            let nw = mass_norm(&w, &self.mass_free);
+            let two = nw.is_finite() && nw > 1e-12;
+            if two {
+                w.iter_mut().for_each(|x| *x /= nw);
+            }
+            // Y = (H - sigma M)⁻¹ M X.
             for k in 0..nf {
                 y[k] = self.mass_free[k] * v[k];
                 z[k] = self.mass_free[k] * w[k];
             }
             self.ldlt.solve_in_place(&mut y);
-            self.ldlt.solve_in_place(&mut z);
-            self.stats.solves += 2;
-            let ny = mass_norm(&y, &self.mass_free);
-            if !ny.is_finite() || ny == 0.0 {
-                break;
-            }
-            y.iter_mut().for_each(|x| *x /= ny);
-            let c: Real = (0..nf).map(|k| y[k] * self.mass_free[k] * z[k]).sum();
-            for k in 0..nf {
-                z[k] -= c * y[k];
-            }
-            let nz = mass_norm(&z, &self.mass_free);
-            let two = nz.is_finite() && nz > 1e-12 * ny;
-            // The projected shifted matrix, y·A y, y·A z, z·A z, with A = H - sigma M (the
-            // matrix factored).
-            self.block.mul_vec(&y, &mut self.work);
-            let a11: Real = y.iter().zip(&self.work).map(|(a, b)| a * b).sum();
-            let new = if two {
-                z.iter_mut().for_each(|x| *x /= nz);
-                let a12: Real = z.iter().zip(&self.work).map(|(a, b)| a * b).sum();
-                self.block.mul_vec(&z, &mut self.work);
-                let a22: Real = z.iter().zip(&self.work).map(|(a, b)| a * b).sum();
-                // The 2 x 2 eigenproblem: the lower Ritz value and its vector (cos, sin).
-                let half = 0.5 * (a11 - a22);
-                let root = half.hypot(a12);
-                let theta = 0.5 * (a11 + a22) - root;
-                let (cs, sn) = if root == 0.0 {
+            self.stats.solves += 1;
+            let g11: Real = (0..nf).map(|k| v[k] * self.mass_free[k] * y[k]).sum();
+            // Rayleigh–Ritz for the inverse, Xᵀ M (H - sigma M)⁻¹ M X = Xᵀ M Y: its largest
+            // eigenvalue mu is the lowest Ritz value's 1 / (lambda - sigma), from below, so
+            // lambda from above.
+            let (mu, cs, sn) = if two {
+                self.ldlt.solve_in_place(&mut z);
+                self.stats.solves += 1;
+                let g12: Real = (0..nf).map(|k| v[k] * self.mass_free[k] * z[k]).sum();
+                let g22: Real = (0..nf).map(|k| w[k] * self.mass_free[k] * z[k]).sum();
+                let half = 0.5 * (g11 - g22);
+                let root = half.hypot(g12);
+                let mu = 0.5 * (g11 + g22) + root;
+                let (p, q) = if root == 0.0 {
                     (1.0, 0.0)
                 } else if half >= 0.0 {
-                    let (p, q) = (a12, theta - a11);
-                    let n = p.hypot(q);
-                    (p / n, q / n)
+                    (mu - g22, g12)
                 } else {
-                    let (p, q) = (theta - a22, a12);
-                    let n = p.hypot(q);
-                    (p / n, q / n)
+                    (g12, mu - g11)
                 };
-                for k in 0..nf {
-                    v[k] = cs * y[k] + sn * z[k];
-                    w[k] = -sn * y[k] + cs * z[k];
-                }
-                sigma + theta
+                let n = p.hypot(q);
+                (mu, p / n, q / n)
             } else {
-                v.clone_from(&y);
-                sigma + a11
+                (g11, 1.0, 0.0)
             };
+            if !(mu.is_finite() && mu != 0.0) {
+                break;
+            }
+            for k in 0..nf {
+                v[k] = cs * y[k] + sn * z[k];
+                w[k] = -sn * y[k] + cs * z[k];
+            }
+            let new = sigma + 1.0 / mu;
             let done =
                 it > 1 && (new - lambda).abs() <= LOWEST_MODE_TOLERANCE * new.abs().max(LOWEST_MODE_TOLERANCE * scale);
             lambda = new;
             if done {
                 break;
             }
+        }
+        // The returned mode M-normalised.
+        let nv = mass_norm(&v, &self.mass_free);
+        if nv.is_finite() && nv > 0.0 {
+            v.iter_mut().for_each(|x| *x /= nv);
         }
         if neg > 0 {
             // Restore the unshifted factorization.
@@ -960,6 +971,8 @@ impl Solver {
         }
         self.eigvec.clone_from(&v);
         self.eigvec2 = w;
+        self.work = y;
+        self.work2 = z;
         (lambda, v)
     }
 
