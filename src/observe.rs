@@ -105,7 +105,9 @@ pub fn observe(model: &RodModel, state: &RodState, eval: &Evaluation) -> Observa
             ends[1] += m;
         }
     }
-    let share = |x: Real| if all > 0.0 { x / all } else { 0.0 };
+    // An arch untwisted to the solver's tolerance (the base state, the inside-out arch at
+    // 180 deg) has no twist to share out: its fractions are 0, not a ratio of round-off.
+    let share = |x: Real| if all > UNTWISTED { x / all } else { 0.0 };
     Observables {
         stage: state.stage,
         y0,
@@ -120,6 +122,11 @@ pub fn observe(model: &RodModel, state: &RodState, eval: &Evaluation) -> Observa
         end_twist_fractions: [share(ends[0]), share(ends[1])],
     }
 }
+
+/// Total `|twist|` (rad) below which an arch counts as untwisted for the end-twist
+/// fractions: the DOFs are converged to 1e-9 rad, so the twists of an untwisted arch sum to
+/// at most about N 1e-9 (1e-7 at N = 100), while a stage turned by 0.01 deg twists it by 3e-4 rad.
+pub const UNTWISTED: Real = 1e-6;
 
 /// Centerline node positions between the clamp centres, from `s = -L/2` to `s = L/2`:
 /// the left clamp centre, nodes `1..=N`, the right clamp centre.

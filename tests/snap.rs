@@ -126,6 +126,11 @@ fn after_the_flip_the_arch_is_inside_out_at_180_deg() {
     assert!(last.obs.flip_indicator < -0.999);
     assert!(last.obs.stage_torque[0].abs() < 1e-9 * cfg.ribbon.twist_stiffness() / r);
     assert_eq!(last.negative_eigenvalues, 0);
+    // No twist left, so no share of it at the ends: 0, as at rest, not a ratio of round-off
+    // (which read 0.21 or 0.36 by the build before `observe::UNTWISTED`).
+    assert_eq!(last.obs.end_twist_fraction, 0.0);
+    assert_eq!(last.obs.end_twist_fractions, [0.0, 0.0]);
+    assert_eq!(first.obs.end_twist_fraction, 0.0);
 }
 
 /// The branch the flip lands on is the base branch mirrored: turning every director by pi
