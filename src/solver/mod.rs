@@ -266,7 +266,8 @@ pub struct Solver {
     mass_free: Vec<Real>,
     step: Vec<Real>,
     eigvec: Vec<Real>,
-    /// The lowest mode's second vector ([`Solver::lowest_mode`]).
+    /// The lowest mode's second vector ([`Solver::lowest_mode`]): the last call's second
+    /// Ritz vector, at first a seed of its own, `sin(0.37 k + 1)`.
     eigvec2: Vec<Real>,
     /// The start of the lowest mode's inverse iteration, `1 + 0.1 sin(0.7 k)` over the free
     /// DOFs `k`, and its norm in the mass metric ([`Solver::lowest_mode`]).
@@ -300,6 +301,11 @@ fn mass_norm(v: &[Real], m: &[Real]) -> Real {
     v.iter().zip(m).map(|(x, m)| x * x * m).sum::<Real>().sqrt()
 }
 
+/// `aᵀ M b` for the diagonal mass metric `m`.
+fn mass_dot(a: &[Real], b: &[Real], m: &[Real]) -> Real {
+    a.iter().zip(m).zip(b).map(|((x, m), y)| x * m * y).sum()
+}
+
 impl Solver {
     /// A solver for `model`.
     pub fn new(model: RodModel, params: SolverParams) -> Self {
@@ -321,7 +327,7 @@ impl Solver {
             mass,
             step: vec![0.0; nf],
             eigvec: Vec::new(),
-            eigvec2: Vec::new(),
+            eigvec2: (0..nf).map(|k| (k as Real * 0.37 + 1.0).sin()).collect(),
             seed,
             seed_norm,
             work: vec![0.0; nf],
@@ -878,11 +884,6 @@ impl Solver {
                 *x += scale * s;
             }
         }
-        // The second vector of the block: the last call's second Ritz vector, or a seed of
-        // its own.
-        if self.eigvec2.len() != nf {
-            self.eigvec2 = (0..nf).map(|k| (k as Real * 0.37 + 1.0).sin()).collect();
-        }
         let mut v = std::mem::take(&mut self.eigvec);
         let mut w = std::mem::take(&mut self.eigvec2);
         let mut y = std::mem::take(&mut self.work);
@@ -904,7 +905,7 @@ impl Solver {
                 break;
             }
             v.iter_mut().for_each(|x| *x /= nv);
-            let c: Real = (0..nf).map(|k| v[k] * self.mass_free[k] * w[k]).sum();
+            let c = mass_dot(&v, &w, &self.mass_free);
             for k in 0..nf {
                 w[k] -= c * v[k];
             }
@@ -920,15 +921,15 @@ impl Solver {
             }
             self.ldlt.solve_in_place(&mut y);
             self.stats.solves += 1;
-            let g11: Real = (0..nf).map(|k| v[k] * self.mass_free[k] * y[k]).sum();
+            let g11 = mass_dot(&v, &y, &self.mass_free);
             // Rayleigh–Ritz for the inverse, Xᵀ M (H - sigma M)⁻¹ M X = Xᵀ M Y: its largest
             // eigenvalue mu is the lowest Ritz value's 1 / (lambda - sigma), from below, so
             // lambda from above.
             let (mu, cs, sn) = if two {
                 self.ldlt.solve_in_place(&mut z);
                 self.stats.solves += 1;
-                let g12: Real = (0..nf).map(|k| v[k] * self.mass_free[k] * z[k]).sum();
-                let g22: Real = (0..nf).map(|k| w[k] * self.mass_free[k] * z[k]).sum();
+                let g12 = mass_dot(&v, &z, &self.mass_free);
+                let g22 = mass_dot(&w, &z, &self.mass_free);
                 let half = 0.5 * (g11 - g22);
                 let root = half.hypot(g12);
                 let mu = 0.5 * (g11 + g22) + root;
