@@ -12,12 +12,11 @@
 
 use ribbon_actuator::config::{RibbonStretchForm, SimConfig};
 use ribbon_actuator::dynamics::hybrid::Simulation;
-use ribbon_actuator::observe::midpoint_y;
 use ribbon_actuator::rod::RodModel;
 use ribbon_actuator::solver::Solver;
 use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
 use ribbon_actuator::solver::sweep::{SweepOptions, sweep};
-use ribbon_actuator::study::Trace;
+use ribbon_actuator::study::{Trace, trace_y0};
 
 /// The span of each run, in bending times: the transit (about 14 t_b from the onset) and
 /// ten bending times of its swing. Later the swing turns sensitive: two fixed-step
@@ -48,7 +47,6 @@ fn run(n: usize, adaptive: bool, dt: f64, tolerance: f64) -> Run {
     cfg.dt = dt;
     cfg.tolerance = tolerance;
     let t_b = cfg.ribbon.bending_time();
-    let r = cfg.ribbon.arch_radius;
     let mut s = Solver::new(RodModel::new(&cfg).unwrap(), cfg.solver);
     let fold = sweep(&mut s, SweepOptions::default(), |_| {})
         .unwrap()
@@ -61,22 +59,9 @@ fn run(n: usize, adaptive: bool, dt: f64, tolerance: f64) -> Run {
         .unwrap();
     let mut sim = Simulation::from_equilibrium(&cfg, st).unwrap();
     sim.command([fold + 0.3f64.to_radians(); 2]).unwrap();
-    // y0 and its rate from the dynamic state (the node velocities give the midpoint's by
-    // the same formula), in R and t_b.
-    let sample = |sim: &mut Simulation| {
-        let rate = midpoint_y(n, &sim.state.v) * t_b / r;
-        (sim.time() / t_b, sim.observe().y0 / r, rate)
-    };
-    let mut y0 = Trace {
-        samples: vec![sample(&mut sim)],
-    };
     let clock = std::time::Instant::now();
-    // y0 sampled every t_b / 5 (no shorter than the longest step, so the samples do not
-    // cut the steps).
-    while sim.time() < SPAN * t_b * (1.0 - 1e-9) {
-        sim.advance(t_b / 5.0).unwrap();
-        y0.samples.push(sample(&mut sim));
-    }
+    // y0 sampled every t_b / 5 (no shorter than the longest step).
+    let y0 = trace_y0(&mut sim, t_b / 5.0, SPAN * t_b).unwrap();
     sim.finish();
     let transit = sim.events.first().and_then(|e| e.transit_time);
     let onset = sim.events.first().map(|e| e.time);

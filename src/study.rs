@@ -300,6 +300,27 @@ impl Trace {
     }
 }
 
+/// Advances `sim` by `every` (s) at a time until `until` (s), tracing `y0 / R` and its rate
+/// (per `t_b`, from the velocities: [`crate::observe::midpoint_y`]) against time over `t_b`,
+/// from its state now. Sample no more often than the longest step, so that the samples do
+/// not cut the steps.
+pub fn trace_y0(sim: &mut Simulation, every: Real, until: Real) -> Result<Trace, crate::dynamics::hybrid::SimError> {
+    let ribbon = &sim.solver.model.ribbon;
+    let (t_b, r, n) = (ribbon.bending_time(), ribbon.arch_radius, sim.solver.model.segments);
+    let sample = |sim: &mut Simulation| {
+        let rate = crate::observe::midpoint_y(n, &sim.state.v) * t_b / r;
+        (sim.time() / t_b, sim.observe().y0 / r, rate)
+    };
+    let mut trace = Trace {
+        samples: vec![sample(sim)],
+    };
+    while sim.time() < until * (1.0 - 1e-9) {
+        sim.advance(every)?;
+        trace.samples.push(sample(sim));
+    }
+    Ok(trace)
+}
+
 #[cfg(test)]
 mod tests {
     use super::Trace;

@@ -501,14 +501,11 @@ fn an_adaptive_snap_keeps_its_transit_time_and_its_swing_to_the_readmes_precisio
     // 1e-6 (measured 3.1e-4 R; 4.0e-3 R at 1e-5 and 1.9e-2 R at the default 1e-4 fail it,
     // as docs/dynamics.md says).
     use ribbon_actuator::dynamics::hybrid::Simulation;
-    use ribbon_actuator::observe::midpoint_y;
     use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
-    use ribbon_actuator::study::Trace;
+    use ribbon_actuator::study::trace_y0;
     let base = kirchhoff(|c| c.damping.drag = 0.1);
     let t_b = base.ribbon.bending_time();
-    let r = base.ribbon.arch_radius;
     let mut s = solver(&base);
-    let n = s.model.segments;
     let fold = run_sweep(&base, 180.0).phi_star.unwrap();
     let mut start = s.model.base_state();
     s.newton(&mut start).unwrap();
@@ -522,17 +519,7 @@ fn an_adaptive_snap_keeps_its_transit_time_and_its_swing_to_the_readmes_precisio
         (cfg.adaptive, cfg.dt, cfg.tolerance) = (adaptive, dt, tolerance);
         let mut sim = Simulation::from_equilibrium(&cfg, start.clone()).unwrap();
         sim.command([fold + 0.3f64.to_radians(); 2]).unwrap();
-        let sample = |sim: &mut Simulation| {
-            let rate = midpoint_y(n, &sim.state.v) * t_b / r;
-            (sim.time() / t_b, sim.observe().y0 / r, rate)
-        };
-        let mut y0 = Trace {
-            samples: vec![sample(&mut sim)],
-        };
-        while sim.time() < 25.0 * t_b * (1.0 - 1e-9) {
-            sim.advance(t_b / 5.0).unwrap();
-            y0.samples.push(sample(&mut sim));
-        }
+        let y0 = trace_y0(&mut sim, t_b / 5.0, 25.0 * t_b).unwrap();
         sim.finish();
         let event = &sim.events[0];
         let transit = event.transit_time.expect("the passage within 25 t_b");
