@@ -165,6 +165,13 @@ impl BandLdlt {
     pub fn solve_in_place(&self, b: &mut [Real]) {
         solve_general(&self.f.data, self.f.n, self.f.bw, b);
     }
+
+    /// Solves `A x = a` and `A y = b` in place, in one pass over the factors: the same
+    /// operations on each vector as [`BandLdlt::solve_in_place`] (so the same results to the
+    /// bit), the two forward substitutions' dependent chains interleaved.
+    pub fn solve_pair_in_place(&self, a: &mut [Real], b: &mut [Real]) {
+        solve_pair(&self.f.data, self.f.n, self.f.bw, a, b);
+    }
 }
 
 /// The pivot `d` as used: a zero or non-finite one replaced by a tiny one of its sign, so
@@ -279,6 +286,35 @@ fn solve_general(data: &[Real], n: usize, bw: usize, b: &mut [Real]) {
     }
 }
 
+/// [`solve_general`] for two right-hand sides at once.
+fn solve_pair(data: &[Real], n: usize, bw: usize, a: &mut [Real], b: &mut [Real]) {
+    let w = bw + 1;
+    let (a, b) = (&mut a[..n], &mut b[..n]);
+    for j in 0..n {
+        let (mut u, mut v) = (a[j], b[j]);
+        for i in j.saturating_sub(bw)..j {
+            let l = data[j * w + (j - i)];
+            u -= l * a[i];
+            v -= l * b[i];
+        }
+        a[j] = u;
+        b[j] = v;
+    }
+    for j in 0..n {
+        let d = data[j * w];
+        a[j] /= d;
+        b[j] /= d;
+    }
+    for j in (0..n).rev() {
+        let (u, v) = (a[j], b[j]);
+        for i in j.saturating_sub(bw)..j {
+            let l = data[j * w + (j - i)];
+            a[i] -= l * u;
+            b[i] -= l * v;
+        }
+    }
+}
+
 impl Default for BandLdlt {
     fn default() -> Self {
         Self::new()
@@ -366,6 +402,26 @@ mod tests {
             if seed == 8 {
                 assert!(fixed.zero_pivots() > 0);
             }
+        }
+    }
+
+    /// Two right-hand sides solved together give each one's single solve to the bit (the
+    /// same operations in the same order), on sizes below, at and above the bandwidth.
+    #[test]
+    fn a_pair_of_solves_equals_two_single_solves_to_the_bit() {
+        let bw = crate::rod::BANDWIDTH;
+        for (seed, n, shift) in [(1, 1, 1.0), (2, bw, 0.5), (3, bw + 3, -1.0), (4, 193, 4.0)] {
+            let (b, _) = random_band(n, bw, seed, shift);
+            let mut f = BandLdlt::new();
+            f.factor(&b);
+            let x0: Vec<Real> = (0..n).map(|i| (i as Real + 0.3).sin()).collect();
+            let y0: Vec<Real> = (0..n).map(|i| (1.7 * i as Real).cos()).collect();
+            let (mut x1, mut y1) = (x0.clone(), y0.clone());
+            f.solve_in_place(&mut x1);
+            f.solve_in_place(&mut y1);
+            let (mut x2, mut y2) = (x0, y0);
+            f.solve_pair_in_place(&mut x2, &mut y2);
+            assert_eq!((x1, y1), (x2, y2), "seed {seed}, n {n}");
         }
     }
 

@@ -919,15 +919,18 @@ impl Solver {
                 y[k] = self.mass_free[k] * v[k];
                 z[k] = self.mass_free[k] * w[k];
             }
-            self.ldlt.solve_in_place(&mut y);
-            self.stats.solves += 1;
+            if two {
+                self.ldlt.solve_pair_in_place(&mut y, &mut z);
+                self.stats.solves += 2;
+            } else {
+                self.ldlt.solve_in_place(&mut y);
+                self.stats.solves += 1;
+            }
             let g11 = mass_dot(&v, &y, &self.mass_free);
             // Rayleigh–Ritz for the inverse, Xᵀ M (H - sigma M)⁻¹ M X = Xᵀ M Y: its largest
             // eigenvalue mu is the lowest Ritz value's 1 / (lambda - sigma), from below, so
             // lambda from above.
             let (mu, cs, sn) = if two {
-                self.ldlt.solve_in_place(&mut z);
-                self.stats.solves += 1;
                 let g12 = mass_dot(&v, &z, &self.mass_free);
                 let g22 = mass_dot(&w, &z, &self.mass_free);
                 let half = 0.5 * (g11 - g22);
