@@ -50,12 +50,24 @@ fn components(c: &mut Criterion) {
                 black_box(ldlt.negative_pivots())
             })
         });
+        // Factorized here too: with a filter that skips the factor bench, the solves would
+        // otherwise run on the empty factorization.
+        ldlt.factor(&block);
         let mut rhs = vec![0.0; free.len()];
         g.bench_with_input(BenchmarkId::new("solve", n), &n, |b, _| {
             b.iter(|| {
                 rhs.copy_from_slice(&eval.grad[free.clone()]);
                 ldlt.solve_in_place(&mut rhs);
                 black_box(rhs[0])
+            })
+        });
+        let mut rhs2 = vec![0.0; free.len()];
+        g.bench_with_input(BenchmarkId::new("solve_pair", n), &n, |b, _| {
+            b.iter(|| {
+                rhs.copy_from_slice(&eval.grad[free.clone()]);
+                rhs2.copy_from_slice(&eval.grad[free.clone()]);
+                ldlt.solve_pair_in_place(&mut rhs, &mut rhs2);
+                black_box(rhs[0] + rhs2[0])
             })
         });
     }
