@@ -307,10 +307,17 @@ pub fn shape(model: &RodModel, state: &RodState, eval: &Evaluation) -> Shape {
         for j in (i + gap + 1)..edges {
             let d = (mid[i] - mid[j]).norm();
             centre = centre.min(d);
-            let s = segment_distance(mid[i], kin.d2[i], mid[j], kin.d2[j], 0.5 * r.width);
-            surface = surface.min(s / r.thickness);
+            // Two cross-sections of half-width w/2 whose centres are d apart are at least
+            // d - w apart: such a pair cannot lower the minimum (the margin covers the
+            // rounding of the unit width directions), so the pairs' distances are skipped.
+            if d - r.width > surface * (1.0 + 1e-9) {
+                continue;
+            }
+            surface = surface.min(segment_distance(mid[i], kin.d2[i], mid[j], kin.d2[j], 0.5 * r.width));
         }
     }
+    // (min s) / h is min (s / h) to the bit: the division rounds monotonically.
+    let surface = surface / r.thickness;
     let pts = centerline(model, state);
     let n = model.segments;
     let z_mid = if n % 2 == 0 {
@@ -334,5 +341,68 @@ pub fn shape(model: &RodModel, state: &RodState, eval: &Evaluation) -> Shape {
         middle_dip_over_r: dip,
         omega2_r,
         m_shape: dip > M_SHAPE_DIP && omega2_r[1] * omega2_r[0] < 0.0 && omega2_r[1] * omega2_r[2] < 0.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::SimConfig;
+    use crate::rod::energy::Level;
+    use crate::solver::Solver;
+
+    /// The surface gap of [`shape`], which skips the pairs whose centres are too far apart
+    /// to lower it, is the minimum over every pair to the bit: on the arch at rest, twisted
+    /// to 100 deg, with its middle laid over its side at 0.3 h (self-contact), and with its
+    /// middle laid beside its side in the plane of the strip, edge to edge, nearest at the
+    /// last of those pairs (where the bound `d - w` is tight: a looser skip, `d - w/10`,
+    /// misses it).
+    #[test]
+    fn the_surface_gap_skips_no_pair_that_could_lower_it() {
+        let cfg = SimConfig::default_config();
+        let mut solver = Solver::new(RodModel::new(&cfg).unwrap(), cfg.solver);
+        let mut rest = solver.model.base_state();
+        solver.newton(&mut rest).unwrap();
+        let mut twisted = rest.clone();
+        twisted.set_stage(&solver.model, [100f64.to_radians(); 2]);
+        solver.newton(&mut twisted).unwrap();
+        let mut touching = rest.clone();
+        solver.evaluate(&mut touching, Level::Gradient);
+        let normal = solver.eval.kin.d1[8];
+        for k in 22..=28 {
+            for c in 0..3 {
+                touching.q[4 * k + c] = rest.q[4 * (k - 17) + c] + 0.3 * cfg.ribbon.thickness * normal[c];
+            }
+        }
+        let width = solver.eval.kin.d2[8];
+        let mut beside = rest.clone();
+        for k in 22..=28 {
+            let offset = (1.25 - 0.02 * (k - 22) as Real) * cfg.ribbon.width;
+            for c in 0..3 {
+                beside.q[4 * k + c] = rest.q[4 * (k - 17) + c] + offset * width[c];
+            }
+        }
+        let states = [
+            ("rest", rest),
+            ("twisted", twisted),
+            ("touching", touching),
+            ("beside", beside),
+        ];
+        for (name, mut state) in states {
+            solver.evaluate(&mut state, Level::Gradient);
+            let (model, kin, r) = (&solver.model, &solver.eval.kin, solver.model.ribbon);
+            let edges = model.edges();
+            let mid: Vec<Vector3<Real>> = (0..edges).map(|j| 0.5 * (state.node(j) + state.node(j + 1))).collect();
+            let gap = (SELF_DISTANCE_GAP_WIDTHS * r.width / model.rest_length).ceil() as usize;
+            let mut every = Real::INFINITY;
+            for i in 0..edges {
+                for j in (i + gap + 1)..edges {
+                    let s = segment_distance(mid[i], kin.d2[i], mid[j], kin.d2[j], 0.5 * r.width);
+                    every = every.min(s / r.thickness);
+                }
+            }
+            let got = shape(model, &state, &solver.eval).surface_gap_over_h;
+            assert_eq!(got, every, "{name}");
+        }
     }
 }
