@@ -47,8 +47,7 @@ fn main() {
             let clock = std::time::Instant::now();
             t += period;
             sim.command([rate * t, rate * t]).unwrap();
-            sim.advance(period).unwrap();
-            sim.catch_up();
+            sim.advance_with_catch_up(period, &mut |_, _| false).unwrap();
             let _ = sim.observe();
             walls.push(clock.elapsed().as_secs_f64());
         }
@@ -78,5 +77,7 @@ fn main() {
         );
         println!("  dynamics solver {:?}", sim.solver.stats);
         println!("  tracker solver  {:?}", sim.tracker().solver.stats);
+        let (taken, dropped) = sim.updates_ahead();
+        println!("  tracker updates computed during the steps before them: {taken} taken, {dropped} dropped");
     }
 }
