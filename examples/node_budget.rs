@@ -47,7 +47,8 @@ fn main() {
             let clock = std::time::Instant::now();
             t += period;
             sim.command([rate * t, rate * t]).unwrap();
-            sim.advance_with_catch_up(period, &mut |_, _| false).unwrap();
+            sim.advance(period).unwrap();
+            sim.catch_up();
             let _ = sim.observe();
             walls.push(clock.elapsed().as_secs_f64());
         }
@@ -77,7 +78,5 @@ fn main() {
         );
         println!("  dynamics solver {:?}", sim.solver.stats);
         println!("  tracker solver  {:?}", sim.tracker().solver.stats);
-        let (taken, dropped) = sim.updates_ahead();
-        println!("  tracker updates computed during the steps before them: {taken} taken, {dropped} dropped");
     }
 }

@@ -276,62 +276,6 @@ fn an_interrupted_advance_stops_consistent_and_its_step_count_reproduces_it() {
 }
 
 #[test]
-fn the_followed_equilibriums_updates_ahead_change_nothing() {
-    // The node's loop (a command, one 1 ms period, the catch-up) with the followed
-    // equilibrium's updates computed on a second core during the dynamic steps, and with
-    // them followed in place: the same run to the bit, through the edges where an update
-    // ahead must be dropped. Both stages at their speed limit to 330 deg (two flips), back
-    // to 250 deg right after the second (a reversal before the ringing dies), one stage
-    // alone, snaps' ends and settlings within an interval, and periods interrupted by step
-    // count (the node's give-way).
-    let cfg = kirchhoff(|c| c.segments = 30);
-    let run = |ahead: bool| {
-        let mut sim = Simulation::new(&cfg).unwrap();
-        sim.set_updates_ahead(ahead);
-        let mut trail = Vec::new();
-        for k in 0..2600 {
-            let t = 1e-3 * k as f64;
-            let deg = match k {
-                0..1900 => [330.0, 330.0],
-                1900..2200 => [250.0, 250.0],
-                _ => [250.0, 330.0],
-            };
-            sim.command(deg.map(f64::to_radians)).unwrap();
-            let mut interrupt = |steps: usize, _: f64| k % 97 == 5 && steps == 2;
-            let r = sim.advance_with_catch_up(1e-3, &mut interrupt);
-            assert!(
-                matches!(r, Ok(()) | Err(SimError::Interrupted { .. })),
-                "at {t} s: {r:?}"
-            );
-            trail.push((sim.time(), sim.state.rod.q.clone(), sim.state.v.clone(), sim.mode));
-        }
-        sim.finish();
-        let tracker = format!("{:?}", sim.tracker());
-        (
-            trail,
-            sim.events.clone(),
-            format!("{:?}", sim.counters),
-            tracker,
-            sim.updates_ahead(),
-        )
-    };
-    let (trail, events, counters, tracker, ahead) = run(true);
-    let (trail_in_place, events_in_place, counters_in_place, tracker_in_place, none) = run(false);
-    assert_eq!(none, (0, 0));
-    if std::thread::available_parallelism().is_ok_and(|n| n.get() > 1) {
-        // Most periods take their update from the second core; some drop it.
-        assert!(ahead.0 > 500 && ahead.1 > 0, "updates ahead taken, dropped: {ahead:?}");
-    }
-    assert!(events.len() >= 2, "{events:?}");
-    assert_eq!(events, events_in_place);
-    assert_eq!(counters, counters_in_place);
-    assert_eq!(tracker, tracker_in_place);
-    for (k, (a, b)) in trail.iter().zip(&trail_in_place).enumerate() {
-        assert_eq!(a, b, "period {k}");
-    }
-}
-
-#[test]
 fn the_onset_does_not_depend_on_the_clocks_origin() {
     // The same ramp (both stages from rest to 180 deg at their speed limit) started on a
     // clock at 0, 65537 s and 1048577 s (12 days): the same flip, to the bit. The simulation

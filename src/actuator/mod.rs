@@ -209,7 +209,11 @@ impl Actuator {
     /// and says after how many steps ([`Notice::Interrupted`]); the next period goes on from
     /// there.
     pub fn period_with(&mut self, period: Real, interrupt: &mut dyn FnMut(usize, Real) -> bool) -> Option<Notice> {
-        let e = self.sim.advance_with_catch_up(period, interrupt).err()?;
+        let e = self
+            .sim
+            .advance_with(period, interrupt)
+            .map(|()| self.sim.catch_up())
+            .err()?;
         if let SimError::Interrupted { steps, .. } = e {
             return Some(Notice::Interrupted { steps });
         }

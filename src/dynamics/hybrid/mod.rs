@@ -31,7 +31,6 @@ use crate::solver::continuation::{ContinuationOptions, Tracker};
 use crate::solver::{SolveError, Solver};
 use thiserror::Error;
 
-mod ahead;
 pub mod snap;
 
 use snap::Pending;
@@ -205,9 +204,8 @@ pub struct Simulation {
     pub events: Vec<SnapEvent>,
     /// Work counters.
     pub counters: SimCounters,
-    /// The quasi-static equilibrium at the stages' angles (as of the last update), whose
-    /// next update may run on a thread of its own during the dynamic steps before it.
-    tracker: ahead::Followed,
+    /// The quasi-static equilibrium at the stages' angles (as of the last update).
+    tracker: Tracker,
     /// The lost branch followed while the stages are back across its fold during a snap.
     lost: Option<Tracker>,
     /// The tracker failed without a fold during quasi-static tracking.
@@ -224,9 +222,6 @@ pub struct Simulation {
     epoch: Real,
     /// Dynamic steps since the current advance began (what an interrupt is keyed on).
     advance_steps: usize,
-    /// Within [`Simulation::advance_with_catch_up`]: its catch-up will follow to where the
-    /// last step ends.
-    catching_up: bool,
     kinetic: Real,
     kinetic_envelope: Real,
     elastic: Real,
@@ -298,7 +293,7 @@ impl Simulation {
             t_b,
             events: Vec::new(),
             counters: SimCounters::default(),
-            tracker: ahead::Followed::new(tracker),
+            tracker,
             lost: None,
             tracker_lost: false,
             trace: vec![(0.0, stage)],
@@ -306,7 +301,6 @@ impl Simulation {
             requested_time: 0.0,
             epoch: 0.0,
             advance_steps: 0,
-            catching_up: false,
             kinetic: 0.0,
             kinetic_envelope: 0.0,
             elastic,
@@ -376,21 +370,7 @@ impl Simulation {
 
     /// The followed quasi-static equilibrium (at the stages' angles as of its last update).
     pub fn tracker(&self) -> &Tracker {
-        self.tracker.peek()
-    }
-
-    /// Whether the followed equilibrium's updates may run on a thread of their own during
-    /// the dynamic steps before them (on by default on a machine with more than one core;
-    /// off, every update follows in place: the same results, to the bit).
-    pub fn set_updates_ahead(&mut self, on: bool) {
-        self.tracker.set_parallel(on);
-    }
-
-    /// The followed equilibrium's updates computed on a thread of their own during the
-    /// dynamic steps before them: `(taken, dropped)`, those whose results were used and those
-    /// begun for an update that asked for something else or never came.
-    pub fn updates_ahead(&self) -> (u64, u64) {
-        (self.tracker.taken, self.tracker.dropped)
+        &self.tracker
     }
 
     /// Kinetic energy at the last step (J).
@@ -452,28 +432,9 @@ impl Simulation {
 
     /// Brings the followed equilibrium to the stages now, so that a fold crossed since its
     /// last update begins its snap at once: a caller that must learn of a snap within its own
-    /// control period calls this after each [`Simulation::advance`] (the node does, through
-    /// [`Simulation::advance_with_catch_up`]).
+    /// control period calls this after each [`Simulation::advance`] (the node does).
     pub fn catch_up(&mut self) {
         self.update_tracker();
-    }
-
-    /// [`Simulation::advance_with`], then [`Simulation::catch_up`] if it succeeded: the same
-    /// results, but the catch-up's follow of the equilibrium runs on a second core during the
-    /// interval's dynamic steps (`ahead.rs`).
-    pub fn advance_with_catch_up(
-        &mut self,
-        duration: Real,
-        interrupt: &mut dyn FnMut(usize, Real) -> bool,
-    ) -> Result<(), SimError> {
-        self.catching_up = true;
-        let result = self.advance_with(duration, interrupt);
-        self.catching_up = false;
-        if result.is_ok() {
-            self.catch_up();
-        }
-        self.tracker.drop_flight();
-        result
     }
 
     /// Reports a snap still under way as unfinished (at the end of a run).
@@ -534,36 +495,20 @@ impl Simulation {
                 }
                 None => {
                     // Still on the branch: the state is the followed equilibrium.
-                    self.state.rod.clone_from(&self.tracker.get().state);
+                    self.state.rod.clone_from(&self.tracker.state);
                     self.set_quasi_static_rates(t0 + h);
                     Ok(())
                 }
             };
         }
+        self.dynamic_steps(start, end, h, interrupt)?;
         // A stage that reversed or stopped: bring the followed equilibrium to the turning
         // point, so that it follows the stages' path, not its chord.
         let v = self.drive.speed;
         let reversed = (0..2).any(|i| speed_before[i] * v[i] < 0.0 || (speed_before[i] != 0.0 && v[i] == 0.0));
-        // The update that the interval's end will ask for (by the clock and the step now),
-        // or the catch-up after the advance's last interval, follows to `end`: begin it on
-        // the second core while the steps run (`ahead.rs`; if the update asks for anything
-        // else, it is dropped).
-        let last = self.catching_up && h >= self.requested_time - t0;
-        let due = reversed || t0 + h - self.trace[0].0 >= self.track_period() * (1.0 - CLOCK_SLACK);
-        if (due || last) && self.tracker.stage() != end {
-            self.tracker.start(end);
-        }
-        if let Err(e) = self.dynamic_steps(start, end, h, interrupt) {
-            self.tracker.drop_flight();
-            return Err(e);
-        }
         let period = self.track_period();
         if reversed || self.state.time - self.trace[0].0 >= period * (1.0 - CLOCK_SLACK) {
             self.update_tracker();
-        }
-        // (A follow begun for an update that did not come; the catch-up's is kept for it.)
-        if !last {
-            self.tracker.drop_flight();
         }
         Ok(())
     }
@@ -663,7 +608,7 @@ impl Simulation {
                     self.trace.push((t_start + h, end));
                     match self.update_tracker() {
                         None => {
-                            self.state.rod.clone_from(&self.tracker.get().state);
+                            self.state.rod.clone_from(&self.tracker.state);
                             self.set_quasi_static_rates(t_start + h);
                         }
                         Some((t_on, fold)) => return self.snap_from_rest(t_on, fold, end, t_start + h, interrupt),
@@ -751,9 +696,8 @@ impl Simulation {
                 && self.solver.stability(&mut eq) == 0
                 && self.update_tracker().is_none();
             if ok {
-                let tracker = self.tracker.get();
-                if tracker.distance(&eq, &tracker.state) > SETTLE_DISTANCE {
-                    tracker.reseat(eq.clone());
+                if self.tracker.distance(&eq, &self.tracker.state) > SETTLE_DISTANCE {
+                    self.tracker.reseat(eq.clone());
                 }
                 self.state.rod = eq;
                 self.state.v.iter_mut().for_each(|v| *v = 0.0);

@@ -137,7 +137,7 @@ impl Simulation {
     /// last onset, if any.
     pub(super) fn update_tracker(&mut self) -> Option<(Real, [Real; 2])> {
         let &(_, to) = self.trace.last().expect("the trace holds the tracker's point");
-        let from = self.tracker.stage();
+        let from = self.tracker.state.stage;
         let mut onset = None;
         if to != from {
             if self.mode == Mode::Dynamic {
@@ -174,7 +174,7 @@ impl Simulation {
                         let mut eq = self.state.rod.clone();
                         eq.set_stage(&self.solver.model, to);
                         if self.solver.descend(&mut eq).is_ok() {
-                            self.tracker.get().reseat(eq);
+                            self.tracker.reseat(eq);
                         }
                     } else {
                         self.tracker_lost = true;
@@ -199,8 +199,7 @@ impl Simulation {
             return false;
         }
         let rod = &self.state.rod;
-        let tracker = self.tracker.peek();
-        tracker.distance(rod, &jump.state_after) < tracker.distance(rod, &jump.state_before)
+        self.tracker.distance(rod, &jump.state_after) < self.tracker.distance(rod, &jump.state_before)
     }
 
     /// When the stages passed `stage` on the way from `from` to `to` (by the trace).
@@ -224,12 +223,12 @@ impl Simulation {
     /// Begins a snap at the fold of `jump`, passed at time `time` going along `dir`.
     fn begin_snap(&mut self, jump: &Jump, time: Real, dir: [Real; 2]) {
         self.close_snap(SnapEnd::NextSnap);
-        let solver = &mut self.tracker.get().solver;
+        let solver = &mut self.tracker.solver;
         let mut before = jump.state_before.clone();
         let before_shape = solver.shape(&mut before);
         let mut after = jump.state_after.clone();
         let after_shape = solver.shape(&mut after);
-        let size = self.tracker.get().distance(&jump.state_before, &jump.state_after);
+        let size = self.tracker.distance(&jump.state_before, &jump.state_after);
         let n = dir[0].abs().max(dir[1].abs()).max(Real::MIN_POSITIVE);
         self.lost = None;
         self.pending = Some(Pending {
@@ -260,17 +259,16 @@ impl Simulation {
     /// ends as [`SnapKind::Returned`].
     fn check_return(&mut self) {
         let Some(p) = &self.pending else { return };
-        let tracker = self.tracker.get();
-        let stage = tracker.state.stage;
+        let stage = self.tracker.state.stage;
         let back = (stage[0] - p.stage[0]) * p.crossing[0] + (stage[1] - p.stage[1]) * p.crossing[1] < 0.0;
-        let d_new = tracker.distance(&self.state.rod, &tracker.state);
+        let d_new = self.tracker.distance(&self.state.rod, &self.tracker.state);
         let (lost_state, size) = (p.lost.clone(), p.size);
-        let mut d_old = tracker.distance(&self.state.rod, &lost_state);
+        let mut d_old = self.tracker.distance(&self.state.rod, &lost_state);
         if back {
-            let options = tracker.options;
+            let options = self.tracker.options;
             let lost = self
                 .lost
-                .get_or_insert_with(|| Tracker::new(tracker.solver.clone(), lost_state, options));
+                .get_or_insert_with(|| Tracker::new(self.tracker.solver.clone(), lost_state, options));
             match lost.follow(stage) {
                 Ok(jumps) if jumps.is_empty() => d_old = lost.distance(&self.state.rod, &lost.state),
                 _ => self.lost = None,
@@ -294,7 +292,7 @@ impl Simulation {
             let lost = self.lost.take().expect("followed above");
             let mut eq = lost.state.clone();
             let obs = self.solver.observe(&mut eq);
-            self.tracker.replace(lost);
+            self.tracker = lost;
             self.emit(SnapKind::Returned, &obs, SnapEnd::Settled);
         }
     }
@@ -304,9 +302,8 @@ impl Simulation {
     /// it settled on, found by descent, is where it landed, and the tracker follows that.
     pub(super) fn close_snap(&mut self, end: SnapEnd) {
         let Some(p) = &self.pending else { return };
-        let tracker = self.tracker.get();
-        let elsewhere =
-            end == SnapEnd::Settled && tracker.distance(&self.state.rod, &tracker.state) > LANDED_FRACTION * p.size;
+        let elsewhere = end == SnapEnd::Settled
+            && self.tracker.distance(&self.state.rod, &self.tracker.state) > LANDED_FRACTION * p.size;
         let settled_on = elsewhere
             .then(|| {
                 let mut eq = self.state.rod.clone();
@@ -329,7 +326,7 @@ impl Simulation {
         } else {
             crate::solver::sweep::classify_shapes(&p.before_shape, &shape, &obs)
         };
-        self.tracker.get().reseat(eq);
+        self.tracker.reseat(eq);
         self.emit(kind, &obs, end);
     }
 
