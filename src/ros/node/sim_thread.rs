@@ -500,21 +500,22 @@ fn long_period(
     if work < LONG_PERIOD {
         return false;
     }
-    if work.as_secs() > *reported {
+    let report = work.as_secs() > *reported;
+    if report {
         *reported = work.as_secs();
         clock.progress(sim_time);
         crate::log_line!(
             "ribbon_actuator: one control period has taken {} s of work so far (simulated time {sim_time:.6} s, {steps} dynamic steps); a stop or a reset interrupts it",
             *reported
         );
-        let mut s = link.lock();
-        if let Some(snap) = s.snapshot.as_mut() {
-            snap.rtf = clock.real_time_factor();
-            // This period, still running, is over already.
-            snap.overruns = clock.overruns + u64::from(!clock.fast);
-        }
     }
-    let s = link.lock();
+    // One lock for the snapshot's update and the question.
+    let mut s = link.lock();
+    if report && let Some(snap) = s.snapshot.as_mut() {
+        snap.rtf = clock.real_time_factor();
+        // This period, still running, is over already.
+        snap.overruns = clock.overruns + u64::from(!clock.fast);
+    }
     s.stop || !s.reset.is_empty()
 }
 
