@@ -1,9 +1,11 @@
 //! The implicit steps allocate nothing once their buffers exist (issue "Dynamics at real
 //! time": no allocation on the hot path; docs/BENCHMARKS.md, "Adaptive steps and a lean
 //! Newton"): a counting allocator, per thread, around fixed and adaptive BDF2 steps of a
-//! ringing ribbon, after a few steps that size the buffers.
+//! ringing ribbon, after a few steps that size the buffers; and around the node's loop (the
+//! dynamics, the followed equilibrium's update, the observables) between snaps.
 
 use ribbon_actuator::config::SimConfig;
+use ribbon_actuator::dynamics::hybrid::Simulation;
 use ribbon_actuator::dynamics::{DynState, Dynamics, Integrator, StagePath, StepControl};
 use ribbon_actuator::rod::RodModel;
 use ribbon_actuator::solver::Solver;
@@ -110,5 +112,43 @@ fn implicit_steps_allocate_nothing_once_warm() {
             }
         });
         assert_eq!(k, 0, "N = {n}: adaptive BDF2 steps allocated {k} times");
+    }
+}
+
+#[test]
+fn the_nodes_loop_allocates_nothing_between_snaps() {
+    // The node's period (a command, `advance` of 1 ms, the catch-up of the followed
+    // equilibrium, the observables) with both stages turning at their speed limit, so the
+    // dynamics run throughout and the equilibrium follows them every period: from 0.1 to
+    // 0.4 s, 18 to 72 deg, well before the fold (a snap's onset, its landing's descent and
+    // its event allocate, once a snap).
+    for n in [24, 50] {
+        let mut cfg = SimConfig::default_config();
+        cfg.segments = n;
+        let mut sim = Simulation::new(&cfg).unwrap();
+        let rate = cfg.stage.max_speed;
+        let mut k = 0;
+        let mut period = |sim: &mut Simulation| {
+            k += 1;
+            let phi = rate * 1e-3 * k as f64;
+            sim.command([phi, phi]).unwrap();
+            sim.advance(1e-3).unwrap();
+            sim.catch_up();
+            let _ = sim.observe();
+        };
+        for _ in 0..100 {
+            period(&mut sim);
+        }
+        let count = allocations_in(|| {
+            for _ in 0..300 {
+                period(&mut sim);
+            }
+        });
+        assert!(sim.events.is_empty() && sim.snap_in_progress().is_none());
+        assert!(sim.counters.dynamic_steps > 300, "{:?}", sim.counters);
+        assert_eq!(
+            count, 0,
+            "N = {n}: 300 periods of the node's loop allocated {count} times"
+        );
     }
 }

@@ -182,7 +182,7 @@ pub struct Continuation<'a> {
 impl<'a> Continuation<'a> {
     /// Starts at `state`, which must be a stable equilibrium.
     pub fn new(solver: &'a mut Solver, state: &mut RodState, options: ContinuationOptions) -> Self {
-        let (lambda, _) = solver.lowest_mode(state);
+        let lambda = solver.lowest_eigenvalue(state);
         let branch = Branch {
             lambda_max: lambda,
             lambda,
@@ -330,9 +330,10 @@ impl<'a> Continuation<'a> {
             }
             let stepped = match self.try_step(state, unit, h) {
                 Ok((mut next, report)) => {
-                    let (lambda, _) = self.solver.lowest_mode(&mut next);
+                    let lambda = self.solver.lowest_eigenvalue(&mut next);
                     if self.suspicious(lambda, &report, h) && !self.same_branch(state, &next, unit, h) {
                         // Landed past a fold on another branch: refused, like a failed step.
+                        self.solver.recycle(next);
                         Err(SolveError::LeftBranch {
                             iteration: report.iterations,
                             travel: report.movement,
@@ -348,9 +349,14 @@ impl<'a> Continuation<'a> {
                     retrying = false;
                     self.branch.speed = speed;
                     let free = self.solver.model.free_range();
+                    // (The oldest point's buffer holds the newest: no allocation.)
+                    let mut point = self.branch.older.take().map(|(q, _)| q).unwrap_or_default();
+                    point.clear();
+                    point.extend_from_slice(&state.q[free]);
                     self.branch.older = self.branch.previous.take().map(|(q, _, tp)| (q, tp));
-                    self.branch.previous = Some((state.q[free].to_vec(), self.branch.lambda, h));
-                    *state = next;
+                    self.branch.previous = Some((point, self.branch.lambda, h));
+                    let left = std::mem::replace(state, next);
+                    self.solver.recycle(left);
                     done += h;
                     self.branch.lambda = lambda;
                     self.branch.lambda_max = self.branch.lambda_max.max(lambda);
@@ -435,7 +441,7 @@ impl<'a> Continuation<'a> {
         let displacement = (0..model.nodes())
             .map(|k| (next.node(k) - state.node(k)).norm() / r)
             .fold(0.0, Real::max);
-        let (lambda, _) = self.solver.lowest_mode(&mut next);
+        let lambda = self.solver.lowest_eigenvalue(&mut next);
         self.branch.lambda = lambda;
         *state = next;
         Ok(Jump {

@@ -294,6 +294,13 @@ pub struct Solver {
     /// ([`REUSE_BACKOFF_MAX`]).
     reuse_skip: u32,
     reuse_backoff: u32,
+    /// Buffers of a continuation step (`track_with_report`), kept so that it allocates
+    /// nothing: the predictor's tangent, the predicted free DOFs, the descent's start, and a
+    /// state to hold the next trial (handed back by [`Solver::recycle`]).
+    tangent_buf: Vec<Real>,
+    predicted_q: Vec<Real>,
+    descend_start: Vec<Real>,
+    spare: Option<RodState>,
 }
 
 /// `sqrt(vᵀ M v)` for the diagonal mass metric `m`.
@@ -342,6 +349,10 @@ impl Solver {
             implicit_factor: None,
             reuse_skip: 0,
             reuse_backoff: 0,
+            tangent_buf: Vec::new(),
+            predicted_q: Vec::new(),
+            descend_start: Vec::new(),
+            spare: None,
             model,
             params,
         }
@@ -470,14 +481,25 @@ impl Solver {
     /// The distance between the free DOFs of two states, measured like a step
     /// ([`Solver::size_of`]: positions relative to `R`, twists in rad).
     pub fn distance(&self, a: &RodState, b: &RodState) -> Real {
+        self.distance_q(&a.q, &b.q)
+    }
+
+    /// [`Solver::distance`] of two vectors of all DOFs.
+    fn distance_q(&self, a: &[Real], b: &[Real]) -> Real {
         let r = self.model.ribbon.arch_radius;
         self.model
             .free_range()
             .map(|k| {
-                let d = (a.q[k] - b.q[k]).abs();
+                let d = (a[k] - b[k]).abs();
                 if crate::rod::is_twist(k) { d } else { d / r }
             })
             .fold(0.0, Real::max)
+    }
+
+    /// Takes back a state the caller is done with, to hold the next continuation step's
+    /// trial without allocating.
+    pub fn recycle(&mut self, state: RodState) {
+        self.spare = Some(state);
     }
 
     /// Records that the unshifted factorization belongs to `state` (within one converged
@@ -637,11 +659,26 @@ impl Solver {
         max_travel: Real,
         max_iterations: usize,
     ) -> Result<SolveReport, SolveError> {
+        let mut start = std::mem::take(&mut self.descend_start);
+        start.clear();
+        start.extend_from_slice(&state.q[self.model.free_range()]);
+        let result = self.descend_from(state, max_travel, max_iterations, &start);
+        self.descend_start = start;
+        result
+    }
+
+    /// [`Solver::descend_within`] from the free DOFs `start` (those of `state`).
+    fn descend_from(
+        &mut self,
+        state: &mut RodState,
+        max_travel: Real,
+        max_iterations: usize,
+        start: &[Real],
+    ) -> Result<SolveReport, SolveError> {
         let free = self.model.free_range();
         let r = &self.model.ribbon;
         let mu0 = SHIFT_SCALE * self.model.a2 / (r.density * r.area() * r.arch_radius.powi(4));
         let max_step = TRUST_STEP;
-        let start = state.q[free.clone()].to_vec();
         let mut mu = 0.0;
         let mut last = Real::INFINITY;
         for it in 0..max_iterations {
@@ -727,8 +764,21 @@ impl Solver {
                 }
             }
             if max_travel.is_finite() {
-                let travel: Vec<Real> = state.q[free.clone()].iter().zip(&start).map(|(a, b)| a - b).collect();
-                let travel = self.step_size(&travel);
+                // (The step size of q - start, without a vector of it.)
+                let lo = free.start;
+                let travel = state.q[free.clone()]
+                    .iter()
+                    .zip(start)
+                    .enumerate()
+                    .map(|(k, (a, b))| {
+                        let d = a - b;
+                        if crate::rod::is_twist(lo + k) {
+                            d.abs()
+                        } else {
+                            d.abs() / self.model.ribbon.arch_radius
+                        }
+                    })
+                    .fold(0.0, Real::max);
                 if travel > max_travel {
                     return Err(SolveError::LeftBranch { iteration: it, travel });
                 }
@@ -856,6 +906,13 @@ impl Solver {
     /// The lowest eigenvalue `lambda` (1/s²) of `H v = lambda M v` on the free DOFs at
     /// `state`, and its eigenvector (M-normalised), by shifted inverse iteration.
     pub fn lowest_mode(&mut self, state: &mut RodState) -> (Real, Vec<Real>) {
+        let lambda = self.lowest_eigenvalue(state);
+        (lambda, self.eigvec.clone())
+    }
+
+    /// The lowest eigenvalue of [`Solver::lowest_mode`] alone (its mode stays with the
+    /// solver as the next call's start): without allocating.
+    pub fn lowest_eigenvalue(&mut self, state: &mut RodState) -> Real {
         let neg = self.stability(state);
         let nf = self.mass_free.len();
         let scale = self.model.a2
@@ -973,11 +1030,11 @@ impl Solver {
             self.factor(0.0);
             self.mark_factored(state);
         }
-        self.eigvec.clone_from(&v);
+        self.eigvec = v;
         self.eigvec2 = w;
         self.work = y;
         self.work2 = z;
-        (lambda, v)
+        lambda
     }
 
     /// The tangent `dq_free / dt` of the equilibrium branch when the stage angles move by
@@ -990,24 +1047,33 @@ impl Solver {
     /// The tangent for a predictor: from the factorization at hand when it is of a point
     /// within one converged Newton step of `state`, else as [`Solver::tangent`].
     pub fn predictor_tangent(&mut self, state: &mut RodState, dphi: [Real; 2]) -> Vec<Real> {
+        let mut rhs = Vec::new();
+        self.predictor_tangent_into(state, dphi, &mut rhs);
+        rhs
+    }
+
+    /// [`Solver::predictor_tangent`] into `out`.
+    fn predictor_tangent_into(&mut self, state: &mut RodState, dphi: [Real; 2], out: &mut Vec<Real>) {
         let usable =
             (self.factor_current && self.factored_q == state.q) || (self.approx_valid && self.approx_q == state.q);
         if !usable {
             self.stability(state);
         }
-        self.tangent_from_factorization(dphi)
+        self.tangent_from_factorization_into(dphi, out);
     }
 
     fn tangent_from_factorization(&mut self, dphi: [Real; 2]) -> Vec<Real> {
-        // theta_i = -phi_i, so dg_free = H_fc dtheta_c = -H_fc dphi.
-        let mut rhs: Vec<Real> = self
-            .clamp_columns
-            .iter()
-            .map(|c| c[0] * dphi[0] + c[1] * dphi[1])
-            .collect();
-        self.ldlt.solve_in_place(&mut rhs);
-        self.stats.solves += 1;
+        let mut rhs = Vec::new();
+        self.tangent_from_factorization_into(dphi, &mut rhs);
         rhs
+    }
+
+    fn tangent_from_factorization_into(&mut self, dphi: [Real; 2], rhs: &mut Vec<Real>) {
+        // theta_i = -phi_i, so dg_free = H_fc dtheta_c = -H_fc dphi.
+        rhs.clear();
+        rhs.extend(self.clamp_columns.iter().map(|c| c[0] * dphi[0] + c[1] * dphi[1]));
+        self.ldlt.solve_in_place(rhs);
+        self.stats.solves += 1;
     }
 
     /// Linear response at `state`: `(dy0/dt, dtau_left/dt)` along the tangent for `dphi`.
@@ -1059,8 +1125,15 @@ impl Solver {
         previous: Option<(&[Real], Real)>,
         older: Option<(&[Real], Real)>,
     ) -> Result<(RodState, TrackReport), SolveError> {
-        let tangent = self.predictor_tangent(state, dir);
-        let mut trial = state.clone();
+        let mut tangent = std::mem::take(&mut self.tangent_buf);
+        self.predictor_tangent_into(state, dir, &mut tangent);
+        let mut trial = match self.spare.take() {
+            Some(mut spare) => {
+                spare.clone_from(state);
+                spare
+            }
+            None => state.clone(),
+        };
         self.advance(&mut trial, &tangent, t);
         let free = self.model.free_range();
         // Extrapolating far beyond the previous step would amplify its error.
@@ -1098,13 +1171,23 @@ impl Solver {
         // correction converges in a few Newton steps; sliding along a valley for more means
         // the followed equilibrium is gone.
         let max_travel = (4.0 * self.size_of(&tangent) * t).max(1e-2);
-        let predicted = trial.clone();
-        let report = self.descend_within(&mut trial, max_travel, continuation::CORRECTOR_ITERATIONS)?;
-        let report = TrackReport {
-            iterations: report.iterations,
-            correction: self.distance(&trial, &predicted),
-            movement: self.distance(&trial, state),
+        self.tangent_buf = tangent;
+        let mut predicted = std::mem::take(&mut self.predicted_q);
+        predicted.clone_from(&trial.q);
+        let result = self.descend_within(&mut trial, max_travel, continuation::CORRECTOR_ITERATIONS);
+        let report = match result {
+            Ok(report) => TrackReport {
+                iterations: report.iterations,
+                correction: self.distance_q(&trial.q, &predicted),
+                movement: self.distance(&trial, state),
+            },
+            Err(e) => {
+                self.predicted_q = predicted;
+                self.spare = Some(trial);
+                return Err(e);
+            }
         };
+        self.predicted_q = predicted;
         Ok((trial, report))
     }
 
