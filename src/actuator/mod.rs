@@ -250,7 +250,7 @@ impl Actuator {
         }
         if sim.mode == Mode::QuasiStatic && sim.time() - self.last_stability >= STABILITY_PERIOD {
             let neg = sim.solver.stability(&mut sim.state.rod) as i32;
-            let (lambda, _) = sim.solver.lowest_mode(&mut sim.state.rod);
+            let lambda = sim.solver.lowest_eigenvalue(&mut sim.state.rod);
             self.stability = (neg, lambda);
             self.last_stability = sim.time();
         } else if sim.mode == Mode::Dynamic {

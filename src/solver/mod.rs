@@ -295,7 +295,7 @@ pub struct Solver {
     reuse_skip: u32,
     reuse_backoff: u32,
     /// Buffers of a continuation step (`track_with_report`), kept so that it allocates
-    /// nothing: the predictor's tangent, the predicted free DOFs, the descent's start, and a
+    /// nothing: the predictor's tangent, the predicted DOFs, the descent's start, and a
     /// state to hold the next trial (handed back by [`Solver::recycle`]).
     tangent_buf: Vec<Real>,
     predicted_q: Vec<Real>,
@@ -660,14 +660,13 @@ impl Solver {
         max_iterations: usize,
     ) -> Result<SolveReport, SolveError> {
         let mut start = std::mem::take(&mut self.descend_start);
-        start.clear();
-        start.extend_from_slice(&state.q[self.model.free_range()]);
+        start.clone_from(&state.q);
         let result = self.descend_from(state, max_travel, max_iterations, &start);
         self.descend_start = start;
         result
     }
 
-    /// [`Solver::descend_within`] from the free DOFs `start` (those of `state`).
+    /// [`Solver::descend_within`] from `start` (the DOFs of `state`).
     fn descend_from(
         &mut self,
         state: &mut RodState,
@@ -764,21 +763,7 @@ impl Solver {
                 }
             }
             if max_travel.is_finite() {
-                // (The step size of q - start, without a vector of it.)
-                let lo = free.start;
-                let travel = state.q[free.clone()]
-                    .iter()
-                    .zip(start)
-                    .enumerate()
-                    .map(|(k, (a, b))| {
-                        let d = a - b;
-                        if crate::rod::is_twist(lo + k) {
-                            d.abs()
-                        } else {
-                            d.abs() / self.model.ribbon.arch_radius
-                        }
-                    })
-                    .fold(0.0, Real::max);
+                let travel = self.distance_q(&state.q, start);
                 if travel > max_travel {
                     return Err(SolveError::LeftBranch { iteration: it, travel });
                 }
@@ -1044,15 +1029,8 @@ impl Solver {
         self.tangent_from_factorization(dphi)
     }
 
-    /// The tangent for a predictor: from the factorization at hand when it is of a point
-    /// within one converged Newton step of `state`, else as [`Solver::tangent`].
-    pub fn predictor_tangent(&mut self, state: &mut RodState, dphi: [Real; 2]) -> Vec<Real> {
-        let mut rhs = Vec::new();
-        self.predictor_tangent_into(state, dphi, &mut rhs);
-        rhs
-    }
-
-    /// [`Solver::predictor_tangent`] into `out`.
+    /// The tangent for a predictor, into `out`: from the factorization at hand when it is of
+    /// a point within one converged Newton step of `state`, else as [`Solver::tangent`].
     fn predictor_tangent_into(&mut self, state: &mut RodState, dphi: [Real; 2], out: &mut Vec<Real>) {
         let usable =
             (self.factor_current && self.factored_q == state.q) || (self.approx_valid && self.approx_q == state.q);
