@@ -405,6 +405,32 @@ mod tests {
         }
     }
 
+    /// A pivot counts as zero below `1e-4 eps` of the largest diagonal entry, wherever that
+    /// entry is (here in the second row, which a wrong stride through the band misses), for
+    /// the rod's bandwidth and another.
+    #[test]
+    fn zero_pivots_are_measured_against_the_largest_diagonal_entry() {
+        for bw in [crate::rod::BANDWIDTH, 4] {
+            let n = 20;
+            // (The threshold is 1e-4 eps 1e6 = 2.2e-14.)
+            for (pivot, zeros) in [(1e-15, 1), (1e-13, 0)] {
+                let mut b = BandMatrix::zeros(n, bw);
+                for i in 0..n {
+                    let d = match i {
+                        1 => 1e6,
+                        10 => pivot,
+                        _ => 1.0,
+                    };
+                    b.add_lower(i, i, d);
+                }
+                let mut f = BandLdlt::new();
+                f.factor(&b);
+                assert_eq!(f.zero_pivots(), zeros, "bandwidth {bw}, pivot {pivot:e}");
+                assert_eq!(f.negative_pivots(), 0);
+            }
+        }
+    }
+
     /// Two right-hand sides solved together give each one's single solve to the bit (the
     /// same operations in the same order), on sizes below, at and above the bandwidth.
     #[test]
