@@ -540,6 +540,51 @@ fn an_adaptive_snap_keeps_its_transit_time_and_its_swing_to_the_readmes_precisio
 }
 
 #[test]
+fn the_traced_rate_of_y0_is_the_derivative_of_its_values() {
+    // `study::trace_y0` samples `y0 / R` and its rate per `t_b` from the velocities, and the
+    // Hermite interpolation of the swing's comparison above reads both; the comparison of
+    // two traces sampled at nearly the same phase cannot see a wrong rate, so it is held
+    // here, through a snap's transit, against the central difference of the values. Fixed
+    // BDF2 steps of t_b/400 and samples every t_b/40: the difference's own error, from the
+    // higher modes the snap sets ringing (`(w h)²/6` of their share, `w` up to some 30/t_b)
+    // and the small jumps of a settling ribbon onto its equilibrium, reaches 6.5e-4 of the
+    // peak rate (at samples every t_b/80, 1.9e-3: it is not the difference's truncation),
+    // so the bound is 1e-2 of the peak; a rate off by any factor beyond 1 % fails it.
+    use ribbon_actuator::dynamics::hybrid::Simulation;
+    use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
+    use ribbon_actuator::study::trace_y0;
+    let mut cfg = kirchhoff(|c| c.damping.drag = 0.1);
+    let t_b = cfg.ribbon.bending_time();
+    let fold = run_sweep(&cfg, 180.0).phi_star.unwrap();
+    let mut s = solver(&cfg);
+    let mut start = s.model.base_state();
+    s.newton(&mut start).unwrap();
+    Continuation::new(&mut s, &mut start, ContinuationOptions::default())
+        .advance(&mut start, [1.0, 1.0], fold - 0.5f64.to_radians())
+        .unwrap();
+    cfg.integrator = "bdf2".parse().unwrap();
+    (cfg.adaptive, cfg.dt) = (false, t_b / 400.0);
+    let mut sim = Simulation::from_equilibrium(&cfg, start).unwrap();
+    sim.command([fold + 0.3f64.to_radians(); 2]).unwrap();
+    let h = 1.0 / 40.0;
+    let trace = trace_y0(&mut sim, h * t_b, 25.0 * t_b).unwrap();
+    let s = &trace.samples;
+    let peak = s.iter().map(|p| p.2.abs()).fold(0.0, f64::max);
+    assert!(peak > 0.1, "no transit in the trace: peak rate {peak} R/t_b");
+    let worst = (1..s.len() - 1)
+        .map(|k| {
+            let dt = s[k + 1].0 - s[k - 1].0;
+            (s[k].2 - (s[k + 1].1 - s[k - 1].1) / dt).abs()
+        })
+        .fold(0.0, f64::max);
+    eprintln!("peak rate {peak:.3} R/t_b, worst difference {worst:.2e}");
+    assert!(
+        worst < 1e-2 * peak,
+        "rate against the difference: {worst} of a peak {peak}"
+    );
+}
+
+#[test]
 fn the_explicit_integrator_keeps_its_fixed_step_with_adaptive_control_on() {
     // docs/dynamics.md: adaptive steps are for the implicit integrators; the symplectic one keeps
     // its fixed step, bound by its stability limit (an error controller would lengthen it
