@@ -42,7 +42,8 @@ fn equilibrium_at(cfg: &SimConfig, deg: f64) -> (Solver, RodState) {
 /// about 1e-2 along this valley): taking the parabola's trial only where it is higher
 /// instead of lower takes 395, 430 and 619; doubling alone took 856 energies
 /// (docs/BENCHMARKS.md, "The line search's extrapolation"). The bounds are 5 % above the
-/// measured counts (round-off changes of the path have moved them by 1 %).
+/// measured counts: room for a change that moves the fold's state by round-off, below what
+/// that defect adds (6–11 %).
 #[test]
 fn the_landing_descent_takes_its_measured_work() {
     let cfg = SimConfig::default_config();
