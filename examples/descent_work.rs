@@ -11,40 +11,31 @@
 //! `cargo run --release --example descent_work`
 
 use ribbon_actuator::config::SimConfig;
-use ribbon_actuator::rod::{RodModel, RodState};
-use ribbon_actuator::solver::continuation::{Continuation, LANDING_NUDGE, Tracker};
+use ribbon_actuator::solver::SolverStats;
+use ribbon_actuator::solver::continuation::Continuation;
 use ribbon_actuator::solver::sweep::{SweepOptions, sweep};
-use ribbon_actuator::solver::{Solver, SolverStats};
 
-/// Work per unit: `after - before` divided by `units`.
-fn per(after: SolverStats, before: SolverStats, units: usize) -> String {
+#[path = "common/work.rs"]
+mod work;
+
+/// Work per unit: `work` divided by `units`.
+fn per(work: SolverStats, units: usize) -> String {
     let u = units as f64;
     format!(
         "{:.2} Hessians, {:.2} gradients, {:.2} energies, {:.2} factorizations, {:.2} solves",
-        (after.hessians - before.hessians) as f64 / u,
-        (after.gradients - before.gradients) as f64 / u,
-        (after.energies - before.energies) as f64 / u,
-        (after.factorizations - before.factorizations) as f64 / u,
-        (after.solves - before.solves) as f64 / u
+        work.hessians as f64 / u,
+        work.gradients as f64 / u,
+        work.energies as f64 / u,
+        work.factorizations as f64 / u,
+        work.solves as f64 / u
     )
-}
-
-/// A solver of `cfg` and its equilibrium at `deg` on the branch from the arch at rest.
-fn equilibrium_at(cfg: &SimConfig, deg: f64) -> (Solver, RodState) {
-    let mut s = Solver::new(RodModel::new(cfg).unwrap(), cfg.solver);
-    let mut st = s.model.base_state();
-    s.newton(&mut st).unwrap();
-    Continuation::new(&mut s, &mut st, Default::default())
-        .advance(&mut st, [1.0, 1.0], deg.to_radians())
-        .unwrap();
-    (s, st)
 }
 
 fn main() {
     for n in [50, 100] {
         let mut cfg = SimConfig::default_config();
         cfg.segments = n;
-        let mut s = Solver::new(RodModel::new(&cfg).unwrap(), cfg.solver);
+        let mut s = work::solver(&cfg);
         let wall = std::time::Instant::now();
         let res = sweep(&mut s, SweepOptions::default(), |_| {}).unwrap();
         let wall = wall.elapsed().as_secs_f64() * 1e3;
@@ -53,35 +44,27 @@ fn main() {
             res.phi_star.unwrap().to_degrees(),
             s.stats
         );
-        // The landing alone: from the last stable state before the fold, moved to the
-        // stages just past it and nudged down its softest mode, as the continuation does.
-        let jump = &res.snaps[0].jump;
-        let mut d = Solver::new(RodModel::new(&cfg).unwrap(), cfg.solver);
-        let mut st = jump.state_before.clone();
-        let (_, mode) = d.lowest_mode(&mut st);
-        st.set_stage(&d.model, jump.stage_after);
-        d.nudge_downhill(&mut st, &mode, LANDING_NUDGE);
-        let before = d.stats;
+        // The landing alone, as the continuation starts it.
         let wall = std::time::Instant::now();
-        let report = d.descend(&mut st).unwrap();
+        let (report, landing, mut st) = work::landing_descent(&cfg, &res.snaps[0].jump);
         let wall = wall.elapsed().as_secs_f64() * 1e3;
-        let y0 = d.observe(&mut st).y0 / cfg.ribbon.arch_radius;
+        let y0 = work::solver(&cfg).observe(&mut st).y0 / cfg.ribbon.arch_radius;
         println!(
-            "N = {n}: landing descent {} iterations to y0/R {y0:.6}, {:?} minus {:?} ({wall:.1} ms)",
-            report.iterations, d.stats, before
+            "N = {n}: landing descent {} iterations to y0/R {y0:.6}, {landing:?} ({wall:.1} ms, the mode and the nudge included)",
+            report.iterations
         );
         // The continuation away from the fold: 220 steps of 0.5 deg.
-        let (mut c, mut st) = equilibrium_at(&cfg, 0.0);
+        let (mut c, mut st) = work::equilibrium_at(&cfg, 0.0);
         let before = c.stats;
         Continuation::new(&mut c, &mut st, Default::default())
             .advance(&mut st, [1.0, 1.0], 110f64.to_radians())
             .unwrap();
         println!(
             "N = {n}: continuation 0 -> 110 deg, per 0.5 deg step: {}",
-            per(c.stats, before, 220)
+            per(work::since(c.stats, before), 220)
         );
         // The bench's update: back and forth by 0.1 deg about 60 deg.
-        let (mut c, mut st) = equilibrium_at(&cfg, 60.0);
+        let (mut c, mut st) = work::equilibrium_at(&cfg, 60.0);
         let step = 0.1f64.to_radians();
         let updates = 1000;
         let mut sign = 1.0;
@@ -92,28 +75,14 @@ fn main() {
         }
         println!(
             "N = {n}: Solver::track by 0.1 deg (the bench's update), per update: {}",
-            per(c.stats, before, updates)
+            per(work::since(c.stats, before), updates)
         );
         // The hybrid's update: the tracker brought on by 0.1 or 0.01 deg at a time.
         for step_deg in [0.1, 0.01] {
-            let (c, st) = equilibrium_at(&cfg, 60.0);
-            let mut phi = st.stage[0];
-            let mut tracker = Tracker::new(c, st, Default::default());
-            let step = f64::to_radians(step_deg);
-            // Warm up: the branch's memory (the previous point, the step) in place.
-            for _ in 0..10 {
-                phi += step;
-                tracker.follow([phi, phi]).unwrap();
-            }
-            let before = tracker.solver.stats;
             let updates = 100;
-            for _ in 0..updates {
-                phi += step;
-                tracker.follow([phi, phi]).unwrap();
-            }
             println!(
                 "N = {n}: Tracker::follow by {step_deg} deg (the hybrid's update), per update: {}",
-                per(tracker.solver.stats, before, updates)
+                per(work::follow_updates(&cfg, step_deg, updates), updates)
             );
         }
     }

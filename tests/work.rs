@@ -6,34 +6,23 @@
 //! ribbon at N = 50; each bound leaves a margin for a change of round-off in the path, below
 //! what the guarded defects add.
 
-mod common;
+#[path = "../examples/common/work.rs"]
+mod work;
 
 use ribbon_actuator::config::SimConfig;
-use ribbon_actuator::rod::RodState;
-use ribbon_actuator::solver::continuation::{Continuation, LANDING_NUDGE, Tracker};
+use ribbon_actuator::solver::SolverStats;
+use ribbon_actuator::solver::continuation::Continuation;
 use ribbon_actuator::solver::sweep::{SweepOptions, sweep};
-use ribbon_actuator::solver::{Solver, SolverStats};
 
-/// `after - before` per unit: (Hessians, gradients, energies, factorizations).
-fn per(after: SolverStats, before: SolverStats, units: usize) -> [f64; 4] {
+/// `work` per unit: (Hessians, gradients, energies, factorizations).
+fn per(work: SolverStats, units: usize) -> [f64; 4] {
     let u = units as f64;
     [
-        (after.hessians - before.hessians) as f64 / u,
-        (after.gradients - before.gradients) as f64 / u,
-        (after.energies - before.energies) as f64 / u,
-        (after.factorizations - before.factorizations) as f64 / u,
+        work.hessians as f64 / u,
+        work.gradients as f64 / u,
+        work.energies as f64 / u,
+        work.factorizations as f64 / u,
     ]
-}
-
-/// The equilibrium at `deg` on the branch from the arch at rest, with its solver.
-fn equilibrium_at(cfg: &SimConfig, deg: f64) -> (Solver, RodState) {
-    let mut s = common::solver(cfg);
-    let mut st = s.model.base_state();
-    s.newton(&mut st).unwrap();
-    Continuation::new(&mut s, &mut st, Default::default())
-        .advance(&mut st, [1.0, 1.0], deg.to_radians())
-        .unwrap();
-    (s, st)
 }
 
 /// The one landing descent of the sweep, from the fold to the flipped equilibrium, started
@@ -47,19 +36,11 @@ fn equilibrium_at(cfg: &SimConfig, deg: f64) -> (Solver, RodState) {
 #[test]
 fn the_landing_descent_takes_its_measured_work() {
     let cfg = SimConfig::default_config();
-    let mut s = common::solver(&cfg);
-    let res = sweep(&mut s, SweepOptions::default(), |_| {}).unwrap();
-    let jump = &res.snaps[0].jump;
-    let mut d = common::solver(&cfg);
-    let mut st = jump.state_before.clone();
-    let (_, mode) = d.lowest_mode(&mut st);
-    st.set_stage(&d.model, jump.stage_after);
-    d.nudge_downhill(&mut st, &mode, LANDING_NUDGE);
-    let before = d.stats;
-    let report = d.descend(&mut st).unwrap();
-    let [hessians, _, energies, factorizations] = per(d.stats, before, 1);
+    let res = sweep(&mut work::solver(&cfg), SweepOptions::default(), |_| {}).unwrap();
+    let (report, landing, mut st) = work::landing_descent(&cfg, &res.snaps[0].jump);
+    let [hessians, _, energies, factorizations] = per(landing, 1);
     // The flipped equilibrium, where the sweep lands (y0/R = 0.4035).
-    let y0 = d.observe(&mut st).y0 / cfg.ribbon.arch_radius;
+    let y0 = work::solver(&cfg).observe(&mut st).y0 / cfg.ribbon.arch_radius;
     assert!((y0 - 0.4035).abs() < 1e-3, "landed at y0/R = {y0}");
     assert!(
         report.iterations <= 392 && hessians <= 392.0 && factorizations <= 405.0 && energies <= 590.0,
@@ -75,12 +56,12 @@ fn the_landing_descent_takes_its_measured_work() {
 #[test]
 fn a_continuation_step_takes_under_two_hessians() {
     let cfg = SimConfig::default_config();
-    let (mut c, mut st) = equilibrium_at(&cfg, 0.0);
+    let (mut c, mut st) = work::equilibrium_at(&cfg, 0.0);
     let before = c.stats;
     Continuation::new(&mut c, &mut st, Default::default())
         .advance(&mut st, [1.0, 1.0], 110f64.to_radians())
         .unwrap();
-    let [hessians, gradients, _, factorizations] = per(c.stats, before, 220);
+    let [hessians, gradients, _, factorizations] = per(work::since(c.stats, before), 220);
     assert!(
         hessians <= 1.85 && factorizations <= 1.85 && gradients <= 1.7,
         "per step: {hessians} Hessians, {gradients} gradients, {factorizations} factorizations (measured 1.72, 1.52, 1.72)"
@@ -93,22 +74,11 @@ fn a_continuation_step_takes_under_two_hessians() {
 /// factorization (its point within `FACTOR_REUSE_DISTANCE` of the converged one).
 #[test]
 fn a_quasi_static_update_takes_one_hessian() {
-    let cfg = SimConfig::default_config();
-    let (c, st) = equilibrium_at(&cfg, 60.0);
-    let mut phi = st.stage[0];
-    let mut tracker = Tracker::new(c, st, Default::default());
-    let step = 0.1f64.to_radians();
-    for _ in 0..10 {
-        phi += step;
-        tracker.follow([phi, phi]).unwrap();
-    }
-    let before = tracker.solver.stats;
     let updates = 100;
-    for _ in 0..updates {
-        phi += step;
-        tracker.follow([phi, phi]).unwrap();
-    }
-    let [hessians, gradients, _, factorizations] = per(tracker.solver.stats, before, updates);
+    let [hessians, gradients, _, factorizations] = per(
+        work::follow_updates(&SimConfig::default_config(), 0.1, updates),
+        updates,
+    );
     assert!(
         hessians <= 1.0 && factorizations <= 1.0 && gradients <= 1.0,
         "per update: {hessians} Hessians, {gradients} gradients, {factorizations} factorizations (measured 1, 1, 1)"
