@@ -26,13 +26,14 @@ fn per(work: SolverStats, units: usize) -> [f64; 4] {
 }
 
 /// The one landing descent of the sweep, from the fold to the flipped equilibrium, started
-/// as the continuation starts it: 373 shifted Newton iterations, 374 Hessians and 560
-/// energies. Its line search extrapolates accepted full steps (the quadratic model reaches
+/// as the continuation starts it: 373 shifted Newton iterations and Hessians, 386
+/// factorizations and 560 energies. Its line search extrapolates accepted full steps (the quadratic model reaches
 /// about 1e-2 along this valley): taking the parabola's trial only where it is higher
 /// instead of lower takes 395, 430 and 619; doubling alone took 856 energies
-/// (docs/BENCHMARKS.md, "The line search's extrapolation"). The bounds are 5 % above the
-/// measured counts: room for a change that moves the fold's state by round-off, below what
-/// that defect adds (6–11 %).
+/// (docs/BENCHMARKS.md, "The line search's extrapolation"), and without any extrapolation
+/// 384, 403 and 556 (its whole gain, 3 % of the iterations and 4 % of the factorizations).
+/// The bounds are 2.5 % above the measured counts: room for a change that moves the fold's
+/// state by round-off, below what either defect adds.
 #[test]
 fn the_landing_descent_takes_its_measured_work() {
     let cfg = SimConfig::default_config();
@@ -43,8 +44,8 @@ fn the_landing_descent_takes_its_measured_work() {
     let y0 = work::solver(&cfg).observe(&mut st).y0 / cfg.ribbon.arch_radius;
     assert!((y0 - 0.4035).abs() < 1e-3, "landed at y0/R = {y0}");
     assert!(
-        report.iterations <= 392 && hessians <= 392.0 && factorizations <= 405.0 && energies <= 590.0,
-        "{} iterations, {hessians} Hessians, {factorizations} factorizations, {energies} energies (measured 373, 374, 386, 560)",
+        report.iterations <= 382 && hessians <= 382.0 && factorizations <= 395.0 && energies <= 574.0,
+        "{} iterations, {hessians} Hessians, {factorizations} factorizations, {energies} energies (measured 373, 373, 386, 560)",
         report.iterations
     );
 }
