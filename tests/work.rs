@@ -27,9 +27,9 @@ fn per(work: SolverStats, units: usize) -> [f64; 4] {
 
 /// The one landing descent of the sweep, from the fold to the flipped equilibrium, started
 /// as the continuation starts it: 373 shifted Newton iterations and Hessians, 386
-/// factorizations and 560 energies. Its line search extrapolates accepted full steps (the quadratic model reaches
-/// about 1e-2 along this valley): taking the parabola's trial only where it is higher
-/// instead of lower takes 395, 430 and 619; doubling alone took 856 energies
+/// factorizations and 560 energies. Its line search extrapolates accepted full steps (the
+/// quadratic model reaches about 1e-2 along this valley): taking the parabola's trial only
+/// where it is higher instead of lower takes 395, 430 and 619; doubling alone took 856 energies
 /// (docs/BENCHMARKS.md, "The line search's extrapolation"), and without any extrapolation
 /// 384, 403 and 556 (its whole gain, 3 % of the iterations and 4 % of the factorizations).
 /// The bounds are 2.5 % above the measured counts: room for a change that moves the fold's
