@@ -280,26 +280,22 @@ pub fn evaluate_terms(
     }
 
     // Vertices: bend, twist, ribbon stretch.
-    // (The terms in use, in this order, without allocating: an evaluation is on the hot path
-    // of every Newton iteration.)
-    let all = [VertexTerm::Bend, VertexTerm::Twist, VertexTerm::RibbonStretch];
-    let on = [
-        terms.bend,
-        terms.twist,
-        terms.ribbon_stretch && model.ribbon_stretch != RibbonStretchForm::Off,
+    // (Each term with whether it is in use, in this order, without allocating: an evaluation
+    // is on the hot path of every Newton iteration.)
+    let laws = [
+        (VertexTerm::Bend, terms.bend),
+        (VertexTerm::Twist, terms.twist),
+        (
+            VertexTerm::RibbonStretch,
+            terms.ribbon_stretch && model.ribbon_stretch != RibbonStretchForm::Off,
+        ),
     ];
-    let mut chosen = [VertexTerm::Bend; 3];
-    let mut count = 0;
-    for (term, _) in all.into_iter().zip(on).filter(|(_, on)| *on) {
-        chosen[count] = term;
-        count += 1;
-    }
-    let laws = &chosen[..count];
-    for v in (0..model.segments).filter(|_| !laws.is_empty()) {
+    let any = laws.iter().any(|&(_, on)| on);
+    for v in (0..model.segments).filter(|_| any) {
         let frames = vertex_frames(kin, q, v);
         let values = vertex_values(&frames);
         let mut total = LawEval::default();
-        for term in laws {
+        for (term, _) in laws.iter().filter(|&&(_, on)| on) {
             let e = match term {
                 VertexTerm::Bend => bend_law(model, &values, l),
                 VertexTerm::Twist => twist_law(model, &values, l),
