@@ -1026,7 +1026,9 @@ impl Solver {
     /// `dphi` per unit of `t`, from the current factorization (`state` must be solved).
     pub fn tangent(&mut self, state: &mut RodState, dphi: [Real; 2]) -> Vec<Real> {
         self.stability(state);
-        self.tangent_from_factorization(dphi)
+        let mut dq = Vec::new();
+        self.tangent_from_factorization(dphi, &mut dq);
+        dq
     }
 
     /// The tangent for a predictor, into `out`: from the factorization at hand when it is of
@@ -1037,16 +1039,11 @@ impl Solver {
         if !usable {
             self.stability(state);
         }
-        self.tangent_from_factorization_into(dphi, out);
+        self.tangent_from_factorization(dphi, out);
     }
 
-    fn tangent_from_factorization(&mut self, dphi: [Real; 2]) -> Vec<Real> {
-        let mut rhs = Vec::new();
-        self.tangent_from_factorization_into(dphi, &mut rhs);
-        rhs
-    }
-
-    fn tangent_from_factorization_into(&mut self, dphi: [Real; 2], rhs: &mut Vec<Real>) {
+    /// The tangent from the factorization at hand, into `rhs`.
+    fn tangent_from_factorization(&mut self, dphi: [Real; 2], rhs: &mut Vec<Real>) {
         // theta_i = -phi_i, so dg_free = H_fc dtheta_c = -H_fc dphi.
         rhs.clear();
         rhs.extend(self.clamp_columns.iter().map(|c| c[0] * dphi[0] + c[1] * dphi[1]));
