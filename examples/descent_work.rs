@@ -18,17 +18,10 @@ use ribbon_actuator::solver::sweep::{SweepOptions, sweep};
 #[path = "common/work.rs"]
 mod work;
 
-/// Work per unit: `work` divided by `units`.
+/// Work per unit, as text.
 fn per(work: SolverStats, units: usize) -> String {
-    let u = units as f64;
-    format!(
-        "{:.2} Hessians, {:.2} gradients, {:.2} energies, {:.2} factorizations, {:.2} solves",
-        work.hessians as f64 / u,
-        work.gradients as f64 / u,
-        work.energies as f64 / u,
-        work.factorizations as f64 / u,
-        work.solves as f64 / u
-    )
+    let [h, g, e, f, s] = work::per(work, units);
+    format!("{h:.2} Hessians, {g:.2} gradients, {e:.2} energies, {f:.2} factorizations, {s:.2} solves")
 }
 
 fn main() {

@@ -10,20 +10,8 @@
 mod work;
 
 use ribbon_actuator::config::SimConfig;
-use ribbon_actuator::solver::SolverStats;
 use ribbon_actuator::solver::continuation::Continuation;
 use ribbon_actuator::solver::sweep::{SweepOptions, sweep};
-
-/// `work` per unit: (Hessians, gradients, energies, factorizations).
-fn per(work: SolverStats, units: usize) -> [f64; 4] {
-    let u = units as f64;
-    [
-        work.hessians as f64 / u,
-        work.gradients as f64 / u,
-        work.energies as f64 / u,
-        work.factorizations as f64 / u,
-    ]
-}
 
 /// The one landing descent of the sweep, from the fold to the flipped equilibrium, started
 /// as the continuation starts it: 373 shifted Newton iterations and Hessians, 386
@@ -39,7 +27,7 @@ fn the_landing_descent_takes_its_measured_work() {
     let cfg = SimConfig::default_config();
     let res = sweep(&mut work::solver(&cfg), SweepOptions::default(), |_| {}).unwrap();
     let (report, landing, mut st) = work::landing_descent(&cfg, &res.snaps[0].jump);
-    let [hessians, _, energies, factorizations] = per(landing, 1);
+    let [hessians, _, energies, factorizations, _] = work::per(landing, 1);
     // The flipped equilibrium, where the sweep lands (y0/R = 0.4035).
     let y0 = work::solver(&cfg).observe(&mut st).y0 / cfg.ribbon.arch_radius;
     assert!((y0 - 0.4035).abs() < 1e-3, "landed at y0/R = {y0}");
@@ -62,7 +50,7 @@ fn a_continuation_step_takes_under_two_hessians() {
     Continuation::new(&mut c, &mut st, Default::default())
         .advance(&mut st, [1.0, 1.0], 110f64.to_radians())
         .unwrap();
-    let [hessians, gradients, _, factorizations] = per(work::since(c.stats, before), 220);
+    let [hessians, gradients, _, factorizations, _] = work::per(work::since(c.stats, before), 220);
     assert!(
         hessians <= 1.85 && factorizations <= 1.85 && gradients <= 1.7,
         "per step: {hessians} Hessians, {gradients} gradients, {factorizations} factorizations (measured 1.72, 1.52, 1.72)"
@@ -76,7 +64,7 @@ fn a_continuation_step_takes_under_two_hessians() {
 #[test]
 fn a_quasi_static_update_takes_one_hessian() {
     let updates = 100;
-    let [hessians, gradients, _, factorizations] = per(
+    let [hessians, gradients, _, factorizations, _] = work::per(
         work::follow_updates(&SimConfig::default_config(), 0.1, updates),
         updates,
     );

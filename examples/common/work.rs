@@ -23,6 +23,18 @@ pub fn since(after: SolverStats, before: SolverStats) -> SolverStats {
     }
 }
 
+/// `work` per unit: Hessians, gradients, energies, factorizations and solves over `units`.
+pub fn per(work: SolverStats, units: usize) -> [f64; 5] {
+    let u = units as f64;
+    [
+        work.hessians as f64 / u,
+        work.gradients as f64 / u,
+        work.energies as f64 / u,
+        work.factorizations as f64 / u,
+        work.solves as f64 / u,
+    ]
+}
+
 /// A solver of `cfg` and its equilibrium at `deg` on the branch from the arch at rest (both
 /// stages together).
 pub fn equilibrium_at(cfg: &SimConfig, deg: f64) -> (Solver, RodState) {
