@@ -81,6 +81,53 @@ pub struct Jump {
     pub state_after: RodState,
 }
 
+/// A fold reached, before the landing past it is known: the last stable state, and where a
+/// descent past the fold starts. [`land`] finds the landing: a function of the fold and of
+/// the solver's state alone, so that it may run on another thread and give the same answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fold {
+    /// Stage angles at the fold (midpoint of the locating interval, rad).
+    pub stage_at_fold: [Real; 2],
+    /// Stage angles at which the landing is looked for (the end of the failed step, rad).
+    pub stage_after: [Real; 2],
+    /// Observables of the last stable state before the fold.
+    pub before: Observables,
+    /// Lowest eigenvalue (1/s²) at the last stable state.
+    pub lowest_eigenvalue_before: Real,
+    /// The running maximum of the lowest eigenvalue along the branch up to the fold (1/s²).
+    pub lowest_eigenvalue_max: Real,
+    /// The unit direction (max-norm 1) of the path.
+    pub dir: [Real; 2],
+    /// The failed step's length (rad, along `dir`).
+    pub step: Real,
+    /// The last stable state before the fold.
+    pub state_before: RodState,
+    /// Its softest mode (free DOFs), along which the descent starts downhill.
+    mode: Vec<Real>,
+}
+
+impl Fold {
+    /// Whether the lowest eigenvalue had fallen as at a fold (to at most
+    /// [`FOLD_EIGENVALUE_RATIO`] of its running maximum): a saddle-node, past which the
+    /// branch does not go on. A corrector that failed with the eigenvalue still high may only
+    /// have met a sharp bend of the branch, which its landing decides.
+    pub fn is_saddle_node(&self) -> bool {
+        self.lowest_eigenvalue_before <= FOLD_EIGENVALUE_RATIO * self.lowest_eigenvalue_max
+    }
+}
+
+/// Where a descent past a [`Fold`] landed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Landing {
+    /// The jump: the fold and the stable equilibrium reached past it.
+    pub jump: Jump,
+    /// Lowest eigenvalue (1/s²) of the landing.
+    pub lowest_eigenvalue: Real,
+    /// Whether the landing lies on the fold's own branch (no jump: the corrector's basin
+    /// had only shrunk), within [`SAME_BRANCH_DISTANCE`].
+    pub same_branch: bool,
+}
+
 /// Why a continuation stopped.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ContinuationError {
@@ -246,27 +293,6 @@ impl<'a> Continuation<'a> {
         (lambda > self.branch.lambda && falling) || report.correction > 0.1 * report.movement || faster
     }
 
-    /// Whether the equilibrium `other`, at `h` along `dir` from the equilibrium `state`,
-    /// lies on the branch of `state`: tracked back by `-h` it returns to `state`. Right at a
-    /// fold the branch is too steep for the tracking's predictor; then a descent from `other`
-    /// at the stage angles of `state` decides (it finds `state` if `other` lies in its basin,
-    /// the other branch's equilibrium there if not).
-    fn same_branch(&mut self, state: &RodState, other: &RodState, dir: [Real; 2], h: Real) -> bool {
-        let mut from = other.clone();
-        let back = match self.solver.track(&mut from, dir, -h, None) {
-            Ok(back) => back,
-            Err(_) => {
-                let mut back = other.clone();
-                back.set_stage(&self.solver.model, state.stage);
-                if self.solver.descend(&mut back).is_err() {
-                    return false;
-                }
-                back
-            }
-        };
-        self.solver.distance(&back, state) <= SAME_BRANCH_DISTANCE
-    }
-
     /// Moves `state` along `dir` (rad per unit of `t`) by `t_total`, following the stable
     /// branch and jumping at folds. Returns the jumps on the way.
     pub fn advance(
@@ -296,10 +322,35 @@ impl<'a> Continuation<'a> {
         t_total: Real,
         first_only: bool,
     ) -> Result<Vec<Jump>, ContinuationError> {
+        self.advance_or_defer(state, dir, t_total, first_only, false)
+            .map(|(jumps, _)| jumps)
+    }
+
+    /// [`Continuation::advance`], except that the first fold that is a saddle-node
+    /// ([`Fold::is_saddle_node`]) stops it without a landing: it is returned, `state` is the
+    /// last stable state before it, and the caller lands past it with [`land`] (elsewhere, or
+    /// later) and goes on from the landing.
+    pub fn advance_deferring(
+        &mut self,
+        state: &mut RodState,
+        dir: [Real; 2],
+        t_total: Real,
+    ) -> Result<(Vec<Jump>, Option<Fold>), ContinuationError> {
+        self.advance_or_defer(state, dir, t_total, false, true)
+    }
+
+    fn advance_or_defer(
+        &mut self,
+        state: &mut RodState,
+        dir: [Real; 2],
+        t_total: Real,
+        first_only: bool,
+        defer: bool,
+    ) -> Result<(Vec<Jump>, Option<Fold>), ContinuationError> {
         let mut jumps = Vec::new();
         let dir_norm = dir[0].abs().max(dir[1].abs());
         if dir_norm == 0.0 || t_total <= 0.0 {
-            return Ok(jumps);
+            return Ok((jumps, None));
         }
         // Work in stage travel along a unit direction, so that the branch's memory means
         // the same from one call to the next; a new direction forgets the previous point.
@@ -331,7 +382,7 @@ impl<'a> Continuation<'a> {
             let stepped = match self.try_step(state, unit, h) {
                 Ok((mut next, report)) => {
                     let lambda = self.solver.lowest_eigenvalue(&mut next);
-                    if self.suspicious(lambda, &report, h) && !self.same_branch(state, &next, unit, h) {
+                    if self.suspicious(lambda, &report, h) && !same_branch(self.solver, state, &next, unit, h) {
                         // Landed past a fold on another branch: refused, like a failed step.
                         self.solver.recycle(next);
                         Err(SolveError::LeftBranch {
@@ -374,8 +425,13 @@ impl<'a> Continuation<'a> {
                     // way descend from here: a landing on the same branch continues it; only
                     // a failed descent far from a fold stops the path.
                     let ratio = self.branch.lambda / self.branch.lambda_max;
-                    let jump = match self.jump(state, unit, h) {
-                        Ok(j) => j,
+                    let fold = self.fold_at(state, unit, h);
+                    if defer && fold.is_saddle_node() {
+                        self.branch.step = dt;
+                        return Ok((jumps, Some(fold)));
+                    }
+                    let landing = match land(self.solver, &fold) {
+                        Ok(l) => l,
                         Err(_) if ratio > FOLD_EIGENVALUE_RATIO => {
                             return Err(ContinuationError::StepFailed {
                                 phi_deg: state.stage[0].to_degrees(),
@@ -385,10 +441,13 @@ impl<'a> Continuation<'a> {
                         }
                         Err(e) => return Err(e),
                     };
+                    self.branch.lambda = landing.lowest_eigenvalue;
+                    state.clone_from(&landing.jump.state_after);
+                    let jump = landing.jump;
                     done += h;
                     self.branch.previous = None;
                     self.branch.older = None;
-                    if self.same_branch(&jump.state_before, &jump.state_after, unit, h) {
+                    if landing.same_branch {
                         // A stable equilibrium of the same branch: the corrector's basin
                         // had only shrunk near the fold. Go on along it.
                         self.branch.lambda_max = self.branch.lambda_max.max(self.branch.lambda);
@@ -405,57 +464,101 @@ impl<'a> Continuation<'a> {
             }
         }
         self.branch.step = dt;
-        Ok(jumps)
+        Ok((jumps, None))
     }
 
-    /// From the last stable `state`, finds the equilibrium at `state.stage + h dir` past the
-    /// fold.
-    fn jump(&mut self, state: &mut RodState, dir: [Real; 2], h: Real) -> Result<Jump, ContinuationError> {
-        let model = self.solver.model.clone();
+    /// The fold between the last stable `state` and `state.stage + h dir`, where the
+    /// corrector failed at the smallest step.
+    fn fold_at(&mut self, state: &mut RodState, dir: [Real; 2], h: Real) -> Fold {
         let before = self.solver.observe(state);
-        let before_state = state.clone();
         let stage_before = state.stage;
         let (_, mode) = self.solver.lowest_mode(state);
-        let lambda_before = self.branch.lambda;
-        let stage_after = [stage_before[0] + h * dir[0], stage_before[1] + h * dir[1]];
-        let mut next = state.clone();
-        next.set_stage(&model, stage_after);
-        self.solver.nudge_downhill(&mut next, &mode, LANDING_NUDGE);
-        let landing_error = |source| ContinuationError::NoLanding {
-            phi_deg: stage_after[0].to_degrees(),
-            source,
-        };
-        self.solver.descend(&mut next).map_err(landing_error)?;
-        // A descent may stop on a saddle of a symmetric subspace: push off it.
-        for _ in 0..8 {
-            if self.solver.stability(&mut next) == 0 {
-                break;
-            }
-            let (_, v) = self.solver.lowest_mode(&mut next);
-            let size = self.solver.size_of(&v).max(Real::MIN_POSITIVE);
-            self.solver.advance(&mut next, &v, 1e-2 / size);
-            self.solver.descend(&mut next).map_err(landing_error)?;
-        }
-        let after = self.solver.observe(&mut next);
-        let r = model.ribbon.arch_radius;
-        let displacement = (0..model.nodes())
-            .map(|k| (next.node(k) - state.node(k)).norm() / r)
-            .fold(0.0, Real::max);
-        let lambda = self.solver.lowest_eigenvalue(&mut next);
-        self.branch.lambda = lambda;
-        *state = next;
-        Ok(Jump {
-            state_after: state.clone(),
+        Fold {
             stage_at_fold: [stage_before[0] + 0.5 * h * dir[0], stage_before[1] + 0.5 * h * dir[1]],
-            stage_before,
-            stage_after,
+            stage_after: [stage_before[0] + h * dir[0], stage_before[1] + h * dir[1]],
             before,
-            after,
-            lowest_eigenvalue_before: lambda_before,
-            displacement,
-            state_before: before_state,
-        })
+            lowest_eigenvalue_before: self.branch.lambda,
+            lowest_eigenvalue_max: self.branch.lambda_max,
+            dir,
+            step: h,
+            state_before: state.clone(),
+            mode,
+        }
     }
+}
+
+/// Lands past `fold`: the stable minimum reached by a descent from its last stable state,
+/// nudged along the softest mode downhill, at the stage angles past the fold; and whether
+/// that minimum lies on the fold's own branch (tracked back, it returns to the last stable
+/// state). It is `solver`'s work alone: a copy of the solver that followed the branch gives
+/// the same landing on any thread, and its factorization is then the landing's, as the
+/// continuation's is after a landing of its own.
+pub fn land(solver: &mut Solver, fold: &Fold) -> Result<Landing, ContinuationError> {
+    let model = solver.model.clone();
+    let state = &fold.state_before;
+    let stage_after = fold.stage_after;
+    let mut next = state.clone();
+    next.set_stage(&model, stage_after);
+    solver.nudge_downhill(&mut next, &fold.mode, LANDING_NUDGE);
+    let landing_error = |source| ContinuationError::NoLanding {
+        phi_deg: stage_after[0].to_degrees(),
+        source,
+    };
+    solver.descend(&mut next).map_err(landing_error)?;
+    // A descent may stop on a saddle of a symmetric subspace: push off it.
+    for _ in 0..8 {
+        if solver.stability(&mut next) == 0 {
+            break;
+        }
+        let (_, v) = solver.lowest_mode(&mut next);
+        let size = solver.size_of(&v).max(Real::MIN_POSITIVE);
+        solver.advance(&mut next, &v, 1e-2 / size);
+        solver.descend(&mut next).map_err(landing_error)?;
+    }
+    let after = solver.observe(&mut next);
+    let r = model.ribbon.arch_radius;
+    let displacement = (0..model.nodes())
+        .map(|k| (next.node(k) - state.node(k)).norm() / r)
+        .fold(0.0, Real::max);
+    let lowest_eigenvalue = solver.lowest_eigenvalue(&mut next);
+    let jump = Jump {
+        stage_at_fold: fold.stage_at_fold,
+        stage_before: state.stage,
+        stage_after,
+        before: fold.before.clone(),
+        after,
+        lowest_eigenvalue_before: fold.lowest_eigenvalue_before,
+        displacement,
+        state_before: state.clone(),
+        state_after: next,
+    };
+    let same_branch = same_branch(solver, &jump.state_before, &jump.state_after, fold.dir, fold.step);
+    Ok(Landing {
+        jump,
+        lowest_eigenvalue,
+        same_branch,
+    })
+}
+
+/// Whether the equilibrium `other`, at `h` along `dir` from the equilibrium `state`, lies on
+/// the branch of `state`: tracked back by `-h` it returns to `state`. Right at a fold the
+/// branch is too steep for the tracking's predictor; then a descent from `other` at the
+/// stage angles of `state` decides (it finds `state` if `other` lies in its basin, the other
+/// branch's equilibrium there if not).
+fn same_branch(solver: &mut Solver, state: &RodState, other: &RodState, dir: [Real; 2], h: Real) -> bool {
+    let mut from = other.clone();
+    let back = match solver.track(&mut from, dir, -h, None) {
+        Ok(back) => back,
+        Err(_) => {
+            let mut back = other.clone();
+            back.set_stage(&solver.model, state.stage);
+            if solver.descend(&mut back).is_err() {
+                return false;
+            }
+            back
+        }
+    };
+    solver.distance(&back, state) <= SAME_BRANCH_DISTANCE
 }
 
 /// A stable equilibrium followed along any stage path, one piece at a time: the branch of
@@ -495,6 +598,43 @@ impl Tracker {
         let result = cont.advance(&mut self.state, d, 1.0);
         self.branch = cont.into_branch();
         result
+    }
+
+    /// [`Tracker::follow`], except that it stops at the first saddle-node fold without
+    /// landing ([`Continuation::advance_deferring`]): the state is then the last stable one
+    /// before it, and the branch goes on once [`Tracker::land_on`] is given the landing.
+    pub fn follow_deferring(&mut self, to: [Real; 2]) -> Result<(Vec<Jump>, Option<Fold>), ContinuationError> {
+        let from = self.state.stage;
+        let d = [to[0] - from[0], to[1] - from[1]];
+        let mut cont = Continuation::resume(&mut self.solver, std::mem::take(&mut self.branch), self.options);
+        let result = cont.advance_deferring(&mut self.state, d, 1.0);
+        self.branch = cont.into_branch();
+        result
+    }
+
+    /// Goes on from the landing past the fold at which [`Tracker::follow_deferring`]
+    /// stopped, found by [`land`] with `solver` (a copy of this tracker's solver as it was
+    /// then, whose factorization is now the landing's): as the continuation goes on after a
+    /// landing of its own.
+    pub fn land_on(&mut self, solver: Solver, fold: &Fold, landing: &Landing) {
+        self.solver = solver;
+        self.state.clone_from(&landing.jump.state_after);
+        let lambda = landing.lowest_eigenvalue;
+        let (lambda_max, step) = if landing.same_branch {
+            // The same branch: on along it, carefully.
+            (fold.lowest_eigenvalue_max.max(lambda), self.options.locate_tol)
+        } else {
+            (lambda, self.options.max_step)
+        };
+        self.branch = Branch {
+            lambda_max,
+            lambda,
+            step,
+            dir: fold.dir,
+            previous: None,
+            older: None,
+            speed: self.branch.speed,
+        };
     }
 
     /// Follows another equilibrium from now on (the dynamics settled somewhere else than
