@@ -24,6 +24,8 @@
 //!   control period at a time, with the distance to the next snap.
 //! - [`dynamics`]: time integrators, damping, the stages, the hybrid simulation and snap
 //!   events.
+//! - [`background`]: the threads that work beside a control loop (the scout, the landing)
+//!   and their scheduling priority.
 //! - [`study`]: the speed-against-accuracy study of the integrators.
 //! - [`phase`]: the paper's phase diagrams (flip against fold, phi* against eps, gravity).
 //! - [`theory`]: the linearized Kirchhoff theory of the arch and the paper's closed forms.
@@ -36,6 +38,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod actuator;
+pub mod background;
 pub mod config;
 pub mod dynamics;
 pub mod linalg;

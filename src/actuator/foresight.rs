@@ -62,6 +62,12 @@ impl Foresight {
         }
     }
 
+    /// Lowers the scout's priority below a loop paced to the wall clock
+    /// ([`crate::background`]).
+    pub fn beside_realtime_loop(&self) {
+        self.scout.lower_priority(crate::background::Priority::Idle);
+    }
+
     /// Whether the scout has answered since the margins were last read.
     pub fn has_news(&self) -> bool {
         self.scout.answer().is_some_and(|a| a.id != self.shown)

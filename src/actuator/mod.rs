@@ -106,6 +106,7 @@ pub struct Actuator {
     in_contact: bool,
     last_stability: Real,
     stability: (i32, Real),
+    defer_landings: bool,
 }
 
 impl Actuator {
@@ -125,7 +126,33 @@ impl Actuator {
             in_contact: false,
             last_stability: -1.0,
             stability: (-1, 0.0),
+            defer_landings: false,
         })
+    }
+
+    /// Whether the actuator serves a loop paced to the wall clock, from now on and after
+    /// every reset: the landing past each fold is then computed off the control thread
+    /// ([`Simulation::defer_landings`]), so that a control period in which a snap begins is
+    /// no longer than another (the landing is taken by [`Actuator::take_landing`], or when
+    /// the simulation needs it), and the scout runs below the loop's priority
+    /// ([`crate::background`]).
+    pub fn defer_landings(&mut self, on: bool) {
+        self.defer_landings = on;
+        self.sim.defer_landings(on);
+        if on {
+            self.foresight.beside_realtime_loop();
+        }
+    }
+
+    /// Whether a landing computed off the thread has finished and waits to be taken.
+    pub fn landing_ready(&self) -> bool {
+        self.sim.landing_ready()
+    }
+
+    /// Takes the landing computed off the thread (waiting for it if need be), so that the
+    /// followed equilibrium is up to date.
+    pub fn take_landing(&mut self) {
+        self.sim.take_landing();
     }
 
     /// Replaces the ribbon by the base state of `cfg` (the clock goes on, so stamps stay
@@ -133,6 +160,7 @@ impl Actuator {
     /// events starts again.
     pub fn reset(&mut self, cfg: &SimConfig, max_angle: Real) -> Result<Vec<NumberedEvent>, SimError> {
         let mut next = Self::new(cfg, max_angle)?;
+        next.defer_landings(self.defer_landings);
         self.sim.finish();
         let unfinished = self.take_events();
         next.sim.shift_clock(self.sim.time());
@@ -221,6 +249,7 @@ impl Actuator {
         let time = self.sim.time();
         if let Ok(mut s) = Simulation::new(&self.cfg) {
             s.shift_clock(time);
+            s.defer_landings(self.defer_landings);
             let _ = s.command(stage);
             self.sim = s;
         }

@@ -1,7 +1,7 @@
 //! Rust mirrors of the ROS 2 messages the node uses, field for field in the order of their
 //! definitions (CDR serializes fields in order): the project's own `msg/SnapEvent.msg` and
 //! `msg/RibbonState.msg`, and the standard ones (std_msgs, geometry_msgs, sensor_msgs,
-//! rosgraph_msgs, std_srvs) that ros2-client does not ship.
+//! rosgraph_msgs, std_srvs, diagnostic_msgs) that ros2-client does not ship.
 
 use ros2_client::Message;
 use ros2_client::builtin_interfaces::Time;
@@ -16,6 +16,49 @@ pub struct Header {
     pub frame_id: String,
 }
 impl Message for Header {}
+
+/// diagnostic_msgs/msg/KeyValue.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct KeyValue {
+    /// What is measured.
+    pub key: String,
+    /// Its value, as text.
+    pub value: String,
+}
+
+/// diagnostic_msgs/msg/DiagnosticStatus.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DiagnosticStatus {
+    /// `OK` (0), `WARN` (1), `ERROR` (2) or `STALE` (3).
+    pub level: u8,
+    /// What is reported on, `<node>: <part>` by convention.
+    pub name: String,
+    /// A human-readable summary.
+    pub message: String,
+    /// The device.
+    pub hardware_id: String,
+    /// The figures.
+    pub values: Vec<KeyValue>,
+}
+
+impl DiagnosticStatus {
+    /// Level OK.
+    pub const OK: u8 = 0;
+    /// Level WARN.
+    pub const WARN: u8 = 1;
+    /// Level ERROR.
+    pub const ERROR: u8 = 2;
+}
+
+/// diagnostic_msgs/msg/DiagnosticArray.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DiagnosticArray {
+    /// Stamp (the node's clock).
+    pub header: Header,
+    /// One status per part.
+    pub status: Vec<DiagnosticStatus>,
+}
+impl Message for DiagnosticArray {}
 
 /// std_msgs/msg/Float64.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

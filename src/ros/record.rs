@@ -13,7 +13,10 @@
 //!   time of the snapshot (or snap) it shows;
 //! - the control periods that a stop or a reset interrupted after they had run long
 //!   ([`Topic::Interrupted`], not a topic of the node: std_msgs/UInt64, the dynamic steps
-//!   the period took, at its start), so that a replay interrupts them where the node did.
+//!   the period took, at its start), so that a replay interrupts them where the node did;
+//! - the control periods that took a snap's landing computed off the control thread before
+//!   the simulation needed it ([`Topic::Landings`], std_msgs/UInt64, the landings taken so
+//!   far, at the period's start), so that a replay takes each at the same step.
 //!
 //! Log and publish times are simulated time in nanoseconds. A metadata record
 //! `ribbon_actuator` holds what a replay needs besides: the stamps' epoch (0 in fast mode,
@@ -59,6 +62,9 @@ pub enum Topic {
     SnapEvents,
     /// The node's own: a control period interrupted after this many dynamic steps.
     Interrupted,
+    /// The node's own: a control period that began by taking a landing computed off the
+    /// control thread (the count of such periods so far).
+    Landings,
 }
 
 const TIME: &str = "MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n";
@@ -66,7 +72,7 @@ const RULE: &str = "============================================================
 
 impl Topic {
     /// Every topic.
-    pub const ALL: [Topic; 9] = [
+    pub const ALL: [Topic; 10] = [
         Topic::Commands,
         Topic::LeftCommand,
         Topic::RightCommand,
@@ -76,6 +82,7 @@ impl Topic {
         Topic::State,
         Topic::SnapEvents,
         Topic::Interrupted,
+        Topic::Landings,
     ];
 
     /// The name, relative to the node's namespace (absolute for `/parameter_events`).
@@ -90,6 +97,7 @@ impl Topic {
             Topic::State => "state",
             Topic::SnapEvents => "snap_events",
             Topic::Interrupted => "_recording/interrupted_periods",
+            Topic::Landings => "_recording/landings_taken",
         }
     }
 
@@ -103,7 +111,7 @@ impl Topic {
             Topic::JointStates => "sensor_msgs/msg/JointState",
             Topic::State => "ribbon_actuator/msg/RibbonState",
             Topic::SnapEvents => "ribbon_actuator/msg/SnapEvent",
-            Topic::Interrupted => "std_msgs/msg/UInt64",
+            Topic::Interrupted | Topic::Landings => "std_msgs/msg/UInt64",
         }
     }
 
@@ -126,7 +134,7 @@ impl Topic {
             ),
             Topic::State => format!("{}{RULE}{TIME}", definition(include_str!("../../msg/RibbonState.msg"))),
             Topic::SnapEvents => format!("{}{RULE}{TIME}", definition(include_str!("../../msg/SnapEvent.msg"))),
-            Topic::Interrupted => "uint64 data\n".into(),
+            Topic::Interrupted | Topic::Landings => "uint64 data\n".into(),
         }
     }
 
@@ -238,6 +246,7 @@ pub struct Recorder {
     tx: mpsc::Sender<Entry>,
     node: String,
     requests: std::sync::Arc<std::sync::atomic::AtomicI64>,
+    landings: std::sync::Arc<std::sync::atomic::AtomicU64>,
 }
 
 /// The open file: [`RecordFile::finish`] writes its summary and closes it.
@@ -326,6 +335,7 @@ impl Recorder {
             tx: tx.clone(),
             node: node.to_string(),
             requests: Default::default(),
+            landings: Default::default(),
         };
         Ok((recorder, RecordFile { tx: Some(tx), thread }))
     }
@@ -388,6 +398,10 @@ impl Recorder {
                     response: Vec::new(),
                 },
             );
+        }
+        if inputs.take_landing {
+            let n = self.landings.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+            self.record(Topic::Landings, t, &n);
         }
         for c in &inputs.commands {
             match c {
@@ -578,6 +592,10 @@ impl Recording {
                     } else {
                         inputs.entry(t).or_default().params = Some(p);
                     }
+                }
+                Topic::Landings => {
+                    let _: u64 = from_cdr(&m.data).map_err(|e| at("a landing taken", e))?;
+                    inputs.entry(t).or_default().take_landing = true;
                 }
                 Topic::Interrupted => {
                     let steps: u64 = from_cdr(&m.data).map_err(|e| at("an interrupted period", e))?;

@@ -73,7 +73,7 @@ fn compare(p: &Published, snap: &Snapshot, stamper: &Stamper) -> Result<(), Stri
     match p.topic {
         Topic::State => {
             let rec: msg::RibbonState = from_cdr(&p.data).map_err(|e| format!("{when}: unreadable: {e}"))?;
-            let mut m = ribbon_state(snap);
+            let mut m = ribbon_state(stamper, snap);
             m.real_time_factor = rec.real_time_factor;
             m.overruns = rec.overruns;
             m.distance_to_snap = rec.distance_to_snap;

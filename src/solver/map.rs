@@ -209,6 +209,8 @@ struct ScoutSlot {
     request: Option<ScoutRequest>,
     answer: Option<ScoutAnswer>,
     stop: bool,
+    /// A priority for the thread to lower itself to, before its next answer.
+    priority: Option<crate::background::Priority>,
 }
 
 /// Answers "how far to the next fold" on a thread of its own, latest request first, so that
@@ -229,7 +231,7 @@ impl Scout {
             .spawn(move || {
                 let mut solver = solver;
                 loop {
-                    let request = {
+                    let (request, priority) = {
                         let (lock, wake) = &*shared;
                         let mut s = lock.lock().expect("no panic holds the lock");
                         while s.request.is_none() && !s.stop {
@@ -238,8 +240,11 @@ impl Scout {
                         if s.stop {
                             return;
                         }
-                        s.request.take().expect("checked above")
+                        (s.request.take().expect("checked above"), s.priority.take())
                     };
+                    if let Some(p) = priority {
+                        crate::background::lower_priority(p);
+                    }
                     let answer = Self::compute(&mut solver, &request, horizon);
                     if let Some(a) = answer {
                         shared.0.lock().expect("no panic holds the lock").answer = Some(a);
@@ -265,6 +270,12 @@ impl Scout {
             fold_along,
             margins,
         })
+    }
+
+    /// Lowers the thread's scheduling priority, from its next answer on (beside a loop paced
+    /// to the wall clock: [`crate::background`]).
+    pub fn lower_priority(&self, priority: crate::background::Priority) {
+        self.slot.0.lock().expect("no panic holds the lock").priority = Some(priority);
     }
 
     /// Asks (replacing a request not yet taken up).

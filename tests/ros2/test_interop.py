@@ -18,6 +18,7 @@ import time
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock_type import ClockType
 from rclpy.parameter import Parameter as RclpyParameter
 from rclpy.qos import QoSCompatibility, QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy, qos_check_compatible
@@ -41,6 +42,7 @@ PUBLISHED = {
     "/snap_events": "ribbon_actuator/msg/SnapEvent",
     "/markers": "visualization_msgs/msg/Marker",
     "/clock": "rosgraph_msgs/msg/Clock",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
 }
 SUBSCRIBED = {
     "/commands": "std_msgs/msg/Float64MultiArray",
@@ -481,3 +483,87 @@ def test_a_stopped_subscriber_does_not_stall_the_node(start_node, peer, domain):
     finally:
         slow.kill()
         slow.wait(timeout=10)
+
+
+def stamp_ns(t):
+    return t.sec * 1_000_000_000 + t.nanosec
+
+
+@pytest.mark.parametrize("mode", ["realtime", "fast"])
+def test_state_and_joint_states_of_one_period_carry_one_stamp(start_node, peer, mode):
+    # Every message on one clock per mode: the system clock in realtime mode, simulated time
+    # in fast mode. While the stages move, each period has its own stage angles and speeds,
+    # so a `state` and a `joint_states` showing the same ones come from the same period:
+    # their stamps must be equal to the nanosecond. `state` also carries the simulated time:
+    # its stamp is that plus one epoch (0 in fast mode, the node's start in realtime).
+    start_node([f"clock.mode:={mode}", "model.segments:=24", "stage.max_speed:=0.5"])
+    state = Latest(peer, RibbonState, "state")
+    js = Latest(peer, JointState, "joint_states")
+    commands = peer.node.create_publisher(Float64MultiArray, "commands", DEFAULT)
+    peer.spin_until(lambda: state.last is not None and js.last is not None, 30, "state and joint_states")
+    target = 0.5
+
+    def moved():
+        commands.publish(Float64MultiArray(data=[target, -target]))
+        return state.last.phi_left >= 0.4
+
+    peer.spin_until(moved, 60, "the stages under way")
+    pairs = 0
+    by_motion = {(tuple(j.position), tuple(j.velocity)): j for j in js.messages}
+    epochs = set()
+    for s in state.messages:
+        epochs.add(stamp_ns(s.stamp) - round(s.sim_time * 1e9))
+        j = by_motion.get(((s.phi_left, s.phi_right), (s.speed_left, s.speed_right)))
+        if j is None or s.speed_left == 0.0:
+            continue
+        assert stamp_ns(j.header.stamp) == stamp_ns(s.stamp), (j.header.stamp, s.stamp)
+        pairs += 1
+    assert pairs >= 5, f"only {pairs} periods seen on both topics"
+    # One epoch (to the nanosecond's rounding of the two conversions).
+    assert max(epochs) - min(epochs) <= 2, epochs
+    epoch = min(epochs) * 1e-9
+    if mode == "fast":
+        assert abs(epoch) < 1e-8, epoch
+    else:
+        assert abs(epoch - time.time()) < 300, epoch
+
+
+def diagnostics_of(peer, array, part):
+    (status,) = [s for s in array.status if s.name == f"/ribbon_actuator: {part}"]
+    return status, {kv.key: kv.value for kv in status.values}
+
+
+def test_diagnostics_report_every_part_ok_at_rest(start_node, peer):
+    start_node(["model.segments:=24"])
+    diag = Latest(peer, DiagnosticArray, "/diagnostics")
+    peer.spin_until(lambda: len(diag.messages) >= 3, 30, "three /diagnostics arrays")
+    last = diag.last
+    names = sorted(s.name for s in last.status)
+    expected = ["commands", "contact", "control period", "real time", "security", "snap onsets", "tracking"]
+    assert names == sorted(f"/ribbon_actuator: {p}" for p in expected), names
+    for s in last.status:
+        assert s.level == DiagnosticStatus.OK, (s.name, s.message)
+        assert s.hardware_id == "/ribbon_actuator"
+    _, values = diagnostics_of(peer, last, "real time")
+    assert values["clock mode"] == "realtime"
+    assert abs(float(values["real-time factor"]) - 1.0) < 0.05, values
+
+
+def test_an_overrunning_node_says_so_on_diagnostics(start_node, peer):
+    # A local-error tolerance far below the default's makes every period of motion take
+    # longer than 1 ms: the control period's status must say WARN or ERROR with the figure,
+    # and the real time's fall below OK once the simulation falls behind.
+    start_node(["model.segments:=50", "dynamics.tolerance:=1e-10", "stage.max_speed:=3.14"])
+    diag = Latest(peer, DiagnosticArray, "/diagnostics")
+    commands = peer.node.create_publisher(Float64MultiArray, "commands", DEFAULT)
+    peer.spin_until(lambda: diag.last is not None, 30, "/diagnostics")
+
+    def overrunning():
+        commands.publish(Float64MultiArray(data=[3.0, 3.0]))
+        status, values = diagnostics_of(peer, diag.last, "control period")
+        return status.level >= DiagnosticStatus.WARN and int(values["overruns in the last second"]) > 0
+
+    peer.spin_until(overrunning, 60, "the control period's status at WARN or ERROR")
+    status, values = diagnostics_of(peer, diag.last, "control period")
+    assert float(values["work max [ms]"]) > 1.0, values
+    assert "control periods over 1 ms" in status.message, status.message

@@ -33,7 +33,7 @@ use thiserror::Error;
 
 pub mod snap;
 
-use snap::Pending;
+use snap::{Deferred, Pending, Piece};
 pub use snap::{SnapEnd, SnapEvent};
 
 /// Stage speed times `t_b` (rad) above which the stages count as fast.
@@ -81,6 +81,19 @@ pub const QS_STEP_DTS: Real = 10.0;
 /// motion needs more (a stiffness or damping far outside the physical, say) stops with
 /// [`SimError::StepBudget`] instead of running on for hours.
 pub const MAX_ADAPTIVE_STEPS: usize = 10_000;
+/// Longest simulated time (s) from a snap's onset to the taking of its landing when the
+/// landing is computed off the simulation's thread ([`Simulation::defer_landings`]): a
+/// caller that keeps up takes it as soon as it is ready (some 20-45 ms of a core at N = 50 to
+/// 100); this bounds how late a fold of the landed branch can be met, and the wait of a
+/// caller that never takes it. The snap's own record needs the landing far later: its return
+/// test after [`RETURN_DWELL`] bending times, its end after the ringing has decayed.
+pub const LANDING_DEADLINE: Real = 0.2;
+/// Most stage travel (rad, of the faster stage) that one update of the followed equilibrium
+/// catches up on the path held while a landing was computed off the thread: one continuation
+/// step's worth (about two Hessians), so that catching up costs each control period little
+/// more than an update; at the stages' speed limit (0.18 deg a period) a tracker 25 deg behind
+/// catches up in some 80 updates.
+pub const CATCH_UP_TRAVEL: Real = MAX_QS_STEP;
 /// Round-off allowance of the simulation clock, relative to `dt`: a remaining time below
 /// it is no time at all.
 const CLOCK_SLACK: Real = 1e-9;
@@ -214,6 +227,13 @@ pub struct Simulation {
     /// from the tracker's point on.
     trace: Vec<(Real, [Real; 2])>,
     pending: Option<Pending>,
+    /// Whether saddle-node folds land off this thread ([`Simulation::defer_landings`]).
+    defer_landings: bool,
+    /// The landing being computed off this thread, with the tracker's updates held for it.
+    deferred: Option<Deferred>,
+    /// The stages' path that the tracker has still to follow (held while a landing was
+    /// computed off this thread), in straight pieces.
+    held: Vec<Piece>,
     requested_time: Real,
     /// The clock's origin: [`Simulation::time`] is `epoch + state.time`. The simulation runs
     /// on the time since its last rest ([`Simulation::rebase`]), so that its arithmetic
@@ -298,6 +318,9 @@ impl Simulation {
             tracker_lost: false,
             trace: vec![(0.0, stage)],
             pending: None,
+            defer_landings: false,
+            deferred: None,
+            held: Vec::new(),
             requested_time: 0.0,
             epoch: 0.0,
             advance_steps: 0,
@@ -317,6 +340,16 @@ impl Simulation {
         }
         self.drive.target = phi;
         Ok(())
+    }
+
+    /// From now on, whether the landing past each saddle-node fold is computed on a thread
+    /// of its own (see [`snap`]): the step in which the stages cross a fold then costs no
+    /// more than another, and the landing is taken later ([`Simulation::take_landing`], at
+    /// the latest [`LANDING_DEADLINE`] after the onset). Off (the default), it is computed in
+    /// that step. The onsets, and the events' contents, are the same either way; with it on,
+    /// a fold of the landed branch crossed before the landing is taken is met when it is.
+    pub fn defer_landings(&mut self, on: bool) {
+        self.defer_landings = on;
     }
 
     /// Moves the clock to `time` (s), keeping the state: for a simulation that continues
@@ -439,8 +472,9 @@ impl Simulation {
 
     /// Reports a snap still under way as unfinished (at the end of a run).
     pub fn finish(&mut self) {
-        self.update_tracker();
-        self.close_snap(SnapEnd::Unfinished);
+        self.update_tracker_with(true);
+        let now = self.state.time;
+        self.close_snap(SnapEnd::Unfinished, now);
     }
 
     /// The simulated time between two updates of the followed equilibrium during
@@ -685,8 +719,9 @@ impl Simulation {
             .is_some_and(|p| envelope < SNAP_END_PEAK * p.peak_kinetic && envelope < SNAP_END_KINETIC * elastic);
         // (The followed equilibrium is first brought to the stages: a fold crossed since its
         // last update begins the next snap instead.)
-        if snap_over && self.update_tracker().is_none() {
-            self.close_snap(SnapEnd::Settled);
+        if snap_over && self.update_tracker_with(true).is_none() {
+            let now = self.state.time;
+            self.close_snap(SnapEnd::Settled, now);
         }
         let settled =
             self.pending.is_none() && envelope < SETTLED_KINETIC * elastic + 4.0 * rigid && !self.stages_fast();
@@ -694,7 +729,7 @@ impl Simulation {
             let mut eq = self.state.rod.clone();
             let ok = self.solver.descend_within(&mut eq, SETTLE_DISTANCE, 50).is_ok()
                 && self.solver.stability(&mut eq) == 0
-                && self.update_tracker().is_none();
+                && self.update_tracker_with(true).is_none();
             if ok {
                 if self.tracker.distance(&eq, &self.tracker.state) > SETTLE_DISTANCE {
                     self.tracker.reseat(eq.clone());

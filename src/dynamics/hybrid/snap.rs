@@ -25,13 +25,32 @@
 //!
 //! Neither the integrator nor the stage speed enter the onset: a purely dynamic integrator
 //! reports its snaps at the same stage angles as the hybrid and the statics.
+//!
+//! ## The landing off the simulation's thread
+//! Landing past a fold is a descent of some 400 Newton steps. With
+//! [`Simulation::defer_landings`] it runs on a thread of its own, on a copy of the tracker's
+//! solver, so that the step in which the stages cross a saddle-node fold is no longer than
+//! any other: the snap begins at once (its onset, the lost state, the dynamics from it), and
+//! what depends on the landing waits for it: the tracker's updates (held, with the stages'
+//! path, and followed from the landing when it is taken), the return test, the event. The
+//! landing is taken when the caller says ([`Simulation::take_landing`], as soon as
+//! [`Simulation::landing_ready`]), when something needs it at once (the snap's end, the end
+//! of the run), or at the latest [`super::LANDING_DEADLINE`] of simulated time after the
+//! onset. The landing is the same whenever it is taken (a function of the fold and the
+//! solver's state), and so is everything after it, given the step at which it was taken.
+//! A fold crossed while a landing is awaited is met when the tracker follows the held path,
+//! with the time at which the stages crossed it; a candidate fold whose lowest eigenvalue
+//! had not fallen as at a saddle-node lands at once, as without deferral, since its landing
+//! decides whether it is a fold at all.
 
-use super::{LANDED_FRACTION, Mode, RETURN_BAND, RETURN_DWELL, Simulation, SnapKind};
+use super::{
+    CATCH_UP_TRAVEL, LANDED_FRACTION, LANDING_DEADLINE, Mode, RETURN_BAND, RETURN_DWELL, Simulation, SnapKind,
+};
 use crate::Real;
 use crate::observe::{Observables, Shape};
 use crate::rod::RodState;
 use crate::solver::Solver;
-use crate::solver::continuation::{Jump, Tracker};
+use crate::solver::continuation::{ContinuationError, Fold, Jump, Landing, Tracker, land};
 
 /// How a snap's record ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -92,13 +111,10 @@ pub(super) struct Pending {
     /// The unit direction (max-norm 1) in which the stages crossed the fold.
     pub(super) crossing: [Real; 2],
     pub(super) before: Observables,
-    pub(super) before_shape: Shape,
-    pub(super) after: Observables,
-    pub(super) after_shape: Shape,
+    /// Where it lands, once known.
+    pub(super) landed: Option<Landed>,
     /// The last stable state of the lost branch.
     pub(super) lost: RodState,
-    /// The distance between the equilibria before and after the jump.
-    pub(super) size: Real,
     pub(super) peak_kinetic: Real,
     pub(super) transit: Option<Real>,
     /// Time and midpoint flip indicator after the last dynamic step, to interpolate the
@@ -106,11 +122,158 @@ pub(super) struct Pending {
     pub(super) mid_last: Option<(Real, Real)>,
     /// Whether the ribbon has come nearer to the landing than to the lost branch.
     pub(super) committed: bool,
+    /// Whether its fold proved not to be one when its landing, computed off the thread, was
+    /// taken: the descent landed on the same branch (the corrector's basin had only shrunk,
+    /// within the locating step of the fold). The next fold met on the branch is the snap's
+    /// true onset and takes its place; if none is met before the motion settles, there was
+    /// no snap, and the record ends as returned.
+    pub(super) provisional: bool,
     /// Since when it has been near the lost branch with the stages back across the fold.
     pub(super) near_old_since: Option<Real>,
 }
 
+impl Pending {
+    fn new(
+        time: Real,
+        stage: [Real; 2],
+        dir: [Real; 2],
+        before: &Observables,
+        lost: &RodState,
+        landed: Option<Landed>,
+    ) -> Self {
+        let n = dir[0].abs().max(dir[1].abs()).max(Real::MIN_POSITIVE);
+        Self {
+            time,
+            stage,
+            crossing: [dir[0] / n, dir[1] / n],
+            before: before.clone(),
+            landed,
+            lost: lost.clone(),
+            peak_kinetic: 0.0,
+            transit: None,
+            mid_last: None,
+            committed: false,
+            near_old_since: None,
+            provisional: false,
+        }
+    }
+}
+
+/// What a snap's landing tells of it.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Landed {
+    pub(super) before_shape: Shape,
+    pub(super) after: Observables,
+    pub(super) after_shape: Shape,
+    /// The distance between the equilibria before and after the jump.
+    pub(super) size: Real,
+}
+
+/// What the landing's thread hands back: its solver (a copy of the tracker's, whose
+/// factorization is then the landing's), and the landing with the shapes before and after.
+type Worked = (Solver, Result<(Landing, Shape, Shape), ContinuationError>);
+
+/// A landing computed off the simulation's thread.
+#[derive(Debug)]
+pub(super) struct Deferred {
+    /// The landing's thread (or, if none could be started, its result).
+    worker: Worker,
+    /// The fold it lands past.
+    fold: Fold,
+    /// When it is taken at the latest (simulated time).
+    due: Real,
+}
+
+/// A straight piece of the stages' path that the tracker has still to follow: its stretch of
+/// the trace (times and stage angles, from the tracker's point on) and where it ends.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Piece {
+    trace: Vec<(Real, [Real; 2])>,
+    to: [Real; 2],
+}
+
+impl Piece {
+    /// Whether `next` goes on along the same line, the same way: then the two are one
+    /// straight piece, followed in one go.
+    fn continued_by(&self, next: &[(Real, [Real; 2])], to: [Real; 2]) -> bool {
+        let start = self.trace[0].1;
+        let a = [self.to[0] - start[0], self.to[1] - start[1]];
+        let from = next[0].1;
+        let b = [to[0] - from[0], to[1] - from[1]];
+        let cross = a[0] * b[1] - a[1] * b[0];
+        let dot = a[0] * b[0] + a[1] * b[1];
+        let scale = a[0].abs().max(a[1].abs()) * b[0].abs().max(b[1].abs());
+        from == self.to && dot > 0.0 && cross.abs() <= 1e-9 * scale
+    }
+}
+
+#[derive(Debug)]
+enum Worker {
+    Thread(std::thread::JoinHandle<Worked>),
+    Done(Box<Worked>),
+}
+
+/// Lands past `fold` with `solver`, and looks at the shapes before and after.
+fn land_with_shapes(mut solver: Solver, fold: &Fold) -> Worked {
+    let result = land(&mut solver, fold).map(|landing| {
+        let before = solver.shape(&mut fold.state_before.clone());
+        let after = solver.shape(&mut landing.jump.state_after.clone());
+        (landing, before, after)
+    });
+    (solver, result)
+}
+
+impl Deferred {
+    /// Starts landing past `fold` on a thread of its own, with a copy of `solver`, to be
+    /// taken at `due` at the latest.
+    fn start(solver: &Solver, fold: Fold, due: Real) -> Self {
+        let (copy, job) = (solver.clone(), fold.clone());
+        let worker = match std::thread::Builder::new().name("landing".into()).spawn(move || {
+            crate::background::lower_priority(crate::background::Priority::Below);
+            land_with_shapes(copy, &job)
+        }) {
+            Ok(handle) => Worker::Thread(handle),
+            // No thread to be had: land here and now, as without deferral.
+            Err(_) => Worker::Done(Box::new(land_with_shapes(solver.clone(), &fold))),
+        };
+        Self { worker, fold, due }
+    }
+
+    fn ready(&self) -> bool {
+        match &self.worker {
+            Worker::Thread(handle) => handle.is_finished(),
+            Worker::Done(_) => true,
+        }
+    }
+
+    /// The landing, waited for; `None` if its thread panicked.
+    fn join(worker: Worker) -> Option<Worked> {
+        match worker {
+            Worker::Thread(handle) => handle.join().ok(),
+            Worker::Done(worked) => Some(*worked),
+        }
+    }
+}
+
 impl Simulation {
+    /// Whether a landing computed off the thread has finished and waits to be taken.
+    pub fn landing_ready(&self) -> bool {
+        self.deferred.as_ref().is_some_and(Deferred::ready)
+    }
+
+    /// Whether a landing is being computed off the thread ([`Simulation::defer_landings`]).
+    pub fn landing_awaited(&self) -> bool {
+        self.deferred.is_some()
+    }
+
+    /// Takes the landing being computed off the thread, if any, waiting for it if it has
+    /// not finished: the tracker lands on it, and its updates from then on follow the
+    /// stages' path held since the onset, [`super::CATCH_UP_TRAVEL`] at a time, until it is
+    /// up to date (a fold met on the way begins its snap, at the time the stages crossed it).
+    pub fn take_landing(&mut self) {
+        self.join_landing();
+    }
+
     /// During a snap, after each dynamic step: the peak kinetic energy, and the transit (the
     /// first passage of the midpoint's width direction through the ribbon's plane),
     /// interpolated linearly between the steps around it.
@@ -134,17 +297,183 @@ impl Simulation {
     /// Brings the followed equilibrium along the stages' path since its last update (a
     /// straight line: the path is cut at every reversal) to their current angles. Each
     /// fold crossed on the way begins a snap; returns the time and stage angles of the
-    /// last onset, if any.
+    /// last onset, if any. While a landing is awaited off the thread, and while the tracker
+    /// catches up after it, the path is held instead (see the module doc).
     pub(super) fn update_tracker(&mut self) -> Option<(Real, [Real; 2])> {
+        self.update_tracker_with(false)
+    }
+
+    /// [`Simulation::update_tracker`]; with `force`, a landing awaited off the thread (and
+    /// one that begins in this update) is waited for and taken, and the whole path held for
+    /// it followed.
+    pub(super) fn update_tracker_with(&mut self, force: bool) -> Option<(Real, [Real; 2])> {
+        if self.deferred.is_none() && self.held.is_empty() {
+            return self.follow_trace();
+        }
+        self.hold_trace();
+        let mut onset = None;
+        loop {
+            if let Some(d) = &self.deferred {
+                if !force && self.state.time < d.due {
+                    return onset;
+                }
+                self.join_landing();
+            }
+            // With no snap under way there is no period to keep cheap: catch up at once.
+            let all = force || self.pending.is_none();
+            let budget = if all { Real::INFINITY } else { CATCH_UP_TRAVEL };
+            onset = self.follow_held(budget).or(onset);
+            if self.deferred.is_none() && (self.held.is_empty() || !all) {
+                if self.held.is_empty() && self.pending.is_some() && self.mode == Mode::Dynamic {
+                    self.check_return();
+                }
+                return onset;
+            }
+        }
+    }
+
+    /// Holds the trace since the last update as a piece of the path still to follow (one
+    /// piece with the last if it goes on along the same line), and starts the trace anew.
+    fn hold_trace(&mut self) {
+        let last = *self.trace.last().expect("the trace holds the tracker's point");
+        if self.trace.len() > 1 && self.trace[0].1 != last.1 {
+            match self.held.last_mut() {
+                Some(piece) if piece.continued_by(&self.trace, last.1) => {
+                    piece.trace.extend_from_slice(&self.trace[1..]);
+                    piece.to = last.1;
+                }
+                _ => self.held.push(Piece {
+                    trace: self.trace.clone(),
+                    to: last.1,
+                }),
+            }
+        }
+        self.trace.clear();
+        self.trace.push(last);
+    }
+
+    /// Follows the held path for at most `budget` of stage travel (rad, of the faster
+    /// stage), or up to a fold that begins a landing off the thread. Returns the last onset.
+    fn follow_held(&mut self, budget: Real) -> Option<(Real, [Real; 2])> {
+        let mut onset = None;
+        let mut left = budget;
+        while self.deferred.is_none() && left > 0.0 && !self.held.is_empty() {
+            let piece = self.held.remove(0);
+            let from = self.tracker.state.stage;
+            let d = [piece.to[0] - from[0], piece.to[1] - from[1]];
+            let length = d[0].abs().max(d[1].abs());
+            let whole = length <= left;
+            let to = if whole {
+                piece.to
+            } else {
+                let f = left / length;
+                [from[0] + f * d[0], from[1] + f * d[1]]
+            };
+            left -= length.min(left);
+            onset = self.follow_to(to, &piece.trace).or(onset);
+            // The rest of a piece cut by the budget or by a fold waits.
+            if !whole || self.deferred.is_some() {
+                self.held.insert(0, piece);
+            }
+        }
+        onset
+    }
+
+    /// Takes the landing awaited off the thread (waiting for it) and lands the tracker on it;
+    /// the path held meanwhile is followed from there.
+    fn join_landing(&mut self) {
+        let Some(Deferred { worker, fold, .. }) = self.deferred.take() else {
+            return;
+        };
+        match Deferred::join(worker) {
+            Some((solver, Ok((landing, before_shape, after_shape)))) => {
+                self.tracker.land_on(solver, &fold, &landing);
+                if landing.same_branch {
+                    // The corrector's basin had only shrunk: the tracker goes on along the
+                    // branch, and the next fold on it is the snap's true onset.
+                    if let Some(p) = self.pending.as_mut() {
+                        p.provisional = true;
+                    }
+                } else if let Some(p) = self.pending.as_mut() {
+                    p.landed = Some(Landed {
+                        before_shape,
+                        after_shape,
+                        size: self.tracker.distance(&fold.state_before, &landing.jump.state_after),
+                        after: landing.jump.after,
+                    });
+                }
+            }
+            failed => {
+                // No landing (a failed descent, or its thread died): as a tracker lost
+                // without a fold in dynamics, follow the equilibrium nearest to the motion.
+                self.counters.tracking_failures += 1;
+                if let Some((solver, _)) = failed {
+                    self.tracker.solver = solver;
+                }
+                let mut eq = self.state.rod.clone();
+                eq.set_stage(&self.tracker.solver.model, fold.stage_after);
+                let landed = if self.tracker.solver.descend(&mut eq).is_ok() {
+                    self.tracker.reseat(eq.clone());
+                    eq
+                } else {
+                    fold.state_before.clone()
+                };
+                let mut before = fold.state_before.clone();
+                let before_shape = self.tracker.solver.shape(&mut before);
+                let mut after = landed;
+                let (obs, after_shape) = self.tracker.solver.observe_with_shape(&mut after);
+                if let Some(p) = self.pending.as_mut() {
+                    p.landed = Some(Landed {
+                        before_shape,
+                        after_shape,
+                        size: self.tracker.distance(&fold.state_before, &after),
+                        after: obs,
+                    });
+                }
+            }
+        }
+    }
+
+    /// Follows the trace to its last point (the body of [`Simulation::update_tracker`] when
+    /// nothing is held); the trace then starts anew there.
+    fn follow_trace(&mut self) -> Option<(Real, [Real; 2])> {
         let &(_, to) = self.trace.last().expect("the trace holds the tracker's point");
+        let trace = std::mem::take(&mut self.trace);
+        let onset = self.follow_to(to, &trace);
+        self.trace = trace;
+        if self.deferred.is_some() {
+            // A fold began a landing off the thread: the rest of the path waits for it.
+            self.hold_trace();
+            return onset;
+        }
+        let last = *self.trace.last().expect("non-empty");
+        self.trace.clear();
+        self.trace.push(last);
+        if self.pending.is_some() && self.mode == Mode::Dynamic {
+            self.check_return();
+        }
+        onset
+    }
+
+    /// Brings the tracker to `to` along the straight line from where it is, the stages'
+    /// times along it in `trace`; begins a snap at each fold crossed. Returns the last onset.
+    fn follow_to(&mut self, to: [Real; 2], trace: &[(Real, [Real; 2])]) -> Option<(Real, [Real; 2])> {
         let from = self.tracker.state.stage;
         let mut onset = None;
         if to != from {
             if self.mode == Mode::Dynamic {
                 self.counters.tracking_updates += 1;
             }
-            match self.tracker.follow(to) {
-                Ok(jumps) => {
+            // A fold met while a snap is under way that the ribbon has not committed to may
+            // be of a branch it never reached, which the landing decides at once.
+            let defer = self.defer_landings && self.pending.as_ref().is_none_or(|p| p.committed || p.provisional);
+            let followed = if defer {
+                self.tracker.follow_deferring(to)
+            } else {
+                self.tracker.follow(to).map(|jumps| (jumps, None))
+            };
+            match followed {
+                Ok((jumps, fold)) => {
                     for jump in jumps {
                         if self.not_on_folded_branch(&jump) {
                             // The stages crossed back over both folds before the ribbon
@@ -153,15 +482,21 @@ impl Simulation {
                             // branch the ribbon never reached.
                             let mut eq = jump.state_after.clone();
                             let obs = self.solver.observe(&mut eq);
-                            self.emit(SnapKind::Returned, &obs, SnapEnd::Settled);
+                            let now = self.state.time;
+                            self.emit(SnapKind::Returned, &obs, SnapEnd::Settled, now);
                             // No snap under way any more: an onset begun earlier in this
                             // update is over (tests/fuzz.rs found the caller expecting one).
                             onset = None;
                             continue;
                         }
-                        let t_on = self.time_at(from, to, jump.stage_at_fold);
+                        let t_on = time_at(trace, from, to, jump.stage_at_fold, self.state.time);
                         self.begin_snap(&jump, t_on, [to[0] - from[0], to[1] - from[1]]);
                         onset = Some((t_on, jump.stage_at_fold));
+                    }
+                    if let Some(fold) = fold {
+                        let t_on = time_at(trace, from, to, fold.stage_at_fold, self.state.time);
+                        onset = Some((t_on, fold.stage_at_fold));
+                        self.begin_deferred_snap(fold, t_on, [to[0] - from[0], to[1] - from[1]]);
                     }
                 }
                 Err(_) => {
@@ -182,12 +517,6 @@ impl Simulation {
                 }
             }
         }
-        let last = *self.trace.last().expect("non-empty");
-        self.trace.clear();
-        self.trace.push(last);
-        if self.pending.is_some() && self.mode == Mode::Dynamic {
-            self.check_return();
-        }
         onset
     }
 
@@ -195,58 +524,73 @@ impl Simulation {
     /// ribbon has not yet committed to, is of a branch the ribbon is not on: it is nearer
     /// to where the jump lands than to where it starts.
     fn not_on_folded_branch(&self, jump: &Jump) -> bool {
-        if self.pending.as_ref().is_none_or(|p| p.committed) {
+        if self.pending.as_ref().is_none_or(|p| p.committed || p.provisional) {
             return false;
         }
         let rod = &self.state.rod;
         self.tracker.distance(rod, &jump.state_after) < self.tracker.distance(rod, &jump.state_before)
     }
 
-    /// When the stages passed `stage` on the way from `from` to `to` (by the trace).
-    fn time_at(&self, from: [Real; 2], to: [Real; 2], stage: [Real; 2]) -> Real {
-        // The axis that moved most measures the progress along the path.
-        let i = if (to[0] - from[0]).abs() >= (to[1] - from[1]).abs() {
-            0
-        } else {
-            1
-        };
-        let target = stage[i];
-        for w in self.trace.windows(2) {
-            let ((ta, sa), (tb, sb)) = (w[0], w[1]);
-            if (sa[i] - target) * (sb[i] - target) <= 0.0 && sa[i] != sb[i] {
-                return ta + (target - sa[i]) / (sb[i] - sa[i]) * (tb - ta);
-            }
-        }
-        self.trace.last().map_or(self.state.time, |p| p.0)
-    }
-
     /// Begins a snap at the fold of `jump`, passed at time `time` going along `dir`.
     fn begin_snap(&mut self, jump: &Jump, time: Real, dir: [Real; 2]) {
-        self.close_snap(SnapEnd::NextSnap);
+        let provisional = self.take_provisional();
+        self.close_snap(SnapEnd::NextSnap, time);
         let solver = &mut self.tracker.solver;
         let mut before = jump.state_before.clone();
         let before_shape = solver.shape(&mut before);
         let mut after = jump.state_after.clone();
         let after_shape = solver.shape(&mut after);
-        let size = self.tracker.distance(&jump.state_before, &jump.state_after);
-        let n = dir[0].abs().max(dir[1].abs()).max(Real::MIN_POSITIVE);
-        self.lost = None;
-        self.pending = Some(Pending {
-            time,
-            stage: jump.stage_at_fold,
-            crossing: [dir[0] / n, dir[1] / n],
-            before: jump.before.clone(),
+        let landed = Landed {
             before_shape,
             after: jump.after.clone(),
             after_shape,
-            lost: jump.state_before.clone(),
-            size,
-            peak_kinetic: 0.0,
-            transit: None,
-            mid_last: None,
-            committed: false,
-            near_old_since: None,
-        });
+            size: self.tracker.distance(&jump.state_before, &jump.state_after),
+        };
+        self.pending = Some(Pending::new(
+            time,
+            jump.stage_at_fold,
+            dir,
+            &jump.before,
+            &jump.state_before,
+            Some(landed),
+        ));
+        self.carry_motion(provisional);
+        self.lost = None;
+    }
+
+    /// The snap under way if its fold proved not to be one (taken out: the fold about to
+    /// begin is its true onset).
+    fn take_provisional(&mut self) -> Option<Pending> {
+        self.pending.take_if(|p| p.provisional)
+    }
+
+    /// What the motion did since a provisional onset belongs to the snap that replaces it:
+    /// its peak kinetic energy, and its transit, from the new onset.
+    fn carry_motion(&mut self, provisional: Option<Pending>) {
+        let (Some(old), Some(p)) = (provisional, self.pending.as_mut()) else {
+            return;
+        };
+        p.peak_kinetic = p.peak_kinetic.max(old.peak_kinetic);
+        p.transit = old.transit.map(|t| t + old.time - p.time);
+        p.mid_last = old.mid_last;
+    }
+
+    /// Begins a snap at `fold`, passed at time `time` going along `dir`, whose landing is
+    /// computed off the thread, with the rest of the trace held for it.
+    fn begin_deferred_snap(&mut self, fold: Fold, time: Real, dir: [Real; 2]) {
+        let provisional = self.take_provisional();
+        self.close_snap(SnapEnd::NextSnap, time);
+        self.pending = Some(Pending::new(
+            time,
+            fold.stage_at_fold,
+            dir,
+            &fold.before,
+            &fold.state_before,
+            None,
+        ));
+        self.carry_motion(provisional);
+        self.lost = None;
+        self.deferred = Some(Deferred::start(&self.tracker.solver, fold, time + LANDING_DEADLINE));
     }
 
     /// During a snap, at each update of the followed equilibrium: whether the ribbon has
@@ -259,10 +603,13 @@ impl Simulation {
     /// ends as [`SnapKind::Returned`].
     fn check_return(&mut self) {
         let Some(p) = &self.pending else { return };
+        let Some(size) = p.landed.as_ref().map(|l| l.size) else {
+            return;
+        };
         let stage = self.tracker.state.stage;
         let back = (stage[0] - p.stage[0]) * p.crossing[0] + (stage[1] - p.stage[1]) * p.crossing[1] < 0.0;
         let d_new = self.tracker.distance(&self.state.rod, &self.tracker.state);
-        let (lost_state, size) = (p.lost.clone(), p.size);
+        let lost_state = p.lost.clone();
         let mut d_old = self.tracker.distance(&self.state.rod, &lost_state);
         if back {
             let options = self.tracker.options;
@@ -293,48 +640,60 @@ impl Simulation {
             let mut eq = lost.state.clone();
             let obs = self.solver.observe(&mut eq);
             self.tracker = lost;
-            self.emit(SnapKind::Returned, &obs, SnapEnd::Settled);
+            self.emit(SnapKind::Returned, &obs, SnapEnd::Settled, now);
         }
     }
 
     /// Ends the snap under way, if any. It landed where predicted unless the motion
     /// settled farther than [`LANDED_FRACTION`] of the jump from there; then the equilibrium
     /// it settled on, found by descent, is where it landed, and the tracker follows that.
-    pub(super) fn close_snap(&mut self, end: SnapEnd) {
+    /// The snap's record ends at `at` (simulated time: now, or the next onset). Its landing
+    /// must be known (the callers take it first).
+    pub(super) fn close_snap(&mut self, end: SnapEnd, at: Real) {
         let Some(p) = &self.pending else { return };
+        let Some(landed) = &p.landed else {
+            // A provisional onset whose true fold never came (the stages turned back within
+            // a locating step of it): no snap; the record says so, as a return.
+            // (A snap whose landing is awaited is not closed: its callers take it first.)
+            let before = p.before.clone();
+            self.emit(SnapKind::Returned, &before, end, at);
+            return;
+        };
         let elsewhere = end == SnapEnd::Settled
-            && self.tracker.distance(&self.state.rod, &self.tracker.state) > LANDED_FRACTION * p.size;
+            && self.tracker.distance(&self.state.rod, &self.tracker.state) > LANDED_FRACTION * landed.size;
         let settled_on = elsewhere
             .then(|| {
                 let mut eq = self.state.rod.clone();
                 self.solver.descend(&mut eq).is_ok().then_some(eq)
             })
             .flatten();
+        let (size, before_shape) = (landed.size, landed.before_shape);
         let Some(mut eq) = settled_on else {
-            let kind = crate::solver::sweep::classify_shapes(&p.before_shape, &p.after_shape, &p.after);
-            let after = p.after.clone();
-            self.emit(kind, &after, end);
+            let kind = crate::solver::sweep::classify_shapes(&before_shape, &landed.after_shape, &landed.after);
+            let after = landed.after.clone();
+            self.emit(kind, &after, end, at);
             return;
         };
         let returned = self
             .lost
             .as_ref()
-            .is_some_and(|l| l.distance(&eq, &l.state) <= LANDED_FRACTION * p.size);
+            .is_some_and(|l| l.distance(&eq, &l.state) <= LANDED_FRACTION * size);
         let (obs, shape) = self.solver.observe_with_shape(&mut eq);
         let kind = if returned {
             SnapKind::Returned
         } else {
-            crate::solver::sweep::classify_shapes(&p.before_shape, &shape, &obs)
+            crate::solver::sweep::classify_shapes(&before_shape, &shape, &obs)
         };
         self.tracker.reseat(eq);
-        self.emit(kind, &obs, end);
+        self.emit(kind, &obs, end, at);
     }
 
-    /// Records the snap under way as an event landing on `after`, and clears it.
-    pub(super) fn emit(&mut self, kind: SnapKind, after: &Observables, end: SnapEnd) {
+    /// Records the snap under way as an event landing on `after`, its record ended at `at`
+    /// (simulated time), and clears it.
+    pub(super) fn emit(&mut self, kind: SnapKind, after: &Observables, end: SnapEnd, at: Real) {
         let Some(p) = self.pending.take() else { return };
         self.lost = None;
-        let duration = self.state.time - p.time;
+        let duration = at - p.time;
         self.events.push(SnapEvent {
             time: self.epoch + p.time,
             stage_at_onset: p.stage,
@@ -349,6 +708,25 @@ impl Simulation {
             end,
         });
     }
+}
+
+/// When the stages passed `stage` on the way from `from` to `to`, by `trace` (or `now` if
+/// the trace does not say).
+fn time_at(trace: &[(Real, [Real; 2])], from: [Real; 2], to: [Real; 2], stage: [Real; 2], now: Real) -> Real {
+    // The axis that moved most measures the progress along the path.
+    let i = if (to[0] - from[0]).abs() >= (to[1] - from[1]).abs() {
+        0
+    } else {
+        1
+    };
+    let target = stage[i];
+    for w in trace.windows(2) {
+        let ((ta, sa), (tb, sb)) = (w[0], w[1]);
+        if (sa[i] - target) * (sb[i] - target) <= 0.0 && sa[i] != sb[i] {
+            return ta + (target - sa[i]) / (sb[i] - sa[i]) * (tb - ta);
+        }
+    }
+    trace.last().map_or(now, |p| p.0)
 }
 
 /// `d2(s = 0) · y` from the kinematics of the solver's last evaluation (the observables'

@@ -13,16 +13,19 @@
 //!   `markers` (visualization_msgs/Marker, the ribbon as a triangle strip),
 //!   `left_stage/wrench`, `right_stage/wrench` (geometry_msgs/WrenchStamped), `state`
 //!   (ribbon_actuator/RibbonState), `snap_events` (ribbon_actuator/SnapEvent, reliable,
-//!   transient local, keep-last 100), `/clock` (rosgraph_msgs/Clock, fast mode only);
+//!   transient local, keep-last 100), `/clock` (rosgraph_msgs/Clock, fast mode only),
+//!   `/diagnostics` (diagnostic_msgs/DiagnosticArray, once a second);
 //! - service: `reset` (std_srvs/Trigger).
 //!
 //! The parts, one job each:
 //! - [`parameters`]: the parameter services and the check of each change;
 //! - [`commands`]: where a stage command and a reset enter;
 //! - [`sim_thread`]: the actuator stepped at the control period, paced to the wall clock;
-//! - [`publish`]: the messages and the publishing tasks.
+//! - [`publish`]: the messages and the publishing tasks;
+//! - [`diagnostics`]: the node's health on `/diagnostics`, by documented thresholds.
 
 pub mod commands;
+pub mod diagnostics;
 pub mod parameters;
 pub mod publish;
 pub mod sim_thread;
@@ -183,6 +186,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
     let pub_snaps = publisher!("snap_events", "ribbon_actuator", SnapEvent, &latched);
     let pub_clock = publisher!("/clock", "rosgraph_msgs", Clock, &reliable);
     let pub_markers = publisher!("markers", "visualization_msgs", Marker, &reliable);
+    let pub_diagnostics = publisher!("/diagnostics", "diagnostic_msgs", DiagnosticArray, &reliable);
     let server = node
         .create_server::<msg::TriggerRequest, msg::TriggerResponse>(
             ServiceMapping::Enhanced,
@@ -194,7 +198,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         .map_err(ros_err)?;
 
     crate::log_line!(
-        "ribbon_actuator: node {} on ROS domain {}{}, clock {}; publishing joint_states, centerline, left_stage/wrench, right_stage/wrench, state, snap_events{}; commands on commands, left_stage/command, right_stage/command; service reset",
+        "ribbon_actuator: node {} on ROS domain {}{}, clock {}; publishing joint_states, centerline, left_stage/wrench, right_stage/wrench, state, snap_events, /diagnostics{}; commands on commands, left_stage/command, right_stage/command; service reset",
         node.fully_qualified_name(),
         settings.domain,
         if settings.localhost_only {
@@ -241,6 +245,11 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         .spawn(move || sim_thread::run(&sim_link, actuator, sim_params, fast, stream_name, sim_recorder))
         .map_err(|e| NodeError::Ros(e.to_string()))?;
 
+    let identity = diagnostics::Identity {
+        node: node.fully_qualified_name(),
+        enclave: settings.enclave.as_ref().map(|d| d.display().to_string()),
+        security_requested: std::env::var("ROS_SECURITY_ENABLE").is_ok_and(|v| v.trim().eq_ignore_ascii_case("true")),
+    };
     let inbox = commands::Inbox::new(link.clone());
     let node = &node;
     tokio::select! {
@@ -252,6 +261,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         _ = publish::joint_states(node, &link, &stamper, rate_js, pub_js, fast.then_some(pub_clock), recorder.as_ref()) => {}
         _ = publish::state_and_events(node, &link, &stamper, rate_state, pub_state, pub_snaps, [pub_wl, pub_wr], recorder.as_ref()) => {}
         _ = publish::centerline(node, &link, &stamper, rate_center, cfg.ribbon.width / 2.0, pub_center, pub_markers) => {}
+        _ = diagnostics::publish(node, &link, &stamper, identity, pub_diagnostics) => {}
         _ = shutdown => {}
     }
     link.lock().stop = true;

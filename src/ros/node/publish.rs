@@ -55,12 +55,13 @@ pub fn snap_event(e: &SnapEvent, sequence: u32, t_b: Real) -> msg::SnapEvent {
     }
 }
 
-/// The `state` message of a snapshot.
-pub fn ribbon_state(s: &Snapshot) -> msg::RibbonState {
+/// The `state` message of a snapshot, stamped on the node's clock as every other message
+/// (`sim_time` holds the simulated time).
+pub fn ribbon_state(stamper: &Stamper, s: &Snapshot) -> msg::RibbonState {
     let v = &s.view;
     let e = &v.energy;
     msg::RibbonState {
-        stamp: stamp(v.time),
+        stamp: stamper.stamp(v.time),
         phi_left: finite_or(v.stage[0], 0.0),
         phi_right: finite_or(v.stage[1], 0.0),
         setpoint_left: finite_or(v.setpoint[0], 0.0),
@@ -257,7 +258,7 @@ pub async fn state_and_events(
         let state_live = state_heard || recorder.is_some();
         if state_live {
             for o in &onsets {
-                let m = ribbon_state(o);
+                let m = ribbon_state(stamper, o);
                 if let Some(r) = recorder {
                     r.record(Topic::State, o.view.time, &m);
                 }
@@ -302,7 +303,7 @@ pub async fn state_and_events(
             }
         }
         if state_live {
-            let m = ribbon_state(&s);
+            let m = ribbon_state(stamper, &s);
             if let Some(r) = recorder {
                 r.record(Topic::State, s.view.time, &m);
             }

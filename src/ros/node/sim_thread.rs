@@ -8,6 +8,7 @@ use super::publish::snap_event;
 use crate::Real;
 use crate::actuator::{Actuator, Notice, View};
 use crate::config::SimConfig;
+use crate::params::CLOCK_MODES;
 use crate::params::ParamMap;
 use crate::ros::msg;
 use crate::ros::record::Recorder;
@@ -76,7 +77,59 @@ pub struct Shared {
     pub stop: bool,
     /// New parameters (they apply at the next reset).
     pub params: Option<ParamMap>,
+    /// How the simulation kept time, brought up to date once a second.
+    pub health: Health,
 }
+
+/// How the simulation kept time and what it met, for `/diagnostics` (the node's clock, the
+/// last full second of wall time unless said otherwise).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Health {
+    /// Whether the simulation is paced to the wall clock (`realtime`), not `fast`.
+    pub realtime: bool,
+    /// Simulated per wall time.
+    pub rtf: Real,
+    /// Control periods simulated since the start.
+    pub periods: u64,
+    /// Control periods whose work took longer than the period since the start (realtime).
+    pub overruns: u64,
+    /// Control periods in the last second, and those of them that overran.
+    pub window_periods: u64,
+    /// See `window_periods`.
+    pub window_overruns: u64,
+    /// One period's work (wall time, s) in the last second: p50, p99, p99.9, max.
+    pub work: [Real; 4],
+    /// Snap onsets so far, and those whose state left the simulation more than
+    /// [`ONSET_LATE`] behind the wall clock (realtime).
+    pub onsets: u64,
+    /// See `onsets`.
+    pub late_onsets: u64,
+    /// How far behind the wall clock the latest onset's state left the simulation (s), and
+    /// the worst of those in the last [`HEALTH_HOLD`].
+    pub last_onset_lateness: Option<Real>,
+    /// See `last_onset_lateness`.
+    pub worst_onset_lateness: Real,
+    /// Commands refused or limited since the start, and whether one was in the last
+    /// [`HEALTH_HOLD`].
+    pub rejected: u64,
+    /// See `rejected`.
+    pub recent_rejected: bool,
+    /// Times the followed equilibrium was lost without a fold since the last reset, and
+    /// whether one was in the last [`HEALTH_HOLD`].
+    pub tracking_failures: u64,
+    /// See `tracking_failures`.
+    pub recent_tracking_failure: bool,
+    /// Whether the ribbon touches itself (the model does not resolve contact).
+    pub self_contact: bool,
+}
+
+/// A snap onset whose state leaves the simulation later than this behind the wall clock
+/// counts as late (s): the bound for a controller keyed on snaps.
+pub const ONSET_LATE: Real = 5e-3;
+
+/// How long an event (a late onset, a refused command, a lost equilibrium) keeps its
+/// diagnostic at WARN.
+pub const HEALTH_HOLD: Duration = Duration::from_secs(10);
 
 /// [`Shared`] and the simulation thread's wake-up: an idle simulation waits on it for a
 /// command, a reset, new parameters or the stop, at most [`IDLE_SLEEP_MS`].
@@ -148,12 +201,15 @@ pub struct Inputs {
     pub resets: usize,
     /// New parameters (they apply at the next reset).
     pub params: Option<ParamMap>,
+    /// Take the landing of a snap computed off the control thread first
+    /// ([`Actuator::take_landing`]): the node asks as soon as it is ready.
+    pub take_landing: bool,
 }
 
 impl Inputs {
     /// Whether there is nothing.
     pub fn is_empty(&self) -> bool {
-        self.commands.is_empty() && self.resets == 0 && self.params.is_none()
+        self.commands.is_empty() && self.resets == 0 && self.params.is_none() && !self.take_landing
     }
 }
 
@@ -211,8 +267,11 @@ pub struct Core {
 }
 
 impl Core {
-    /// The core of `actuator`, built from `params`.
-    pub fn new(actuator: Actuator, params: ParamMap) -> Self {
+    /// The core of `actuator`, built from `params`. In `realtime` mode a snap's landing is
+    /// computed off the control thread ([`Actuator::defer_landings`]), so that the period in
+    /// which a snap begins is published on time.
+    pub fn new(mut actuator: Actuator, params: ParamMap) -> Self {
+        actuator.defer_landings(params.choice("clock.mode").is_ok_and(|m| m == CLOCK_MODES[0]));
         Self {
             actuator,
             params,
@@ -283,6 +342,9 @@ impl Core {
             && self.actuator.command(sp)
         {
             self.rejected += 1;
+        }
+        if inputs.take_landing {
+            self.actuator.take_landing();
         }
         match self.actuator.period_with(CONTROL_PERIOD, interrupt) {
             Some(Notice::Interrupted { steps }) => {
@@ -387,6 +449,7 @@ pub fn run(
                 commands: std::mem::take(&mut s.commands),
                 resets: replies.len(),
                 params: s.params.take(),
+                take_landing: core.actuator().landing_ready(),
             };
             (inputs, replies, s.stop)
         };
@@ -424,6 +487,8 @@ pub fn run(
                 margins,
             } => {
                 clock.tick(time, work.elapsed());
+                let failures = core.actuator().simulation().counters.tracking_failures as u64;
+                let health = clock.health(rejected, failures, false);
                 {
                     let mut s = link.lock();
                     if let Some(snap) = s.snapshot.as_mut() {
@@ -432,6 +497,15 @@ pub fn run(
                         snap.overruns = clock.overruns;
                     }
                     s.events.extend(period.events);
+                    if let Some(mut h) = health {
+                        // At rest the shape holds: so does its contact.
+                        h.self_contact = s
+                            .snapshot
+                            .as_ref()
+                            .and_then(|x| x.view.shape)
+                            .is_some_and(|x| x.surface_gap_over_h < 1.0);
+                        s.health = h;
+                    }
                 }
                 step_state.sim_time = time;
                 publish_step(&mut stream, &step_state, &mut stream_failures);
@@ -449,6 +523,8 @@ pub fn run(
                     step_state.fill(&snapshot.view, a.segments(), a.events_so_far());
                     publish_step(&mut stream, &step_state, &mut stream_failures);
                 }
+                let contact = snapshot.view.shape.is_some_and(|x| x.surface_gap_over_h < 1.0);
+                let rejected = snapshot.rejected;
                 {
                     let mut s = link.lock();
                     if began {
@@ -459,8 +535,13 @@ pub fn run(
                 }
                 if began {
                     link.onset.notify_one();
+                    clock.onset(time);
                 }
                 clock.tick(time, work.elapsed());
+                let failures = core.actuator().simulation().counters.tracking_failures as u64;
+                if let Some(h) = clock.health(rejected, failures, contact) {
+                    link.lock().health = h;
+                }
                 clock.pace(time);
             }
             Output::Interrupted { time, steps } => {
@@ -528,6 +609,19 @@ fn publish_step(stream: &mut Option<StatePublisher>, state: &StepState, log: &mu
     }
 }
 
+/// Whether `count` grew within the last [`HEALTH_HOLD`], remembering in `last` the count and
+/// when it last grew (a count that fell, as some do at a reset, starts again without growing).
+fn grew_recently(last: &mut Option<(u64, Option<Instant>)>, count: u64, now: Instant) -> bool {
+    let when = match *last {
+        Some((c, _)) if count > c => Some(now),
+        Some((c, w)) if count == c => w,
+        Some(_) => None,
+        None => (count > 0).then_some(now),
+    };
+    *last = Some((count, when));
+    when.is_some_and(|t| now.duration_since(t) < HEALTH_HOLD)
+}
+
 /// The node's honest clock: the real-time factor over the last second, the control periods
 /// that overran, and at most one log line a second while the simulation falls behind; in
 /// realtime mode it also paces the loop to the wall clock.
@@ -546,6 +640,19 @@ struct Timekeeper {
     /// Control periods whose simulation took longer than the period (realtime mode).
     overruns: u64,
     warner: Warner,
+    /// Control periods so far.
+    periods: u64,
+    /// The work of each period of the current window (s), and its overruns.
+    works: Vec<Real>,
+    window_overruns: u64,
+    /// Whether a window has ended since [`Timekeeper::health`] was last asked.
+    rolled: bool,
+    /// The onsets of the last [`HEALTH_HOLD`]: when, and how late (s).
+    recent_onsets: std::collections::VecDeque<(Instant, Real)>,
+    /// The last counts of refused commands and lost equilibria, and when they last grew.
+    last_rejected: Option<(u64, Option<Instant>)>,
+    last_tracking_failures: Option<(u64, Option<Instant>)>,
+    health: Health,
 }
 
 impl Timekeeper {
@@ -561,6 +668,16 @@ impl Timekeeper {
             latest: sim_time,
             overruns: 0,
             warner: Warner::default(),
+            periods: 0,
+            // A second of periods; a longer window (a machine faster than real time in
+            // fast mode) keeps the first second's worth.
+            works: Vec::with_capacity(4096),
+            window_overruns: 0,
+            rolled: false,
+            recent_onsets: std::collections::VecDeque::new(),
+            last_rejected: None,
+            last_tracking_failures: None,
+            health: Health::default(),
         }
     }
 
@@ -592,11 +709,17 @@ impl Timekeeper {
     /// `sim_time`: counts an overrun, says when the simulation is behind, and re-anchors the
     /// realtime clock past [`MAX_LAG`].
     fn tick(&mut self, sim_time: Real, work: Duration) {
+        self.periods += 1;
+        if self.works.len() < self.works.capacity() {
+            self.works.push(work.as_secs_f64());
+        }
+        let overran = !self.fast && work.as_secs_f64() > self.period;
+        self.window_overruns += u64::from(overran);
         self.progress(sim_time);
         if self.fast {
             return;
         }
-        if work.as_secs_f64() > self.period {
+        if overran {
             self.overruns += 1;
         }
         let lag = -self.ahead(sim_time);
@@ -622,10 +745,68 @@ impl Timekeeper {
         if span >= 1.0 {
             self.rtf = Some((sim_time - self.window.1) / span);
             self.window = (now, sim_time);
+            self.close_window();
         } else if sim_time < self.window.1 {
             // A reset moved nothing back (the clock goes on), but be safe.
             self.window = (now, sim_time);
         }
+    }
+
+    /// The work of the window just ended: its percentiles and overruns into [`Health`].
+    fn close_window(&mut self) {
+        let w = &mut self.works;
+        w.sort_by(|a, b| a.total_cmp(b));
+        let at = |q: Real| {
+            w.get(((w.len() as Real - 1.0) * q).round() as usize)
+                .copied()
+                .unwrap_or(0.0)
+        };
+        let h = &mut self.health;
+        h.work = [at(0.5), at(0.99), at(0.999), w.last().copied().unwrap_or(0.0)];
+        h.window_periods = w.len() as u64;
+        h.window_overruns = std::mem::take(&mut self.window_overruns);
+        w.clear();
+        self.rolled = true;
+    }
+
+    /// A snap's onset left the simulation at `sim_time`: how late, against the wall clock.
+    fn onset(&mut self, sim_time: Real) {
+        let late = if self.fast {
+            0.0
+        } else {
+            (-self.ahead(sim_time)).max(0.0)
+        };
+        let h = &mut self.health;
+        h.onsets += 1;
+        h.late_onsets += u64::from(late > ONSET_LATE);
+        h.last_onset_lateness = Some(late);
+        let now = Instant::now();
+        self.recent_onsets.retain(|(t, _)| now.duration_since(*t) < HEALTH_HOLD);
+        self.recent_onsets.push_back((now, late));
+    }
+
+    /// The health as of the last full second (the onsets' as of now), if a second has
+    /// ended since the last call.
+    fn health(&mut self, rejected: u64, tracking_failures: u64, self_contact: bool) -> Option<Health> {
+        if !std::mem::take(&mut self.rolled) {
+            return None;
+        }
+        let now = Instant::now();
+        let recent_rejected = grew_recently(&mut self.last_rejected, rejected, now);
+        let recent_tracking_failure = grew_recently(&mut self.last_tracking_failures, tracking_failures, now);
+        self.recent_onsets.retain(|(t, _)| now.duration_since(*t) < HEALTH_HOLD);
+        let mut h = self.health.clone();
+        h.realtime = !self.fast;
+        h.rtf = self.real_time_factor();
+        h.periods = self.periods;
+        h.overruns = self.overruns;
+        h.worst_onset_lateness = self.recent_onsets.iter().map(|o| o.1).fold(0.0, Real::max);
+        h.rejected = rejected;
+        h.recent_rejected = recent_rejected;
+        h.tracking_failures = tracking_failures;
+        h.recent_tracking_failure = recent_tracking_failure;
+        h.self_contact = self_contact;
+        Some(h)
     }
 
     /// Realtime: sleeps until the wall clock catches up with the simulation; fast: yields.
