@@ -536,7 +536,7 @@ def diagnostics_of(peer, array, part):
 def test_diagnostics_report_every_part_ok_at_rest(start_node, peer):
     start_node(["model.segments:=24"])
     diag = Latest(peer, DiagnosticArray, "/diagnostics")
-    peer.spin_until(lambda: len(diag.messages) >= 3, 30, "three /diagnostics arrays")
+    peer.spin_until(lambda: len(diag.messages) >= 4, 30, "four /diagnostics arrays")
     last = diag.last
     names = sorted(s.name for s in last.status)
     expected = ["commands", "contact", "control period", "real time", "security", "snap onsets", "tracking"]

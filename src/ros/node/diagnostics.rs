@@ -18,8 +18,9 @@ use crate::ros::msg::{DiagnosticArray, DiagnosticStatus, KeyValue};
 use ros2_client::{Node, Publisher};
 use std::time::Duration;
 
-/// A real-time factor from which the `real time` status is OK.
-pub const RTF_OK: Real = 0.99;
+/// A real-time factor from which the `real time` status is OK: an idle loop wakes every 5 ms
+/// and may then be up to that behind, by design, so a second's factor at rest can read 0.98.
+pub const RTF_OK: Real = 0.98;
 /// A real-time factor from which it is WARN rather than ERROR.
 pub const RTF_WARN: Real = 0.9;
 /// The share of a second's control periods that may overrun with the `control period`
@@ -250,7 +251,7 @@ mod tests {
         };
         // Real time: 0.99 and 0.9 are the thresholds; fast mode is never behind.
         assert_eq!(level(&with(&|h| h.rtf = RTF_OK), "real time"), 0);
-        assert_eq!(level(&with(&|h| h.rtf = 0.98), "real time"), 1);
+        assert_eq!(level(&with(&|h| h.rtf = 0.97), "real time"), 1);
         assert_eq!(level(&with(&|h| h.rtf = RTF_WARN), "real time"), 1);
         assert_eq!(level(&with(&|h| h.rtf = 0.89), "real time"), 2);
         assert_eq!(level(&with(&|h| (h.rtf, h.realtime) = (0.5, false)), "real time"), 0);

@@ -123,8 +123,12 @@ fn pose(p: &Pose) -> Option<msg::Pose> {
 
 /// The stamps of the node's messages: on the system clock in realtime mode (the simulation
 /// is paced to it from the start), in simulated time in fast mode (which `/clock` publishes).
+/// A stamp is the epoch plus the simulated time, added in whole nanoseconds: at 1.8e9 s of
+/// system clock a sum in `f64` would round to 0.24 us, and two messages of one period must
+/// carry one stamp.
 pub struct Stamper {
     epoch: Real,
+    epoch_ns: i128,
     frame_id: String,
 }
 
@@ -138,12 +142,21 @@ impl Stamper {
                 .duration_since(std::time::UNIX_EPOCH)
                 .map_or(0.0, |d| d.as_secs_f64())
         };
-        Self { epoch, frame_id }
+        Self::with_epoch(epoch, frame_id)
     }
 
     /// The stamper whose stamps are simulated time plus `epoch` (s), as recorded.
     pub fn with_epoch(epoch: Real, frame_id: String) -> Self {
-        Self { epoch, frame_id }
+        let epoch_ns = if epoch.is_finite() && epoch > 0.0 {
+            (epoch * 1e9).round() as i128
+        } else {
+            0
+        };
+        Self {
+            epoch,
+            epoch_ns,
+            frame_id,
+        }
     }
 
     /// What it adds to simulated time (s): 0 in fast mode.
@@ -151,9 +164,15 @@ impl Stamper {
         self.epoch
     }
 
-    /// The stamp of simulated time `t`.
+    /// The stamp of simulated time `t` (the epoch's for a negative or non-finite `t`).
     pub fn stamp(&self, t: Real) -> Time {
-        stamp(self.epoch + t)
+        let t_ns = if t.is_finite() && t > 0.0 {
+            (t * 1e9).round() as i128
+        } else {
+            0
+        };
+        let ns = (self.epoch_ns + t_ns).clamp(0, i128::from(i32::MAX) * 1_000_000_000);
+        Time::new((ns / 1_000_000_000) as i32, (ns % 1_000_000_000) as u32)
     }
 
     /// The header of simulated time `t`.
