@@ -5,8 +5,9 @@
 //! ready, [`Actuator::view`]) without DDS.
 //!
 //! `cargo run --release --example period_work [-- CYCLES N...] [--sync]`: for each N
-//! (default 24 50 100) and CYCLES full cycles (default 5), one row: the periods, their work's
-//! p50, p99, p99.9 and max (ms), the periods over the 1 ms budget, the snaps, and the work of
+//! (default 24 50 100) and CYCLES full cycles (default 5), one row: the periods, the load (their
+//! work's sum over their simulated time: above 1 the loop cannot keep up), their work's p50,
+//! p99, p99.9 and max (ms), the periods over the 1 ms budget, the snaps, and the work of
 //! the periods in which a snap began (max). Paced to the wall clock as the node's realtime
 //! loop is (a period ahead of it waits), so that the scout and the landing share the two
 //! cores with the loop as in the node. With `--sync` the landing past each fold is
@@ -106,12 +107,14 @@ fn run(n: usize, cycles: usize, defer: bool, explain: bool) {
     }
     let onset_max = onset_works.iter().copied().fold(0.0, f64::max);
     for (clock, v) in [("wall", &mut works), ("cpu", &mut cpus)] {
+        let load = v.iter().sum::<f64>() / (v.len() as f64 * PERIOD);
         let over = v.iter().filter(|w| **w > PERIOD).count();
         v.sort_by(|x, y| x.total_cmp(y));
         println!(
-            "{n:>4} {:>6} {clock:>5} {:>7} {:>8.3} {:>8.3} {:>8.3} {:>8.2} {:>6} {:>6} {:>10.3}",
+            "{n:>4} {:>6} {clock:>5} {:>7} {:>6.2} {:>8.3} {:>8.3} {:>8.3} {:>8.2} {:>6} {:>6} {:>10.3}",
             if defer { "off" } else { "in" },
             v.len(),
+            load,
             quantile(v, 0.5) * 1e3,
             quantile(v, 0.99) * 1e3,
             quantile(v, 0.999) * 1e3,
@@ -134,8 +137,8 @@ fn main() {
     let sizes = if sizes.is_empty() { vec![24, 50, 100] } else { sizes };
     println!("{cycles} cycles 0 <-> 180 deg at the speed limit, no dwell; work per 1 ms control period (ms)");
     println!(
-        "{:>4} {:>6} {:>5} {:>7} {:>8} {:>8} {:>8} {:>8} {:>6} {:>6} {:>10}",
-        "N", "land", "clock", "periods", "p50", "p99", "p99.9", "max", ">1ms", "snaps", "onset max"
+        "{:>4} {:>6} {:>5} {:>7} {:>6} {:>8} {:>8} {:>8} {:>8} {:>6} {:>6} {:>10}",
+        "N", "land", "clock", "periods", "load", "p50", "p99", "p99.9", "max", ">1ms", "snaps", "onset max"
     );
     for n in sizes {
         if both || sync {
