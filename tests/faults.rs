@@ -10,9 +10,10 @@
 //!   read;
 //! - a control period that runs for seconds (a configuration far outside the physical): a
 //!   reset and the stop do not wait for its end, and the recording replays as it ran;
-//! - SIGTERM (`kill`, `docker stop`, systemd): as clean a shutdown as Ctrl-C.
+//! - SIGTERM (`kill`, `docker stop`, systemd): as clean a shutdown as Ctrl-C;
+//! - a full disk under a recording: the recording stops, the node does not.
 //!
-//! Domains 104-108, 117, 120-122.
+//! Domains 104-108, 117, 120-123.
 
 mod common;
 
@@ -646,5 +647,103 @@ fn sigterm_shuts_the_node_down_as_cleanly_as_sigint() {
     let bytes = std::fs::read(&file).expect("the recording exists");
     let summary = mcap::Summary::read(&bytes).unwrap();
     assert!(summary.is_some(), "the recording has no summary: it was not finished");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A full disk, as a file size limit (RLIMIT_FSIZE, 100 kB) the recording reaches: the
+/// node goes on simulating and publishing, says once in its log and on `/diagnostics`
+/// (`recording` at ERROR) that the recording stopped and why, and the file written so far
+/// stays readable: cut back to its last flush, it replays identically (exit 3, not
+/// finished).
+#[test]
+fn a_full_disk_stops_the_recording_not_the_node_and_the_file_so_far_replays() {
+    use std::os::unix::process::CommandExt;
+    let domain = 123;
+    let (dir, file, log, record) = recorded("ribbon-full-disk");
+    let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_ribbon_actuator"));
+    command
+        .args(["--ros-args", "-p", "clock.mode:=fast", "-p", "model.segments:=12"])
+        .args([
+            "-p",
+            "iceoryx2.enabled:=false",
+            "-p",
+            "record.flush_period:=0.1",
+            "-p",
+            &record,
+        ])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .stderr(std::fs::File::create(&log).unwrap());
+    // SAFETY: setrlimit in the child before exec touches only the child's limits.
+    unsafe {
+        command.pre_exec(|| {
+            let limit = libc::rlimit {
+                rlim_cur: 100_000,
+                rlim_max: 100_000,
+            };
+            if libc::setrlimit(libc::RLIMIT_FSIZE, &limit) == 0 {
+                Ok(())
+            } else {
+                Err(std::io::Error::last_os_error())
+            }
+        });
+    }
+    let mut node = common::NodeProcess::from_child(command.spawn().expect("the node starts"));
+    let text = log_has(&log, "stopped", 1, Duration::from_secs(60));
+    assert!(
+        text.contains("File too large") || text.contains("file too large"),
+        "{text}"
+    );
+    runtime().block_on(async {
+        let mut c = controller(domain);
+        let js = subscribe::<msg::JointState>(&mut c, "/", "joint_states", "sensor_msgs", "JointState", &default_qos());
+        let diag = subscribe::<msg::DiagnosticArray>(
+            &mut c,
+            "/",
+            "diagnostics",
+            "diagnostic_msgs",
+            "DiagnosticArray",
+            &default_qos(),
+        );
+        let pair_t = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", &default_qos());
+        let pair = c.create_publisher::<msg::Float64MultiArray>(&pair_t, None).unwrap();
+        tokio::spawn(c.spinner().unwrap().spin());
+        let mut js = Box::pin(js.async_stream());
+        let mut diag = Box::pin(diag.async_stream());
+        let stopped = message_where(
+            &mut diag,
+            "/diagnostics",
+            Duration::from_secs(30),
+            |d: &msg::DiagnosticArray| {
+                d.status
+                    .iter()
+                    .any(|s| s.name.ends_with(": recording") && s.level == msg::DiagnosticStatus::ERROR)
+            },
+        )
+        .await;
+        let status = stopped.status.iter().find(|s| s.name.ends_with(": recording")).unwrap();
+        assert!(status.message.contains("stopped"), "{status:?}");
+        // Still simulating and publishing: the stages follow a command.
+        matched(&pair, &c).await;
+        let send = || {
+            pair.publish(msg::Float64MultiArray {
+                layout: Default::default(),
+                data: vec![0.4, 0.4],
+            })
+            .unwrap()
+        };
+        send();
+        joint_state_where(&mut js, Duration::from_secs(60), |j| {
+            send();
+            j.position.iter().all(|p| (p - 0.4).abs() < 1e-9)
+        })
+        .await;
+    });
+    assert!(node.interrupt().success());
+    assert!(std::fs::metadata(&file).unwrap().len() <= 100_000);
+    let (code, json, stderr) = replay_check(&file);
+    assert_eq!(code, 3, "{json} {stderr}");
+    assert_eq!(json["identical"], true, "{json}");
+    assert_eq!(json["end"]["kind"], "unfinished", "{json}");
     let _ = std::fs::remove_dir_all(&dir);
 }

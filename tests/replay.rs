@@ -339,3 +339,129 @@ fn a_realtime_recording_replays_identically() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Replays `bytes` (a recording or what is left of one) under a liveness bound: the replay
+/// runs on a thread of its own, and a replay still running after `LIVENESS` fails the test
+/// instead of hanging it. Returns how the file ended (or why it is not a recording) and
+/// whether the replay found a difference.
+fn replay_bounded(bytes: Vec<u8>, what: &str) -> Result<(ribbon_actuator::ros::mcap_scan::End, bool), String> {
+    const LIVENESS: Duration = Duration::from_secs(120);
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let result = ribbon_actuator::ros::record::Recording::from_bytes(&bytes, "cut").and_then(|rec| {
+            let report = ribbon_actuator::ros::replay::replay(&rec, true)?;
+            Ok((rec.end.clone(), report.first_difference.is_some()))
+        });
+        let _ = tx.send(result);
+    });
+    rx.recv_timeout(LIVENESS)
+        .unwrap_or_else(|_| panic!("{what}: the replay still ran after {LIVENESS:?}"))
+}
+
+/// A recording cut at every byte offset, as a crash, a full disk or a copy cut short leaves
+/// it, reads to its last complete record and says it is cut; replayed at a stride of
+/// offsets, each is identical to its end; with a byte changed anywhere, the read and the
+/// replay end (a changed chunk is found by its CRC-32 and not replayed; a changed metadata
+/// or footer byte is a difference or a damaged end), under a liveness bound each time.
+#[test]
+fn a_recording_cut_anywhere_or_with_a_byte_changed_reads_and_replays_to_an_end() {
+    use ribbon_actuator::ros::mcap_scan::End;
+    use ribbon_actuator::ros::record::Recording;
+    let domain = 111;
+    let dir = std::env::temp_dir().join(format!("ribbon-replay-cut-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("run.mcap");
+    let record = format!("record.path:={}", file.display());
+    let mut node = NodeProcess::start(
+        domain,
+        &[
+            "clock.mode:=fast",
+            "model.segments:=12",
+            "iceoryx2.enabled:=false",
+            "record.flush_period:=0.05",
+            &record,
+        ],
+    );
+    runtime().block_on(async {
+        let mut c = controller(domain);
+        let pair_t = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", &default_qos());
+        let pair = c.create_publisher::<msg::Float64MultiArray>(&pair_t, None).unwrap();
+        let js = subscribe::<msg::JointState>(&mut c, "/", "joint_states", "sensor_msgs", "JointState", &default_qos());
+        tokio::spawn(c.spinner().unwrap().spin());
+        let mut js = Box::pin(js.async_stream().filter_map(|r| async move { r.ok().map(|(m, _)| m) }));
+        matched(&pair, &c).await;
+        let send = || {
+            pair.publish(msg::Float64MultiArray {
+                layout: Default::default(),
+                data: vec![0.3, 0.3],
+            })
+            .unwrap()
+        };
+        go(send, &mut js, 0.3).await;
+        tokio::time::sleep(Duration::from_millis(300)).await;
+    });
+    assert!(node.interrupt().success());
+    let bytes = std::fs::read(&file).unwrap();
+    let whole = Recording::from_bytes(&bytes, "whole").unwrap();
+    assert_eq!(whole.end, End::Complete);
+    // Every offset: a recording from where its metadata and parameters are in, its messages
+    // never fewer for a longer piece, cut short (or, at the very end, complete).
+    let mut from = None;
+    let mut last = 0;
+    for k in 0..=bytes.len() {
+        match Recording::from_bytes(&bytes[..k], "cut") {
+            Err(e) => assert!(from.is_none(), "cut at {k}: {e}, though a shorter piece read"),
+            Ok(rec) => {
+                from.get_or_insert(k);
+                assert!(
+                    rec.messages >= last,
+                    "cut at {k}: {} messages after {last}",
+                    rec.messages
+                );
+                last = rec.messages;
+                if k < bytes.len() {
+                    assert!(matches!(rec.end, End::Cut { .. }), "cut at {k}: {:?}", rec.end);
+                }
+            }
+        }
+    }
+    assert_eq!(last, whole.messages);
+    let from = from.expect("some piece reads");
+    for j in 0..=16 {
+        let k = from + (bytes.len() - from) * j / 16;
+        let (end, differs) = replay_bounded(bytes[..k].to_vec(), &format!("cut at {k}")).unwrap();
+        assert!(!differs, "cut at {k}: the replay differs before the cut");
+        assert!(matches!(end, End::Cut { .. } | End::Complete), "cut at {k}: {end:?}");
+    }
+    // The chunks' records (each chunk's body past its 8 + 8 + 8 + 4 + 4-byte header and the
+    // 8-byte length of its records): where a changed byte must be found by the CRC.
+    let mut chunks = Vec::new();
+    let mut at = 8;
+    while at + 9 <= bytes.len() {
+        let length = u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+        if bytes[at] == 0x06 {
+            chunks.push(at + 9 + 40..at + 9 + length);
+        }
+        at += 9 + length;
+    }
+    assert!(chunks.len() > 3, "{} chunks", chunks.len());
+    // A byte changed at 64 places over the file: the read and the replay end every time.
+    for j in 0..64 {
+        let k = bytes.len() * j / 64;
+        let mut changed = bytes.clone();
+        changed[k] ^= 0x5a;
+        let in_chunk = chunks.iter().any(|c| c.contains(&k));
+        match replay_bounded(changed, &format!("byte {k} changed")) {
+            // Not a recording any more (the magic, the metadata, the parameters): said so.
+            Err(e) => assert!(!e.is_empty()),
+            Ok((end, _)) if in_chunk => {
+                assert!(
+                    matches!(end, End::Damaged { .. }),
+                    "byte {k} changed in a chunk: {end:?}"
+                )
+            }
+            Ok(_) => {}
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -11,6 +11,13 @@ use ribbon_actuator::ros::node::{NodeSettings, run};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    // A file size limit (RLIMIT_FSIZE) that a recording reaches is a failed write, which the
+    // recorder reports and rides out (the node goes on), not the signal that would kill the
+    // node.
+    // SAFETY: setting a signal's disposition to "ignore" touches no memory of this process.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
     let code = node();
     // The last lines (the shutdown's, the recording's) reach a reader that reads; a stderr
     // nobody reads does not hold the exit.

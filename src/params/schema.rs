@@ -65,6 +65,12 @@ fn record_path(s: &str) -> bool {
     !s.contains('\0')
 }
 
+/// `record.flush_period`: from 10 ms (a flush writes a chunk and asks the disk to keep it)
+/// to a minute.
+fn flush_period(x: f64) -> bool {
+    x.is_finite() && (0.01..=60.0).contains(&x)
+}
+
 fn frame_name(s: &str) -> bool {
     !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/')
 }
@@ -267,6 +273,15 @@ pub const PARAMETERS: &[ParamSpec] = &[
         },
         default: "''",
         doc: "node: record what it receives and publishes to this MCAP file (rosbag2-compatible), for `ribbon-sim replay`; empty: off; read at start-up",
+    },
+    ParamSpec {
+        name: "record.flush_period",
+        kind: ParamKind::Double {
+            range: "in [0.01, 60]",
+            check: flush_period,
+        },
+        default: "1.0",
+        doc: "node: wall time (s) between two flushes of the recording to disk, each a complete file (docs/RELIABILITY.md): what a crash can lose; read at start-up",
     },
     ParamSpec {
         name: "iceoryx2.enabled",

@@ -14,8 +14,10 @@ macro_rules! log_line {
 }
 
 pub mod args;
+pub mod checkpoint;
 pub mod enclave;
 pub mod log;
+pub mod mcap_scan;
 pub mod msg;
 pub mod node;
 pub mod record;

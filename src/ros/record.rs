@@ -22,6 +22,7 @@
 //! `ribbon_actuator` holds what a replay needs besides: the stamps' epoch (0 in fast mode,
 //! the wall clock at start-up in realtime mode) and the node's name.
 
+use super::checkpoint::CheckpointFile;
 use super::msg;
 use super::node::commands::Command;
 use super::node::sim_thread::Inputs;
@@ -247,6 +248,17 @@ pub struct Recorder {
     node: String,
     requests: std::sync::Arc<std::sync::atomic::AtomicI64>,
     landings: std::sync::Arc<std::sync::atomic::AtomicU64>,
+    status: std::sync::Arc<std::sync::Mutex<RecordStatus>>,
+}
+
+/// How the recording goes, for `/diagnostics`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RecordStatus {
+    /// Messages written to the file so far (as of its last flush).
+    pub written: u64,
+    /// Why the recording stopped, if a write failed (a full disk): the file holds what was
+    /// flushed before.
+    pub stopped: Option<String>,
 }
 
 /// The open file: [`RecordFile::finish`] writes its summary and closes it.
@@ -255,20 +267,33 @@ pub struct RecordFile {
     thread: std::thread::JoinHandle<Result<u64, String>>,
 }
 
-/// Writes what arrives on `rx` to `writer`, flushing the current chunk every second (a node
-/// killed loses at most that).
-fn write_loop(
-    mut writer: mcap::Writer<std::io::BufWriter<std::fs::File>>,
+/// What the file's thread works with.
+struct Sink {
+    writer: mcap::Writer<CheckpointFile>,
     channels: BTreeMap<Topic, u16>,
-    rx: mpsc::Receiver<Entry>,
-    path: String,
-) -> Result<u64, String> {
-    let fail = |e: mcap::McapError| format!("recording to {path}: {e}");
+    closing: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    status: std::sync::Arc<std::sync::Mutex<RecordStatus>>,
+    flush_period: std::time::Duration,
+}
+
+/// Writes what arrives on `rx`, flushing every flush period (each flush a complete file: a
+/// node killed loses at most what came since, [`CheckpointFile`]). A write that fails (a full
+/// disk) stops the recording with a log line and the reason in the status; the file keeps
+/// what was flushed, and the node goes on. Returns the messages written.
+fn write_loop(sink: Sink, rx: mpsc::Receiver<Entry>, path: String) -> Result<u64, String> {
+    let Sink {
+        mut writer,
+        channels,
+        closing,
+        status,
+        flush_period,
+    } = sink;
     let mut sequence = 0u32;
     let mut last_flush = std::time::Instant::now();
+    let mut failure = None;
     loop {
-        match rx.recv_timeout(std::time::Duration::from_secs(1)) {
-            Ok(e) => {
+        let result = match rx.recv_timeout(flush_period.min(std::time::Duration::from_millis(100))) {
+            Ok(e) if failure.is_none() => {
                 sequence = sequence.wrapping_add(1);
                 let header = mcap::records::MessageHeader {
                     channel_id: channels[&e.topic],
@@ -276,32 +301,65 @@ fn write_loop(
                     log_time: e.time,
                     publish_time: e.time,
                 };
-                writer.write_to_known_channel(&header, &e.data).map_err(fail)?;
+                writer.write_to_known_channel(&header, &e.data)
             }
-            Err(mpsc::RecvTimeoutError::Timeout) => {}
+            // A stopped recording drops what comes, so that nobody waits on it.
+            Ok(_) | Err(mpsc::RecvTimeoutError::Timeout) => Ok(()),
             Err(mpsc::RecvTimeoutError::Disconnected) => break,
-        }
-        if last_flush.elapsed() >= std::time::Duration::from_secs(1) {
-            writer.flush().map_err(fail)?;
-            last_flush = std::time::Instant::now();
+        };
+        let result = result.and_then(|()| {
+            if failure.is_none() && last_flush.elapsed() >= flush_period {
+                last_flush = std::time::Instant::now();
+                writer.flush()?;
+                let mut s = status.lock().unwrap_or_else(|e| e.into_inner());
+                s.written = u64::from(sequence);
+            }
+            Ok(())
+        });
+        if let (Err(e), None) = (result, &failure) {
+            let flushed = status.lock().unwrap_or_else(|e| e.into_inner()).written;
+            // The cause itself (the MCAP error wraps the file's).
+            let cause = std::error::Error::source(&e).map_or_else(|| e.to_string(), |c| c.to_string());
+            let why = format!(
+                "recording to {path} stopped: {cause}; the file holds the {flushed} messages flushed before, and the node goes on without recording"
+            );
+            crate::log_line!("ribbon_actuator: {why}");
+            status.lock().unwrap_or_else(|e| e.into_inner()).stopped = Some(why.clone());
+            failure = Some(why);
         }
     }
-    writer.finish().map_err(fail)?;
-    Ok(sequence as u64)
+    if let Some(why) = failure {
+        return Err(why);
+    }
+    closing.store(true, std::sync::atomic::Ordering::SeqCst);
+    writer.finish().map_err(|e| format!("recording to {path}: {e}"))?;
+    Ok(u64::from(sequence))
 }
 
 impl Recorder {
     /// Creates the recording `path` of node `node` (its fully qualified name) in namespace
-    /// `ns`, whose stamps are simulated time plus `epoch` (s).
-    pub fn create(path: &Path, node: &str, ns: &str, epoch: Real) -> Result<(Recorder, RecordFile), String> {
+    /// `ns`, whose stamps are simulated time plus `epoch` (s), flushed every `flush_period`
+    /// (s) of wall time.
+    pub fn create(
+        path: &Path,
+        node: &str,
+        ns: &str,
+        epoch: Real,
+        flush_period: Real,
+    ) -> Result<(Recorder, RecordFile), String> {
         let shown = path.display().to_string();
         let file = std::fs::File::create(path).map_err(|e| format!("record.path {shown}: {e}"))?;
         let fail = |e: mcap::McapError| format!("record.path {shown}: {e}");
+        let closing = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        // Chunks held in memory and ended only by the flushes, each of which leaves a
+        // complete file (src/ros/checkpoint.rs).
         let mut writer = mcap::WriteOptions::new()
             .compression(None)
+            .disable_seeking(true)
+            .chunk_size(None)
             .profile("ros2")
             .library(concat!("ribbon-actuator ", env!("CARGO_PKG_VERSION")))
-            .create(std::io::BufWriter::new(file))
+            .create(CheckpointFile::new(file, closing.clone()))
             .map_err(fail)?;
         let mut channels = BTreeMap::new();
         for topic in Topic::ALL {
@@ -326,18 +384,34 @@ impl Recorder {
                 ]),
             })
             .map_err(fail)?;
+        // A complete file from the start: the schemas, channels and metadata.
+        writer.flush().map_err(fail)?;
         let (tx, rx) = mpsc::channel();
+        let status = std::sync::Arc::new(std::sync::Mutex::new(RecordStatus::default()));
+        let sink = Sink {
+            writer,
+            channels,
+            closing,
+            status: status.clone(),
+            flush_period: std::time::Duration::from_secs_f64(flush_period),
+        };
         let thread = std::thread::Builder::new()
             .name("ribbon-record".into())
-            .spawn(move || write_loop(writer, channels, rx, shown))
+            .spawn(move || write_loop(sink, rx, shown))
             .map_err(|e| e.to_string())?;
         let recorder = Recorder {
             tx: tx.clone(),
             node: node.to_string(),
             requests: Default::default(),
             landings: Default::default(),
+            status,
         };
         Ok((recorder, RecordFile { tx: Some(tx), thread }))
+    }
+
+    /// How the recording goes.
+    pub fn status(&self) -> RecordStatus {
+        self.status.lock().unwrap_or_else(|e| e.into_inner()).clone()
     }
 
     /// Records `m` on `topic` at simulated time `t` (s).
@@ -496,6 +570,12 @@ pub struct Recording {
     pub published: Vec<Published>,
     /// Messages on each topic.
     pub counts: BTreeMap<Topic, usize>,
+    /// How the file ends (a recording that was not finished is cut short).
+    pub end: super::mcap_scan::End,
+    /// The complete messages the file holds, and the log time of the last (ns).
+    pub messages: usize,
+    /// See `messages`.
+    pub last_time: Option<u64>,
 }
 
 /// A parameter value of a ParameterEvent as this crate's.
@@ -505,20 +585,20 @@ fn param_value(v: raw::ParameterValue) -> Result<ParamValue, String> {
 }
 
 impl Recording {
-    /// Reads the recording at `path`.
+    /// Reads the recording at `path`: every complete record, however the file ends (cut
+    /// short by a crash or a full disk, or damaged: [`Recording::end`] says which, and where).
     pub fn read(path: &Path) -> Result<Recording, String> {
         let shown = path.display().to_string();
         let bytes = std::fs::read(path).map_err(|e| format!("{shown}: {e}"))?;
-        let mut meta = None;
-        for record in mcap::read::LinearReader::new(&bytes).map_err(|e| format!("{shown}: {e}"))? {
-            if let Ok(mcap::records::Record::Metadata(m)) = record
-                && m.name == METADATA
-            {
-                meta = Some(m.metadata);
-            }
-        }
-        let meta = meta.ok_or(format!(
-            "{shown}: no '{METADATA}' metadata: not a recording of this node"
+        Self::from_bytes(&bytes, &shown)
+    }
+
+    /// [`Recording::read`] of a file's bytes, `shown` naming it in errors.
+    pub fn from_bytes(bytes: &[u8], shown: &str) -> Result<Recording, String> {
+        let scan = super::mcap_scan::scan(bytes).map_err(|e| format!("{shown}: {e}"))?;
+        let meta = scan.metadata.get(METADATA).cloned().ok_or(format!(
+            "{shown}: no '{METADATA}' metadata: not a recording of this node ({})",
+            scan.end
         ))?;
         let stamp_epoch: Real = meta
             .get("stamp_epoch")
@@ -534,13 +614,12 @@ impl Recording {
         let mut interrupted = BTreeMap::new();
         let mut published = Vec::new();
         let mut counts = BTreeMap::new();
-        for m in mcap::MessageStream::new(&bytes).map_err(|e| format!("{shown}: {e}"))? {
-            let m = m.map_err(|e| format!("{shown}: {e}"))?;
-            let Some(&topic) = by_name.get(&m.channel.topic) else {
+        for m in &scan.messages {
+            let Some(&topic) = scan.channels.get(&m.channel).and_then(|name| by_name.get(name)) else {
                 continue;
             };
             *counts.entry(topic).or_insert(0) += 1;
-            let at = |what: &str, e: String| format!("{shown}: {what} at {} ns: {e}", m.log_time);
+            let at = |what: &str, e: String| format!("{shown}: {what} at {} ns (byte {}): {e}", m.log_time, m.offset);
             let t = m.log_time;
             match topic {
                 Topic::Commands => {
@@ -605,7 +684,7 @@ impl Recording {
                 Topic::JointStates | Topic::State | Topic::SnapEvents => published.push(Published {
                     topic,
                     time: t,
-                    data: m.data.into_owned(),
+                    data: m.data.clone(),
                 }),
             }
         }
@@ -619,6 +698,9 @@ impl Recording {
             reset_replies,
             published,
             counts,
+            messages: scan.messages.len(),
+            last_time: scan.messages.last().map(|m| m.log_time),
+            end: scan.end,
         })
     }
 }

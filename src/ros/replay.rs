@@ -100,6 +100,12 @@ fn compare(p: &Published, snap: &Snapshot, stamper: &Stamper) -> Result<(), Stri
 /// Replays `rec`; with `check`, compares every recorded output and stops at the first
 /// difference. An error is a recording that cannot be replayed at all.
 pub fn replay(rec: &Recording, check: bool) -> Result<Report, String> {
+    replay_with(rec, check, &mut |_, _| {})
+}
+
+/// [`replay`], telling `progress` now and then (every 1000 control periods) the simulated
+/// time reached and the recording's last (ns), for a progress bar.
+pub fn replay_with(rec: &Recording, check: bool, progress: &mut dyn FnMut(u64, u64)) -> Result<Report, String> {
     let cfg = SimConfig::from_params(&rec.params).map_err(|e| e.to_string())?;
     let max_angle = rec.params.double("command.max_angle").map_err(|e| e.to_string())?;
     let frame_id = rec.params.text("frame_id").map_err(|e| e.to_string())?.to_string();
@@ -137,6 +143,9 @@ pub fn replay(rec: &Recording, check: bool) -> Result<Report, String> {
     let note = |report: &mut Report, topic: Topic| *report.compared.entry(topic.name()).or_insert(0) += 1;
     while nanos(core.time()) <= end && difference.is_none() {
         let t = nanos(core.time());
+        if report.periods % 1000 == 0 {
+            progress(t, end);
+        }
         let inputs = rec.inputs.get(&t).cloned().unwrap_or_default();
         if rec.inputs.contains_key(&t) {
             report.input_periods += 1;

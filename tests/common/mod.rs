@@ -75,6 +75,12 @@ impl NodeProcess {
         Self::launch_with(domain, &param_args(params), Some(stderr))
     }
 
+    /// A node the caller started itself (with settings of its own, such as limits).
+    #[allow(dead_code)]
+    pub fn from_child(child: std::process::Child) -> Self {
+        NodeProcess(child)
+    }
+
     /// Whether the node is still running.
     #[allow(dead_code)]
     pub fn running(&mut self) -> bool {

@@ -539,7 +539,7 @@ def test_diagnostics_report_every_part_ok_at_rest(start_node, peer):
     peer.spin_until(lambda: len(diag.messages) >= 4, 30, "four /diagnostics arrays")
     last = diag.last
     names = sorted(s.name for s in last.status)
-    expected = ["commands", "contact", "control period", "real time", "security", "snap onsets", "tracking"]
+    expected = ["commands", "contact", "control period", "real time", "recording", "security", "snap onsets", "tracking"]
     assert names == sorted(f"/ribbon_actuator: {p}" for p in expected), names
     for s in last.status:
         assert s.level == DiagnosticStatus.OK, (s.name, s.message)

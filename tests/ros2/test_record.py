@@ -7,6 +7,7 @@ import json
 import math
 import os
 import subprocess
+import time
 
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -112,3 +113,84 @@ def test_a_recording_reads_with_python_mcap_and_rclpy_and_replays(start_node, pe
     report = json.loads(out.stdout)
     assert report["identical"] is True
     assert report["compared"]["joint_states"] == len(topics["/joint_states"])
+
+
+def recorded(path):
+    """The (topic, log time) of every message the standard reader recovers from `path`, and
+    whether it read to the end without an error."""
+    found = []
+    try:
+        with open(path, "rb") as f:
+            for _, channel, message in make_reader(f).iter_messages():
+                found.append((channel.topic, message.log_time))
+    except Exception as e:  # noqa: BLE001 (what a damaged file raises, named below)
+        return found, repr(e)
+    return found, None
+
+
+def test_a_killed_recording_keeps_every_message_older_than_the_flush_period(start_node, peer, tmp_path):
+    # SIGKILL (as an out-of-memory kill, a power loss or `docker kill`) at three points of a
+    # snapping run: at rest, during a snap, right after a reset. Every `state` the subscriber
+    # received more than the flush period (plus 0.3 s for the delivery and the writer's own
+    # wake-up, 0.1 s) before the kill is in the file, which the standard reader reads to its
+    # end; `ribbon-sim replay --check` reports the file as not finished (exit 3), within a
+    # time bound, identical to the last complete record.
+    flush = 0.5
+    for point in ["at rest", "during a snap", "after a reset"]:
+        path = tmp_path / f"{point.replace(' ', '-')}.mcap"
+        node = start_node(
+            [
+                "model.segments:=24",
+                "iceoryx2.enabled:=false",
+                f"record.path:={path}",
+                f"record.flush_period:={flush}",
+            ]
+        )
+        state = Latest(peer, RibbonState, "state")
+        received = []
+        receiver = peer.node.create_subscription(
+            RibbonState, "state", lambda m, into=received: into.append((time.monotonic(), m)), DEFAULT
+        )
+        commands = peer.node.create_publisher(Float64MultiArray, "commands", DEFAULT)
+        peer.spin_until(lambda: state.last is not None, 30, "state")
+        peer.spin_for(1.0)
+        if point == "at rest":
+            peer.spin_for(1.0)
+        elif point == "during a snap":
+
+            def snapping():
+                commands.publish(Float64MultiArray(data=[math.pi, math.pi]))
+                return state.last.snapping
+
+            peer.spin_until(snapping, 60, "a snap under way")
+            peer.spin_for(0.05)
+        else:
+            commands.publish(Float64MultiArray(data=[1.0, 1.0]))
+            peer.spin_for(1.0)
+            reset = peer.node.create_client(Trigger, "reset")
+            assert peer.call(reset, Trigger.Request(), what="reset").success
+            peer.spin_for(0.2)
+        killed = time.monotonic()
+        node.process.kill()
+        node.process.wait(timeout=10)
+        found, error = recorded(path)
+        assert error is None, f"{point}: the standard reader failed: {error}"
+        times = {t for topic, t in found if topic == "/state"}
+        old = [m for (seen, m) in received if seen < killed - flush - 0.3]
+        assert old, f"{point}: no state old enough"
+        missing = [m.sim_time for m in old if round(m.sim_time * 1e9) not in times]
+        assert not missing, f"{point}: {len(missing)} of {len(old)} older states missing, from t = {missing[0]} s"
+        started = time.monotonic()
+        out = subprocess.run(
+            [os.environ["RIBBON_SIM_BIN"], "replay", str(path), "--check", "--json"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        report = json.loads(out.stdout)
+        assert out.returncode == 3, (point, out.returncode, out.stderr)
+        assert report["identical"] is True and report["end"]["kind"] == "unfinished", report
+        assert report["messages"] == len(found), (report["messages"], len(found))
+        assert time.monotonic() - started < 60, f"{point}: the replay took {time.monotonic() - started:.1f} s"
+        peer.node.destroy_subscription(state.subscription)
+        peer.node.destroy_subscription(receiver)

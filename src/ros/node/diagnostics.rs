@@ -11,10 +11,12 @@
 //! | `tracking` | the followed equilibrium was not lost in the last 10 s | it was (found again from the motion) | - |
 //! | `contact` | the ribbon does not touch itself | it does (the model does not resolve contact) | - |
 //! | `security` | DDS Security on with its enclave, or not asked for | asked for (`ROS_SECURITY_ENABLE=true`) but running without it (Permissive) | - |
+//! | `recording` | recording (`record.path`), or not asked for | - | stopped by a failed write (a full disk): the file holds what was flushed before |
 
 use super::sim_thread::{HEALTH_HOLD, Health, Link, ONSET_LATE};
 use crate::Real;
 use crate::ros::msg::{DiagnosticArray, DiagnosticStatus, KeyValue};
+use crate::ros::record::{RecordStatus, Recorder};
 use ros2_client::{Node, Publisher};
 use std::time::Duration;
 
@@ -38,6 +40,8 @@ pub struct Identity {
     pub enclave: Option<String>,
     /// Whether security was asked for.
     pub security_requested: bool,
+    /// The recording's file, if the node records.
+    pub record_path: Option<String>,
 }
 
 fn kv(key: &str, value: impl std::fmt::Display) -> KeyValue {
@@ -47,8 +51,8 @@ fn kv(key: &str, value: impl std::fmt::Display) -> KeyValue {
     }
 }
 
-/// The statuses of `health`.
-pub fn statuses(id: &Identity, h: &Health) -> Vec<DiagnosticStatus> {
+/// The statuses of `health` and of the recording (`record`, if the node records).
+pub fn statuses(id: &Identity, h: &Health, record: Option<&RecordStatus>) -> Vec<DiagnosticStatus> {
     let ms = |s: Real| format!("{:.3}", s * 1e3);
     let status = |part: &str, level: u8, message: String, values: Vec<KeyValue>| DiagnosticStatus {
         level,
@@ -185,6 +189,31 @@ pub fn statuses(id: &Identity, h: &Health) -> Vec<DiagnosticStatus> {
             ),
             (None, false) => status("security", ok, "DDS Security off".into(), vec![kv("security", "off")]),
         },
+        match (&id.record_path, record) {
+            (Some(path), Some(r)) => match &r.stopped {
+                Some(why) => status(
+                    "recording",
+                    error,
+                    why.clone(),
+                    vec![
+                        kv("path", path),
+                        kv("messages flushed", r.written),
+                        kv("recording", "stopped"),
+                    ],
+                ),
+                None => status(
+                    "recording",
+                    ok,
+                    format!("recording to {path}"),
+                    vec![
+                        kv("path", path),
+                        kv("messages flushed", r.written),
+                        kv("recording", "on"),
+                    ],
+                ),
+            },
+            _ => status("recording", ok, "not recording".into(), vec![kv("recording", "off")]),
+        },
     ]
 }
 
@@ -195,6 +224,7 @@ pub async fn publish(
     link: &Link,
     stamper: &super::publish::Stamper,
     id: Identity,
+    recorder: Option<&Recorder>,
     publisher: Publisher<DiagnosticArray>,
 ) {
     let mut tick = tokio::time::interval(Duration::from_secs(1));
@@ -209,7 +239,7 @@ pub async fn publish(
         };
         let m = DiagnosticArray {
             header: stamper.header(time),
-            status: statuses(&id, &health),
+            status: statuses(&id, &health, recorder.map(Recorder::status).as_ref()),
         };
         let _ = publisher.async_publish(m).await;
     }
@@ -224,11 +254,12 @@ mod tests {
             node: "/ribbon_actuator".into(),
             enclave: None,
             security_requested: false,
+            record_path: None,
         }
     }
 
     fn level(h: &Health, part: &str) -> u8 {
-        statuses(&id(), h)
+        statuses(&id(), h, None)
             .into_iter()
             .find(|s| s.name.ends_with(part))
             .expect("every part is reported")
@@ -243,7 +274,11 @@ mod tests {
             window_periods: 1000,
             ..Health::default()
         };
-        assert!(statuses(&id(), &base).iter().all(|s| s.level == DiagnosticStatus::OK));
+        assert!(
+            statuses(&id(), &base, None)
+                .iter()
+                .all(|s| s.level == DiagnosticStatus::OK)
+        );
         let with = |f: &dyn Fn(&mut Health)| {
             let mut h = base.clone();
             f(&mut h);
@@ -270,13 +305,33 @@ mod tests {
             security_requested: true,
             ..id()
         };
-        let security = |i: &Identity| statuses(i, &base).pop().unwrap().level;
+        let part = |i: &Identity, r: Option<&RecordStatus>, name: &str| {
+            statuses(i, &base, r)
+                .into_iter()
+                .find(|s| s.name.ends_with(name))
+                .unwrap()
+                .level
+        };
+        let security = |i: &Identity| part(i, None, "security");
         assert_eq!(security(&asked), 1);
         let on = Identity {
             enclave: Some("/ribbon_actuator".into()),
             ..asked
         };
         assert_eq!(security(&on), 0);
+        // Recording: on, or stopped by a failed write.
+        let recording = Identity {
+            record_path: Some("/tmp/r.mcap".into()),
+            ..id()
+        };
+        let going = RecordStatus::default();
+        assert_eq!(part(&recording, Some(&going), "recording"), 0);
+        let stopped = RecordStatus {
+            written: 10,
+            stopped: Some("recording to /tmp/r.mcap stopped: No space left on device".into()),
+        };
+        assert_eq!(part(&recording, Some(&stopped), "recording"), 2);
+        assert_eq!(part(&id(), None, "recording"), 0);
     }
 
     #[test]
@@ -290,7 +345,7 @@ mod tests {
             last_onset_lateness: Some(2e-3),
             ..Health::default()
         };
-        for s in statuses(&id(), &h) {
+        for s in statuses(&id(), &h, None) {
             assert!(s.name.starts_with("/ribbon_actuator: "), "{s:?}");
             for v in &s.values {
                 assert!(!v.value.contains("NaN") && !v.value.contains("inf"), "{s:?}");

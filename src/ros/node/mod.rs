@@ -231,6 +231,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
             &node.fully_qualified_name(),
             ns,
             stamper.epoch(),
+            params.double("record.flush_period")?,
         )
         .map_err(NodeError::Record)?;
         crate::log_line!("ribbon_actuator: recording inputs and outputs to {record_path} (MCAP)");
@@ -249,6 +250,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         node: node.fully_qualified_name(),
         enclave: settings.enclave.as_ref().map(|d| d.display().to_string()),
         security_requested: std::env::var("ROS_SECURITY_ENABLE").is_ok_and(|v| v.trim().eq_ignore_ascii_case("true")),
+        record_path: (!record_path.is_empty()).then(|| record_path.clone()),
     };
     let inbox = commands::Inbox::new(link.clone());
     let node = &node;
@@ -261,7 +263,7 @@ pub async fn run(settings: NodeSettings, shutdown: impl std::future::Future<Outp
         _ = publish::joint_states(node, &link, &stamper, rate_js, pub_js, fast.then_some(pub_clock), recorder.as_ref()) => {}
         _ = publish::state_and_events(node, &link, &stamper, rate_state, pub_state, pub_snaps, [pub_wl, pub_wr], recorder.as_ref()) => {}
         _ = publish::centerline(node, &link, &stamper, rate_center, cfg.ribbon.width / 2.0, pub_center, pub_markers) => {}
-        _ = diagnostics::publish(node, &link, &stamper, identity, pub_diagnostics) => {}
+        _ = diagnostics::publish(node, &link, &stamper, identity, recorder.as_ref(), pub_diagnostics) => {}
         _ = shutdown => {}
     }
     link.lock().stop = true;
