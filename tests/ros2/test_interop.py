@@ -518,7 +518,17 @@ def test_state_and_joint_states_of_one_period_carry_one_stamp(start_node, peer, 
             continue
         assert stamp_ns(j.header.stamp) == stamp_ns(s.stamp), (j.header.stamp, s.stamp)
         pairs += 1
-    assert pairs >= 5, f"only {pairs} periods seen on both topics"
+    # In realtime mode both topics sample the 1 ms periods at 100 Hz, so some periods are
+    # seen on both; in fast mode a period lasts microseconds of wall time and two samplings
+    # rarely meet (the same snapshot's two messages are held to one stamp by publish.rs's
+    # unit test): there the stamps are held to the simulated time below.
+    if mode == "realtime":
+        assert pairs >= 5, f"only {pairs} periods seen on both topics"
+    else:
+        # Simulated time (this run's is minutes at most, the system clock's 1.8e9 s), in
+        # order.
+        times = [stamp_ns(j.header.stamp) for j in js.messages]
+        assert max(times) < 1e6 * 1e9 and times == sorted(times), (min(times), max(times))
     # One epoch (to the nanosecond's rounding of the two conversions).
     assert max(epochs) - min(epochs) <= 2, epochs
     epoch = min(epochs) * 1e-9

@@ -268,7 +268,9 @@ pub async fn state_and_events(
     loop {
         tokio::select! {
             _ = tick.tick() => {}
-            _ = link.onset.notified() => {}
+            // The state of a period in which a snap began or that took commands, at once;
+            // the next tick a period later.
+            _ = link.publish_now.notified() => tick.reset(),
         }
         // The state of the control period in which a snap began, at once: a controller
         // learns of the snap within a control period of its onset.
@@ -439,5 +441,39 @@ fn v3(a: [Real; 3]) -> msg::Vector3 {
         x: finite_or(a[0], 0.0),
         y: finite_or(a[1], 0.0),
         z: finite_or(a[2], 0.0),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A snapshot's `state` and `joint_states` carry one stamp, in either clock mode: the
+    /// epoch plus the simulated time, to the nanosecond (the sum in f64 at 1.8e9 s rounds
+    /// to 0.24 us).
+    #[test]
+    fn one_snapshot_one_stamp_in_both_clock_modes() {
+        let cfg = crate::config::SimConfig::default_config();
+        let mut actuator = crate::actuator::Actuator::new(&cfg, 1.0).unwrap();
+        actuator.command([0.1, 0.1]);
+        for _ in 0..7 {
+            actuator.period(1e-3);
+        }
+        let (view, _) = actuator.view();
+        let snap = Snapshot {
+            view,
+            rtf: 1.0,
+            overruns: 0,
+            rejected: 0,
+        };
+        for epoch in [0.0, 1_797_754_827.479_260_8] {
+            let stamper = Stamper::with_epoch(epoch, "world".into());
+            let state = ribbon_state(&stamper, &snap);
+            let joints = joint_state(&stamper, &snap.view);
+            assert_eq!(state.stamp, joints.header.stamp, "epoch {epoch}");
+            let ns = state.stamp.to_nanos() as i128;
+            let expected = (epoch * 1e9).round() as i128 + (snap.view.time * 1e9).round() as i128;
+            assert_eq!(ns, expected, "epoch {epoch}");
+        }
     }
 }

@@ -137,8 +137,9 @@ pub const HEALTH_HOLD: Duration = Duration::from_secs(10);
 pub struct Link {
     state: Mutex<Shared>,
     wake: std::sync::Condvar,
-    /// Wakes the shell's state publisher when a snap begins.
-    pub onset: tokio::sync::Notify,
+    /// Wakes the shell's state publisher at once: a snap began, or a control period took
+    /// commands (so that its state does not wait for the publisher's next tick).
+    pub publish_now: tokio::sync::Notify,
 }
 
 impl Link {
@@ -457,6 +458,7 @@ pub fn run(
             break;
         }
         let t = core.time();
+        let took_commands = !inputs.commands.is_empty();
         if let Some(r) = recorder.as_ref().filter(|_| !inputs.is_empty()) {
             r.inputs(t, &inputs, core.params());
         }
@@ -533,8 +535,10 @@ pub fn run(
                     s.snapshot = Some(snapshot);
                     s.events.extend(period.events);
                 }
+                if began || took_commands {
+                    link.publish_now.notify_one();
+                }
                 if began {
-                    link.onset.notify_one();
                     clock.onset(time);
                 }
                 clock.tick(time, work.elapsed());
