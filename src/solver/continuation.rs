@@ -592,22 +592,21 @@ impl Tracker {
     /// where it is, and returns the folds crossed on the way (the state is then on the
     /// branch each one lands on).
     pub fn follow(&mut self, to: [Real; 2]) -> Result<Vec<Jump>, ContinuationError> {
-        let from = self.state.stage;
-        let d = [to[0] - from[0], to[1] - from[1]];
-        let mut cont = Continuation::resume(&mut self.solver, std::mem::take(&mut self.branch), self.options);
-        let result = cont.advance(&mut self.state, d, 1.0);
-        self.branch = cont.into_branch();
-        result
+        self.follow_with(to, false).map(|(jumps, _)| jumps)
     }
 
     /// [`Tracker::follow`], except that it stops at the first saddle-node fold without
     /// landing ([`Continuation::advance_deferring`]): the state is then the last stable one
     /// before it, and the branch goes on once [`Tracker::land_on`] is given the landing.
     pub fn follow_deferring(&mut self, to: [Real; 2]) -> Result<(Vec<Jump>, Option<Fold>), ContinuationError> {
+        self.follow_with(to, true)
+    }
+
+    fn follow_with(&mut self, to: [Real; 2], defer: bool) -> Result<(Vec<Jump>, Option<Fold>), ContinuationError> {
         let from = self.state.stage;
         let d = [to[0] - from[0], to[1] - from[1]];
         let mut cont = Continuation::resume(&mut self.solver, std::mem::take(&mut self.branch), self.options);
-        let result = cont.advance_deferring(&mut self.state, d, 1.0);
+        let result = cont.advance_or_defer(&mut self.state, d, 1.0, false, defer);
         self.branch = cont.into_branch();
         result
     }
