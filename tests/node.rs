@@ -609,6 +609,10 @@ fn the_realtime_clock_is_paced_and_says_when_it_falls_behind() {
         let said = std::fs::read_to_string(&log).unwrap();
         let lines = said.lines().filter(|l| l.contains("behind the wall clock")).count();
         assert!(lines >= 1, "nothing said about falling behind:\n{said}");
+        assert!(
+            said.contains("snap onsets left more than 5 ms late"),
+            "the line does not say how late the onsets were:\n{said}"
+        );
         // One line a second at most: the node ran for `seconds` after the first state.
         assert!(
             lines as f64 <= seconds + 2.0,

@@ -730,10 +730,13 @@ impl Timekeeper {
         // (An idle loop lets the simulation fall up to IDLE_SLEEP_MS behind, by design.)
         if lag > 10.0 * self.period + IDLE_SLEEP_MS as Real * 1e-3 {
             self.warner.warn(&format!(
-                "realtime: the simulation is {:.1} ms behind the wall clock (real-time factor {:.2} over the last second, {} overrun control periods so far); fewer model.segments or a larger dynamics.tolerance would keep up",
+                "realtime: the simulation is {:.1} ms behind the wall clock (real-time factor {:.2} over the last second, {} overrun control periods so far, {} of {} snap onsets left more than {:.0} ms late); fewer model.segments or a larger dynamics.tolerance would keep up",
                 lag * 1e3,
                 self.real_time_factor(),
-                self.overruns
+                self.overruns,
+                self.health.late_onsets,
+                self.health.onsets,
+                ONSET_LATE * 1e3
             ));
         }
         if lag > MAX_LAG {
