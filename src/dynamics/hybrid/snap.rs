@@ -38,10 +38,15 @@
 //! of the run), or at the latest [`super::LANDING_DEADLINE`] of simulated time after the
 //! onset. The landing is the same whenever it is taken (a function of the fold and the
 //! solver's state), and so is everything after it, given the step at which it was taken.
-//! A fold crossed while a landing is awaited is met when the tracker follows the held path,
-//! with the time at which the stages crossed it; a candidate fold whose lowest eigenvalue
-//! had not fallen as at a saddle-node lands at once, as without deferral, since its landing
-//! decides whether it is a fold at all.
+//! Once the landing is taken the tracker catches up on the held path, in straight pieces,
+//! at most [`super::CATCH_UP_TRAVEL`] an update while the snap is under way (at once when
+//! none is), so that no period pays for the whole of it. A fold crossed meanwhile is met
+//! when the tracker reaches it, with the time at which the stages crossed it. A candidate
+//! fold whose lowest eigenvalue had not fallen as at a saddle-node lands at once, as without
+//! deferral, since its landing decides whether it is a fold at all; one that had, but whose
+//! landing proves to lie on the same branch (the fold is then within the locating step
+//! beyond), was provisional: the snap stays under way, and the fold met next on the branch
+//! takes the onset's place, with the motion recorded since.
 
 use super::{
     CATCH_UP_TRAVEL, LANDED_FRACTION, LANDING_DEADLINE, Mode, RETURN_BAND, RETURN_DWELL, Simulation, SnapKind,
