@@ -2,7 +2,7 @@
 
 # The node's clock (sim time in fast mode).
 builtin_interfaces/Time stamp
-# Stage angles, setpoints (rad) and speeds (rad/s), PHYSICS.md convention.
+# Stage angles, setpoints (rad) and speeds (rad/s), docs/conventions.md.
 float64 phi_left
 float64 phi_right
 float64 setpoint_left

@@ -8,7 +8,7 @@
 builtin_interfaces/Time stamp
 # Snaps since the start or the last reset, from 1.
 uint32 sequence
-# Stage angles at the onset: the fold, located to 0.01 deg (rad, PHYSICS.md convention).
+# Stage angles at the onset: the fold, located to 0.01 deg (rad, docs/conventions.md).
 float64 phi_left
 float64 phi_right
 # y(s = 0) of the equilibrium at the fold and of the one the snap lands on, at the onset (m).

@@ -6,7 +6,7 @@
 //! with stability, the snap, and the linear theory it is checked against; the middleware
 //! lives at its edge, in `ros` and `stream` (feature `middleware`).
 //!
-//! Conventions (frames, stage angles, signs) are those of `../shared/PHYSICS.md`: lab `x`
+//! Conventions (frames, stage angles, signs) are those of `docs/conventions.md`: lab `x`
 //! from the left clamp to the right one, `z` to the apex; stage angles `phi_left`,
 //! `phi_right` in rad; stage torque `tau_i = dE/dphi_i`.
 //!

@@ -2,7 +2,7 @@
 //!
 //! A flat ribbon of width `w`, thickness `h`, Young modulus `E`, Poisson ratio `nu` and
 //! density `rho`, bent into a semicircle of radius `R` (length `L = pi R`). The Kirchhoff
-//! stiffnesses follow the paper (Sano & Wada) and `../shared/PHYSICS.md`:
+//! stiffnesses follow the paper (Sano & Wada) and `docs/conventions.md`:
 //!
 //! - `A1 = E h w³ / 12`: bending about `d1`, in the ribbon's own plane (stiff),
 //! - `A2 = E h³ w / 12`: bending about `d2`, out of the ribbon's plane (easy),

@@ -36,7 +36,7 @@ pub const MODE_QUASI_STATIC: u32 = 0;
 /// `mode` of a [`StepState`]: integrating the dynamics.
 pub const MODE_DYNAMIC: u32 = 1;
 
-/// The state after one simulation step. SI units, PHYSICS.md conventions.
+/// The state after one simulation step. SI units, the conventions of docs/conventions.md.
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[type_name("ribbon_actuator::StepState.v2")]
 #[repr(C)]

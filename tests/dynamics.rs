@@ -623,7 +623,7 @@ fn the_explicit_integrator_keeps_its_fixed_step_with_adaptive_control_on() {
 
 #[test]
 fn the_clamped_twists_move_with_the_stages() {
-    // theta = -phi at each clamp (PHYSICS.md), so the clamped twist rates are minus the stage
+    // theta = -phi at each clamp (docs/conventions.md), so the clamped twist rates are minus the stage
     // speeds: after adaptive BDF2 steps along a linear stage path, the state's velocities of
     // the two clamped twists are -dphi/dt of each stage, to round-off (1e-9 relative).
     use ribbon_actuator::dynamics::{StagePath, StepControl};

@@ -57,7 +57,7 @@ fn matches_general_theory_at_n100_for_thin_and_thick_sections() {
             eprintln!("nu {nu}, w/h {w_over_h}: y0 {ey:.2e}, torque {et:.2e}");
             assert!(ey < 4e-4, "nu {nu}, w/h {w_over_h}: {d:?} vs {th:?}");
             assert!(et < 1e-4, "nu {nu}, w/h {w_over_h}: {d:?} vs {th:?}");
-            // Signs of PHYSICS.md: y0 < 0 and tau > 0 for small phi > 0.
+            // Signs of docs/conventions.md: y0 < 0 and tau > 0 for small phi > 0.
             assert!(d.y0_slope < 0.0 && d.torque_slope > 0.0);
         }
     }

@@ -227,7 +227,7 @@ fn square_section_at_90_deg(nu: f64, segments: usize) {
 #[test]
 fn nearly_square_section_has_the_small_eps_curvatures() {
     // Eq. 3: Omega1 = sin(phi)/R, Omega2 = cos(phi)/R + O(eps),
-    // Omega3 = eps (1 + nu) sin(2 phi) s / (2 R²) + O(eps²). In PHYSICS.md's frames
+    // Omega3 = eps (1 + nu) sin(2 phi) s / (2 R²) + O(eps²). In the frames of docs/conventions.md
     // (d1 = d2 × d3, s from the left clamp) Omega1 and Omega3 carry the opposite sign of
     // the paper's; the magnitudes agree. Measured remainders: 0.73 eps / R for Omega1,2
     // (bound 2 eps / R) and 1.1 eps² / R for Omega3 (bound 3 eps² / R, i.e. 15 % of Omega3,

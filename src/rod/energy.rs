@@ -15,7 +15,7 @@
 //!
 //! The ribbon stretching terms are the discrete forms of `E h w⁵ tau⁴ / 1440` and
 //! `(A2/2) tau⁴ / (zeta⁻² + kappa²)` per unit length with `tau = m / l` and
-//! `kappa = Omega2 / l` (PHYSICS.md).
+//! `kappa = Omega2 / l` (docs/conventions.md).
 //!
 //! Gradients and Hessians are with respect to the degrees of freedom, the reference frames
 //! being those transported from the state's stored frames to the evaluated configuration.

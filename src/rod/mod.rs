@@ -17,7 +17,7 @@
 //! The left stage holds nodes 0, 1 and `theta_0`; the right stage nodes `N`, `N + 1` and
 //! `theta_N`. The clamped edges' reference frames are the base material frames (`d1 = +x`,
 //! `d2 = +y`, `d3 = +z` at the left; `d1 = -x`, `d2 = +y`, `d3 = -z` at the right), and the
-//! stage angles set `theta_0 = -phi_left`, `theta_N = -phi_right` (PHYSICS.md: each clamp's
+//! stage angles set `theta_0 = -phi_left`, `theta_N = -phi_right` (docs/conventions.md: each clamp's
 //! frame is rotated by `-phi` about its `d3`). The free degrees of freedom are the contiguous
 //! range [`RodModel::free_range`].
 
@@ -228,7 +228,7 @@ pub struct RodState {
     pub ref_tangent: Vec<Vector3<Real>>,
     /// Reference twist of each vertex `i = 1..=N`, stored at `i - 1` (rad).
     pub ref_twist: Vec<Real>,
-    /// Stage angles `(phi_left, phi_right)` (rad), PHYSICS.md convention.
+    /// Stage angles `(phi_left, phi_right)` (rad), docs/conventions.md.
     pub stage: [Real; 2],
 }
 
