@@ -174,9 +174,24 @@ pub(super) struct Landed {
     pub(super) size: Real,
 }
 
+impl Landed {
+    /// A jump from the equilibrium `before` to `after` (whose observables are `after_obs`),
+    /// looked at by `solver`: the shapes on both sides and the jump's size.
+    fn between(solver: &mut Solver, before: &RodState, after: &RodState, after_obs: Observables) -> Self {
+        let before_shape = solver.shape(&mut before.clone());
+        let after_shape = solver.shape(&mut after.clone());
+        Self {
+            before_shape,
+            after: after_obs,
+            after_shape,
+            size: solver.distance(before, after),
+        }
+    }
+}
+
 /// What the landing's thread hands back: its solver (a copy of the tracker's, whose
-/// factorization is then the landing's), and the landing with the shapes before and after.
-type Worked = (Solver, Result<(Landing, Shape, Shape), ContinuationError>);
+/// factorization is then the landing's), and the landing with what it tells of the snap.
+type Worked = (Solver, Result<(Landing, Landed), ContinuationError>);
 
 /// A landing computed off the simulation's thread.
 #[derive(Debug)]
@@ -221,9 +236,9 @@ enum Worker {
 /// Lands past `fold` with `solver`, and looks at the shapes before and after.
 fn land_with_shapes(mut solver: Solver, fold: &Fold) -> Worked {
     let result = land(&mut solver, fold).map(|landing| {
-        let before = solver.shape(&mut fold.state_before.clone());
-        let after = solver.shape(&mut landing.jump.state_after.clone());
-        (landing, before, after)
+        let j = &landing.jump;
+        let landed = Landed::between(&mut solver, &j.state_before, &j.state_after, j.after.clone());
+        (landing, landed)
     });
     (solver, result)
 }
@@ -391,7 +406,7 @@ impl Simulation {
             return;
         };
         match Deferred::join(worker) {
-            Some((solver, Ok((landing, before_shape, after_shape)))) => {
+            Some((solver, Ok((landing, landed)))) => {
                 self.tracker.land_on(solver, &fold, &landing);
                 if landing.same_branch {
                     // The corrector's basin had only shrunk: the tracker goes on along the
@@ -400,12 +415,7 @@ impl Simulation {
                         p.provisional = true;
                     }
                 } else if let Some(p) = self.pending.as_mut() {
-                    p.landed = Some(Landed {
-                        before_shape,
-                        after_shape,
-                        size: self.tracker.distance(&fold.state_before, &landing.jump.state_after),
-                        after: landing.jump.after,
-                    });
+                    p.landed = Some(landed);
                 }
             }
             failed => {
@@ -423,17 +433,12 @@ impl Simulation {
                 } else {
                     fold.state_before.clone()
                 };
-                let mut before = fold.state_before.clone();
-                let before_shape = self.tracker.solver.shape(&mut before);
+                let solver = &mut self.tracker.solver;
                 let mut after = landed;
-                let (obs, after_shape) = self.tracker.solver.observe_with_shape(&mut after);
+                let obs = solver.observe(&mut after);
+                let landed = Landed::between(solver, &fold.state_before, &after, obs);
                 if let Some(p) = self.pending.as_mut() {
-                    p.landed = Some(Landed {
-                        before_shape,
-                        after_shape,
-                        size: self.tracker.distance(&fold.state_before, &after),
-                        after: obs,
-                    });
+                    p.landed = Some(landed);
                 }
             }
         }
@@ -540,17 +545,12 @@ impl Simulation {
     fn begin_snap(&mut self, jump: &Jump, time: Real, dir: [Real; 2]) {
         let provisional = self.take_provisional();
         self.close_snap(SnapEnd::NextSnap, time);
-        let solver = &mut self.tracker.solver;
-        let mut before = jump.state_before.clone();
-        let before_shape = solver.shape(&mut before);
-        let mut after = jump.state_after.clone();
-        let after_shape = solver.shape(&mut after);
-        let landed = Landed {
-            before_shape,
-            after: jump.after.clone(),
-            after_shape,
-            size: self.tracker.distance(&jump.state_before, &jump.state_after),
-        };
+        let landed = Landed::between(
+            &mut self.tracker.solver,
+            &jump.state_before,
+            &jump.state_after,
+            jump.after.clone(),
+        );
         self.pending = Some(Pending::new(
             time,
             jump.stage_at_fold,
