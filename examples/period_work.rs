@@ -66,16 +66,18 @@ fn run(n: usize, cycles: usize, defer: bool, explain: bool) {
         let t_view = clock.elapsed().as_secs_f64();
         snaps += a.take_events().len();
         let work = clock.elapsed().as_secs_f64();
+        let cpu = thread_cpu() - cpu0;
         works.push(work);
-        cpus.push(thread_cpu() - cpu0);
+        cpus.push(cpu);
         if explain && work > PERIOD {
             let c = a.simulation().counters;
             let ts = a.simulation().tracker().solver.stats;
             // (The tracker's counts include a landing's when it takes the landing's solver.)
             eprintln!(
-                "t = {:.4} s: {:.2} ms (taking a landing {:.2}, the period {:.2}, the view {:.2}); {} steps, {} Newton iterations, {} rejected, {} factorizations, {} retries; {} tracker updates, {} Hessians; {:?}{}",
+                "t = {:.4} s: {:.2} ms, {:.2} ms of CPU (taking a landing {:.2}, the period {:.2}, the view {:.2}); {} steps, {} Newton iterations, {} rejected, {} factorizations, {} retries; {} tracker updates, {} Hessians; {:?}{}",
                 view.time,
                 work * 1e3,
+                cpu * 1e3,
                 t_take * 1e3,
                 (t_period - t_take) * 1e3,
                 (t_view - t_period) * 1e3,

@@ -611,6 +611,14 @@ impl Simulation {
         let Some(size) = p.landed.as_ref().map(|l| l.size) else {
             return;
         };
+        if p.committed {
+            // Nothing of the lost branch decides anything once the ribbon has left it (a
+            // committed snap cannot return): following it back across its fold, where the
+            // branch's correctors are slowest, would cost milliseconds of a control period
+            // for nothing.
+            self.lost = None;
+            return;
+        }
         let stage = self.tracker.state.stage;
         let back = (stage[0] - p.stage[0]) * p.crossing[0] + (stage[1] - p.stage[1]) * p.crossing[1] < 0.0;
         let d_new = self.tracker.distance(&self.state.rod, &self.tracker.state);
