@@ -46,7 +46,8 @@ fn run(n: usize, cycles: usize, defer: bool, explain: bool) {
     let targets = [std::f64::consts::PI, 0.0];
     let mut leg = 0;
     a.command([targets[0]; 2]);
-    let (mut works, mut onset_works, mut cpus) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut works, mut cpus) = (Vec::new(), Vec::new());
+    let (mut onset_works, mut onset_cpus) = (Vec::new(), Vec::new());
     let mut last_onset = None;
     let mut snaps = 0;
     // Paced as the node's realtime loop: a period ahead of the wall clock waits for it.
@@ -94,6 +95,7 @@ fn run(n: usize, cycles: usize, defer: bool, explain: bool) {
         }
         if view.snapping.is_some() && view.snapping != last_onset {
             onset_works.push(work);
+            onset_cpus.push(cpu);
         }
         last_onset = view.snapping;
         // No dwell: the next leg as soon as both stages have arrived.
@@ -107,8 +109,8 @@ fn run(n: usize, cycles: usize, defer: bool, explain: bool) {
             std::thread::sleep(std::time::Duration::from_secs_f64(ahead));
         }
     }
-    let onset_max = onset_works.iter().copied().fold(0.0, f64::max);
-    for (clock, v) in [("wall", &mut works), ("cpu", &mut cpus)] {
+    for (clock, v, onsets) in [("wall", &mut works, &onset_works), ("cpu", &mut cpus, &onset_cpus)] {
+        let onset_max = onsets.iter().copied().fold(0.0, f64::max);
         let load = v.iter().sum::<f64>() / (v.len() as f64 * PERIOD);
         let over = v.iter().filter(|w| **w > PERIOD).count();
         v.sort_by(|x, y| x.total_cmp(y));

@@ -376,10 +376,20 @@ impl<'a> Continuation<'a> {
             } else {
                 dt.min(remaining)
             };
-            if let Some(d) = self.branch.predicted_fold_distance() {
+            let predicted = self.branch.predicted_fold_distance();
+            if let Some(d) = predicted {
                 h = h.min((0.5 * d).max(tol_dt));
             }
-            let stepped = match self.try_step(state, unit, h) {
+            // A locating step that the normal form says crosses the fold is not tried: there
+            // the corrector slides along the vanishing valley for all its iterations before it
+            // fails (13 Hessians on the default ribbon's fold, a third of the onset's control
+            // period), and the fold is where that failure would put it, in this step.
+            let fold_ahead = predicted.filter(|d| h <= tol_dt * (1.0 + 1e-9) && *d < h);
+            let attempt = match fold_ahead {
+                Some(distance) => Err(SolveError::FoldAhead { distance }),
+                None => self.try_step(state, unit, h),
+            };
+            let stepped = match attempt {
                 Ok((mut next, report)) => {
                     let lambda = self.solver.lowest_eigenvalue(&mut next);
                     if self.suspicious(lambda, &report, h) && !same_branch(self.solver, state, &next, unit, h) {
@@ -419,8 +429,8 @@ impl<'a> Continuation<'a> {
                     retrying = true;
                 }
                 Err(err) => {
-                    // The corrector fails at the smallest step: a fold (the lowest eigenvalue
-                    // has dropped), or, far from one, a branch that bends too sharply for the
+                    // The corrector fails at the smallest step (or the normal form puts the
+                    // fold within it): a fold (the lowest eigenvalue has dropped), or, far from one, a branch that bends too sharply for the
                     // predictor (near the flip/fold boundary, where two folds meet). Either
                     // way descend from here: a landing on the same branch continues it; only
                     // a failed descent far from a fold stops the path.

@@ -63,6 +63,14 @@ pub enum SolveError {
         /// Last relative step size.
         step: Real,
     },
+    /// A continuation step at the locating resolution that was not attempted: the fold's
+    /// normal form puts the fold inside it, where the corrector's basin has shrunk to
+    /// nothing.
+    #[error("the fold lies within the step, {distance:.3e} rad ahead by its normal form")]
+    FoldAhead {
+        /// The predicted stage travel to the fold (rad).
+        distance: Real,
+    },
     /// A non-finite number appeared.
     #[error("non-finite value in the {what}")]
     NonFinite {
