@@ -15,7 +15,9 @@
 //! moved it off the control thread; both rows for each N with `--both`. Each N has two rows:
 //! the work in wall time (what a controller waits for) and in the thread's CPU time (its own
 //! work, without the time the scheduler, or a virtual machine's host, gave its core to
-//! another). `--explain` prints, for each period over budget, where its work went.
+//! another). `--explain` prints, for each period over budget, where its work went; `--counts`
+//! the dynamics' work over the whole run (deterministic with `--sync`, where no landing waits
+//! for the wall clock).
 
 use ribbon_actuator::actuator::Actuator;
 use ribbon_actuator::config::SimConfig;
@@ -38,7 +40,7 @@ fn quantile(v: &[f64], q: f64) -> f64 {
     v[k.min(v.len() - 1)]
 }
 
-fn run(n: usize, cycles: usize, defer: bool, explain: bool) {
+fn run(n: usize, cycles: usize, defer: bool, explain: bool, counts: bool) {
     let mut cfg = SimConfig::default_config();
     cfg.segments = n;
     let mut a = Actuator::new(&cfg, 4.0 * std::f64::consts::PI).expect("the default ribbon");
@@ -109,6 +111,11 @@ fn run(n: usize, cycles: usize, defer: bool, explain: bool) {
             std::thread::sleep(std::time::Duration::from_secs_f64(ahead));
         }
     }
+    let c = a.simulation().counters;
+    let work = format!(
+        "{} dynamic steps, {} Newton iterations, {} factorizations, {} rejected, {} retried",
+        c.dynamic_steps, c.newton_iterations, c.factorizations, c.rejected_steps, c.retries
+    );
     for (clock, v, onsets) in [("wall", &mut works, &onset_works), ("cpu", &mut cpus, &onset_cpus)] {
         let onset_max = onsets.iter().copied().fold(0.0, f64::max);
         let load = v.iter().sum::<f64>() / (v.len() as f64 * PERIOD);
@@ -128,6 +135,9 @@ fn run(n: usize, cycles: usize, defer: bool, explain: bool) {
             onset_max * 1e3
         );
     }
+    if counts {
+        println!("{n:>4} {:>6} work  {work}", if defer { "off" } else { "in" });
+    }
 }
 
 fn main() {
@@ -135,6 +145,7 @@ fn main() {
     let sync = args.iter().any(|a| a == "--sync");
     let both = args.iter().any(|a| a == "--both");
     let explain = args.iter().any(|a| a == "--explain");
+    let counts = args.iter().any(|a| a == "--counts");
     let mut numbers = args.iter().filter_map(|a| a.parse::<usize>().ok());
     let cycles = numbers.next().unwrap_or(5);
     let sizes: Vec<usize> = numbers.collect();
@@ -146,10 +157,10 @@ fn main() {
     );
     for n in sizes {
         if both || sync {
-            run(n, cycles, false, explain);
+            run(n, cycles, false, explain, counts);
         }
         if both || !sync {
-            run(n, cycles, true, explain);
+            run(n, cycles, true, explain, counts);
         }
     }
 }
