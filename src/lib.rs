@@ -26,6 +26,8 @@
 //!   events.
 //! - [`background`]: the threads that work beside a control loop (the scout, the landing)
 //!   and their scheduling priority.
+//! - [`parallel`]: independent work (the map's rays, the phase diagrams' sweeps, the
+//!   pareto study's runs) on every core, in order whatever the thread count.
 //! - [`study`]: the speed-against-accuracy study of the integrators.
 //! - [`phase`]: the paper's phase diagrams (flip against fold, phi* against eps, gravity).
 //! - [`theory`]: the linearized Kirchhoff theory of the arch and the paper's closed forms.
@@ -43,6 +45,7 @@ pub mod config;
 pub mod dynamics;
 pub mod linalg;
 pub mod observe;
+pub mod parallel;
 pub mod params;
 pub mod phase;
 pub mod picture;

@@ -17,8 +17,6 @@ use crate::ribbon::Ribbon;
 use crate::rod::RodModel;
 use crate::solver::Solver;
 use crate::solver::sweep::{SnapKind, SweepOptions, SweepResult, Transition, sweep};
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Which diagram.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -135,30 +133,10 @@ fn point(cfg: &SimConfig, res: Result<SweepResult, String>) -> Point {
     }
 }
 
-/// Sweeps every configuration on `threads` worker threads; `progress(done, total)` after
-/// each. Results in the order of `configs`.
-pub fn run_all(configs: &[SimConfig], threads: usize, progress: &(dyn Fn(usize, usize) + Sync)) -> Vec<Point> {
-    let next = AtomicUsize::new(0);
-    let done = AtomicUsize::new(0);
-    let out: Mutex<Vec<Option<Point>>> = Mutex::new(vec![None; configs.len()]);
-    std::thread::scope(|scope| {
-        for _ in 0..threads.max(1) {
-            scope.spawn(|| {
-                loop {
-                    let k = next.fetch_add(1, Ordering::SeqCst);
-                    let Some(cfg) = configs.get(k) else { break };
-                    let p = point(cfg, run_sweep(cfg));
-                    out.lock().unwrap()[k] = Some(p);
-                    progress(done.fetch_add(1, Ordering::SeqCst) + 1, configs.len());
-                }
-            });
-        }
-    });
-    out.into_inner()
-        .unwrap()
-        .into_iter()
-        .map(|p| p.expect("every point ran"))
-        .collect()
+/// Sweeps every configuration on `jobs` threads ([`crate::parallel`]); `progress(done,
+/// total)` after each. Results in the order of `configs`, the same whatever `jobs`.
+pub fn run_all(configs: &[SimConfig], jobs: usize, progress: &(dyn Fn(usize, usize) + Sync)) -> Vec<Point> {
+    crate::parallel::ordered_map(configs, jobs, |cfg| point(cfg, run_sweep(cfg)), progress)
 }
 
 /// The configurations of a diagram, each `base` with the diagram's ribbon.

@@ -51,6 +51,9 @@ pub struct Run {
     pub dt_over_tb: Real,
     /// Wall time (s).
     pub wall: Real,
+    /// The run's own CPU time (s, [`crate::parallel::thread_cpu_time`]): its wall time alone
+    /// on an idle core, whatever ran beside it (`ribbon-sim pareto` runs them side by side).
+    pub cpu: Real,
     /// Onset angle (deg), if a snap was seen.
     pub phi_star_deg: Option<Real>,
     /// Onset time (s).
@@ -122,6 +125,7 @@ fn run_config(cfg: &SimConfig, name: String) -> Run {
         tolerance: None,
         dt_over_tb: dt / t_b,
         wall: 0.0,
+        cpu: 0.0,
         phi_star_deg: None,
         onset_time: None,
         y0_after: Real::NAN,
@@ -140,6 +144,7 @@ fn run_config(cfg: &SimConfig, name: String) -> Run {
     };
     let r = cfg.ribbon.arch_radius;
     let clock = std::time::Instant::now();
+    let cpu = crate::parallel::thread_cpu_time();
     let mut sim = match Simulation::from_equilibrium(cfg, start_state) {
         Ok(s) => s,
         Err(e) => {
@@ -165,6 +170,7 @@ fn run_config(cfg: &SimConfig, name: String) -> Run {
         record.push([t, o.stage[0].to_degrees(), o.y0 / r, ratio]);
     }
     out.wall = clock.elapsed().as_secs_f64();
+    out.cpu = crate::parallel::thread_cpu_time() - cpu;
     if out.failure.is_some() {
         return out;
     }

@@ -449,9 +449,19 @@ fn map_prints_json_rays_and_draws_the_chart() {
     let f = diag["fold_deg"].as_array().unwrap();
     assert_eq!(f[0], f[1]);
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
-    for bad in [vec!["map", "--rays", "2"], vec!["map", "--horizon-deg", "0"]] {
+    for bad in [
+        vec!["map", "--rays", "2"],
+        vec!["map", "--horizon-deg", "0"],
+        vec!["map", "--jobs", "0"],
+        vec!["phase", "--kind", "gravity", "--jobs=-1"],
+        vec!["pareto", "--jobs", "2.5"],
+    ] {
         let out = sim(&bad);
         assert_eq!(out.status.code(), Some(2), "{bad:?}");
+        if bad.iter().any(|a| a.starts_with("--jobs")) {
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(err.contains("--jobs") && err.contains("[1, 1024]"), "{bad:?}: {err}");
+        }
     }
     let _ = std::fs::remove_dir_all(dir);
 }

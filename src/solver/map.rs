@@ -120,7 +120,8 @@ pub struct FoldMap {
 }
 
 /// The map of `solver`'s model with `rays` rays per branch, evenly spaced in angle, each up
-/// to `horizon` (rad), on `threads` threads.
+/// to `horizon` (rad), on `threads` threads ([`crate::parallel`]: the same map whatever
+/// their number).
 pub fn fold_map(solver: &Solver, rays: usize, horizon: Real, threads: usize) -> Result<FoldMap, ContinuationError> {
     let mut s = solver.clone();
     let mut base = s.model.base_state();
@@ -148,32 +149,27 @@ pub fn fold_map(solver: &Solver, rays: usize, horizon: Real, threads: usize) -> 
     if flipped {
         jobs.extend(angles.iter().map(|&a| (1, &inverted, a)));
     }
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|scope| {
-        for _ in 0..threads.max(1) {
-            scope.spawn(|| {
-                let mut solver = solver.clone();
-                loop {
-                    let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    let Some(&(branch, state, angle)) = jobs.get(k) else {
-                        break;
-                    };
-                    let r = fold_along(&mut solver, state, ray_direction(angle), horizon);
-                    results.lock().expect("no panic holds the lock").push((k, branch, r));
-                }
-            });
-        }
-    });
-    let mut results = results.into_inner().expect("no panic holds the lock");
-    results.sort_by_key(|r| r.0);
+    // Each ray on a fresh copy of the solver: one warmed by the ray before it (its lowest
+    // mode's start, its factorization) would make a ray's result depend on which thread
+    // ran which rays before it.
+    let results = crate::parallel::ordered_map(
+        &jobs,
+        threads,
+        |&(branch, state, angle)| {
+            (
+                branch,
+                fold_along(&mut solver.clone(), state, ray_direction(angle), horizon),
+            )
+        },
+        &|_, _| {},
+    );
     let mut map = FoldMap {
         base: Vec::new(),
         inverted_at: flipped.then_some(inverted.stage),
         inverted: Vec::new(),
         horizon,
     };
-    for (_, branch, r) in results {
+    for (branch, r) in results {
         let r = r?;
         if branch == 0 { &mut map.base } else { &mut map.inverted }.push(r);
     }

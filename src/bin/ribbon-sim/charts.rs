@@ -25,7 +25,7 @@ pub fn pareto(out: &std::path::Path, scored: &[ribbon_actuator::study::Scored]) 
         "hybrid-adaptive",
     ];
     let colors = [RED, BLUE, MAGENTA, BLACK, GREEN, CYAN, RGBColor(230, 140, 0)];
-    let walls: Vec<f64> = scored.iter().map(|s| s.run.wall).filter(|w| *w > 0.0).collect();
+    let walls: Vec<f64> = scored.iter().map(|s| s.run.cpu).filter(|w| *w > 0.0).collect();
     let (wmin, wmax) = walls
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), w| (a.min(*w), b.max(*w)));
@@ -41,7 +41,7 @@ pub fn pareto(out: &std::path::Path, scored: &[ribbon_actuator::study::Scored]) 
             .build_cartesian_2d((wmin * 0.7..wmax * 1.5).log_scale(), (floor..emax * 3.0).log_scale())?;
         chart
             .configure_mesh()
-            .x_desc("wall time (s)")
+            .x_desc("CPU time of the run (s)")
             .y_label_formatter(&|y| format!("{y:.0e}"))
             .x_label_formatter(&|x| format!("{x:.2}"))
             .draw()?;
@@ -50,7 +50,7 @@ pub fn pareto(out: &std::path::Path, scored: &[ribbon_actuator::study::Scored]) 
                 let mut pts: Vec<(f64, f64)> = scored
                     .iter()
                     .filter(|s| s.run.integrator == *name && s.run.segments == n)
-                    .filter_map(|s| metric(s).map(|e| (s.run.wall, e.max(floor))))
+                    .filter_map(|s| metric(s).map(|e| (s.run.cpu, e.max(floor))))
                     .collect();
                 if pts.is_empty() {
                     continue;

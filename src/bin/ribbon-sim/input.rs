@@ -112,6 +112,14 @@ pub fn rays(text: &str) -> Result<usize, String> {
     }
 }
 
+/// `--jobs`: threads, in [1, 1024].
+pub fn jobs(text: &str) -> Result<usize, String> {
+    match text.trim().parse::<usize>() {
+        Ok(n) if (1..=1024).contains(&n) => Ok(n),
+        _ => Err("must be a whole number of threads in [1, 1024]".to_string()),
+    }
+}
+
 /// `run --integrator`: one of [`Method::NAMES`].
 pub fn method(text: &str) -> Result<Method, String> {
     text.parse()

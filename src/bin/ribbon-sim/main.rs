@@ -94,13 +94,21 @@ enum Command {
         /// Print the map as one JSON object on stdout.
         #[arg(long)]
         json: bool,
+        /// Threads (default: the cores there are); the results are the same whatever their
+        /// number.
+        #[arg(long, value_parser = input::jobs, default_value_t = ribbon_actuator::parallel::default_jobs())]
+        jobs: usize,
     },
     /// Speed against accuracy: every integrator over a grid of N and dt on a fixed snap
-    /// scene, errors against a converged reference, drawn against wall time.
+    /// scene, errors against a converged reference, drawn against each run's CPU time.
     Pareto {
         /// The chart (SVG); the table is written beside it as .json and .csv.
         #[arg(long, default_value = "docs/pareto.svg")]
         out: PathBuf,
+        /// Threads (default: the cores there are); the results are the same whatever their
+        /// number.
+        #[arg(long, value_parser = input::jobs, default_value_t = ribbon_actuator::parallel::default_jobs())]
+        jobs: usize,
     },
     /// The paper's phase diagrams: Fig. 2a (flip-fold), Fig. 3 (phi-eps), Fig. 4a (gravity),
     /// each many sweeps run in parallel over the cores.
@@ -114,6 +122,10 @@ enum Command {
         /// Print the points as one JSON object on stdout.
         #[arg(long)]
         json: bool,
+        /// Threads (default: the cores there are); the results are the same whatever their
+        /// number.
+        #[arg(long, value_parser = input::jobs, default_value_t = ribbon_actuator::parallel::default_jobs())]
+        jobs: usize,
     },
     /// A dynamic run: both stages ramp together at --rate to --to-deg, then hold until the
     /// motion settles (at most 100 t_b more).
@@ -230,12 +242,13 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             horizon_deg,
             out,
             json,
+            jobs,
         } => match valid(config_of(&config, &set)) {
-            Some(cfg) => map::run(&cfg, rays, horizon_deg, out.as_deref(), json),
+            Some(cfg) => map::run(&cfg, rays, horizon_deg, out.as_deref(), json, jobs),
             None => invalid(),
         },
-        Command::Pareto { out } => pareto::run(&out),
-        Command::Phase { kind, out, json } => phase::run(kind, out.as_deref(), json),
+        Command::Pareto { out, jobs } => pareto::run(&out, jobs),
+        Command::Phase { kind, out, json, jobs } => phase::run(kind, out.as_deref(), json, jobs),
         Command::Run {
             config,
             set,
