@@ -5,7 +5,8 @@
 //! `benches/equilibrium.rs` measures it (`Solver::track` by 0.1 deg, back and forth: a
 //! tangent predictor and the corrector) and as the hybrid makes it (`Tracker::follow` by
 //! 0.1 and 0.01 deg, onward: the quadratic predictor, the corrector and the lowest mode
-//! for the fold's test). Counts from `Solver::stats`: Hessians, gradients, energies,
+//! for the fold's test), and the realtime tracker's approach to the fold at the stages' speed
+//! limit (`Tracker::follow_deferring` by 0.18 deg). Counts from `Solver::stats`: Hessians, gradients, energies,
 //! factorizations, solves; wall times are of one run, for orientation only.
 //!
 //! `cargo run --release --example descent_work`
@@ -69,6 +70,13 @@ fn main() {
         println!(
             "N = {n}: Solver::track by 0.1 deg (the bench's update), per update: {}",
             per(work::since(c.stats, before), updates)
+        );
+        // The realtime tracker's approach to the fold at the speed limit: 0.18 deg an update.
+        let (approach, fold) = work::approach_fold(&cfg, 112.0, 0.18);
+        let hessians: Vec<usize> = approach.iter().map(|w| w.hessians).collect();
+        println!(
+            "N = {n}: Tracker::follow_deferring by 0.18 deg from 112 deg to the fold at {:.4} deg, Hessians per update: {hessians:?}",
+            fold.to_degrees()
         );
         // The hybrid's update: the tracker brought on by 0.1 or 0.01 deg at a time.
         for step_deg in [0.1, 0.01] {

@@ -73,3 +73,28 @@ fn a_quasi_static_update_takes_one_hessian() {
         "per update: {hessians} Hessians, {gradients} gradients, {factorizations} factorizations (measured 1, 1, 1)"
     );
 }
+
+/// The realtime tracker's approach to the default ribbon's fold at the stages' speed limit
+/// (0.18 deg an update: 180 deg/s at the node's 1 kHz) from 112 deg: the last two updates,
+/// which meet the fold (at 115.59 deg, the sweep's), take 44 Hessians of the 20 updates' 99.
+/// The last one (39 of them here) used to try the 0.01 deg locating step that the fold's normal form says
+/// crosses the fold, whose corrector slid for all its 12 iterations before failing (57 and 112
+/// then); that step is declared the fold instead. The bound leaves room for a change of
+/// round-off in the path (a few Hessians), below the defect's 13.
+#[test]
+fn the_fold_is_met_without_a_corrector_sliding_past_it() {
+    let cfg = SimConfig::default_config();
+    let (work, fold) = work::approach_fold(&cfg, 112.0, 0.18);
+    assert!(
+        (fold.to_degrees() - 115.59).abs() < 0.01,
+        "fold at {} deg",
+        fold.to_degrees()
+    );
+    let last_two: usize = work.iter().rev().take(2).map(|w| w.hessians).sum();
+    let all: usize = work.iter().map(|w| w.hessians).sum();
+    assert!(
+        last_two <= 48,
+        "the last two updates took {last_two} Hessians (measured 44), all {} updates {all}",
+        work.len()
+    );
+}

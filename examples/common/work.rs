@@ -80,3 +80,27 @@ pub fn follow_updates(cfg: &SimConfig, step_deg: f64, updates: usize) -> SolverS
     }
     since(tracker.solver.stats, before)
 }
+
+/// The realtime tracker's approach to the first fold of the branch from the arch at rest:
+/// brought on by `step_deg` at a time (both stages) from its equilibrium at `from_deg`,
+/// stopping at the fold without landing (`Tracker::follow_deferring`, as the node does in
+/// `realtime` mode). Each update's work, the last the one that met the fold, and the fold's
+/// stage angle (rad).
+pub fn approach_fold(cfg: &SimConfig, from_deg: f64, step_deg: f64) -> (Vec<SolverStats>, f64) {
+    let (c, st) = equilibrium_at(cfg, from_deg);
+    let mut phi = st.stage[0];
+    let mut tracker = Tracker::new(c, st, Default::default());
+    let step = step_deg.to_radians();
+    let mut work = Vec::new();
+    loop {
+        phi += step;
+        assert!(phi < std::f64::consts::PI, "no fold before 180 deg");
+        let before = tracker.solver.stats;
+        let (jumps, fold) = tracker.follow_deferring([phi, phi]).unwrap();
+        assert!(jumps.is_empty(), "a saddle-node stops the tracker before any landing");
+        work.push(since(tracker.solver.stats, before));
+        if let Some(fold) = fold {
+            return (work, fold.stage_at_fold[0]);
+        }
+    }
+}
