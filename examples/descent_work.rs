@@ -6,8 +6,8 @@
 //! tangent predictor and the corrector) and as the hybrid makes it (`Tracker::follow` by
 //! 0.1 and 0.01 deg, onward: the quadratic predictor, the corrector and the lowest mode
 //! for the fold's test), and the realtime tracker's approach to the fold at the stages' speed
-//! limit (`Tracker::follow_deferring` by 0.18 deg). Counts from `Solver::stats`: Hessians, gradients, energies,
-//! factorizations, solves; wall times are of one run, for orientation only.
+//! limit (`Tracker::follow_deferring` by 0.18 deg). Counts from `Solver::stats`: Hessians,
+//! gradients, energies, factorizations, solves; wall times are of one run, for orientation only.
 //!
 //! `cargo run --release --example descent_work`
 

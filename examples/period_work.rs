@@ -21,18 +21,10 @@
 
 use ribbon_actuator::actuator::Actuator;
 use ribbon_actuator::config::SimConfig;
+use ribbon_actuator::parallel::thread_cpu_time as thread_cpu;
 use std::time::Instant;
 
 const PERIOD: f64 = 1e-3;
-
-/// The calling thread's CPU time (s): its own work, without the time the scheduler (or, on a
-/// virtual machine, the host) gave its core to another.
-fn thread_cpu() -> f64 {
-    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: `t` is a valid timespec for the call to fill.
-    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
-    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
-}
 
 /// The `q`-quantile of sorted `v`.
 fn quantile(v: &[f64], q: f64) -> f64 {
@@ -112,7 +104,7 @@ fn run(n: usize, cycles: usize, defer: bool, explain: bool, counts: bool) {
         }
     }
     let c = a.simulation().counters;
-    let work = format!(
+    let totals = format!(
         "{} dynamic steps, {} Newton iterations, {} factorizations, {} rejected, {} retried",
         c.dynamic_steps, c.newton_iterations, c.factorizations, c.rejected_steps, c.retries
     );
@@ -136,7 +128,7 @@ fn run(n: usize, cycles: usize, defer: bool, explain: bool, counts: bool) {
         );
     }
     if counts {
-        println!("{n:>4} {:>6} work  {work}", if defer { "off" } else { "in" });
+        println!("{n:>4} {:>6} work  {totals}", if defer { "off" } else { "in" });
     }
 }
 

@@ -4,7 +4,7 @@
 //! and returned in the items' order. No item sees another's work (each starts from the same
 //! inputs, its solver a fresh copy, never one warmed by the item before it), so the results
 //! are the same bits whatever the number of threads and whichever thread ran which item
-//! (`tests/map.rs`).
+//! (`tests/parallel.rs`).
 //!
 //! (The node's own threads are not here: the scout and the landing run beside a control
 //! loop at a lower priority, [`crate::background`], where work spread over both cores would

@@ -430,8 +430,9 @@ impl<'a> Continuation<'a> {
                 }
                 Err(err) => {
                     // The corrector fails at the smallest step (or the normal form puts the
-                    // fold within it): a fold (the lowest eigenvalue has dropped), or, far from one, a branch that bends too sharply for the
-                    // predictor (near the flip/fold boundary, where two folds meet). Either
+                    // fold within it): a fold (the lowest eigenvalue has dropped), or, far from
+                    // one, a branch that bends too sharply for the predictor (near the
+                    // flip/fold boundary, where two folds meet). Either
                     // way descend from here: a landing on the same branch continues it; only
                     // a failed descent far from a fold stops the path.
                     let ratio = self.branch.lambda / self.branch.lambda_max;

@@ -105,8 +105,8 @@ enum Command {
         /// The chart (SVG); the table is written beside it as .json and .csv.
         #[arg(long, default_value = "docs/pareto.svg")]
         out: PathBuf,
-        /// Threads (default: the cores there are); the results are the same whatever their
-        /// number.
+        /// Threads (default: the cores there are); the errors are the same whatever their
+        /// number, each run timed by its own CPU time.
         #[arg(long, value_parser = input::jobs, default_value_t = ribbon_actuator::parallel::default_jobs())]
         jobs: usize,
     },

@@ -13,11 +13,10 @@ pub fn run(
     horizon_deg: f64,
     out: Option<&std::path::Path>,
     json: bool,
-    jobs: usize,
+    threads: usize,
 ) -> Result<ExitCode> {
     use ribbon_actuator::solver::map::fold_map;
     let solver = Solver::new(RodModel::new(cfg)?, cfg.solver);
-    let threads = jobs;
     let start = std::time::Instant::now();
     let map = fold_map(&solver, rays, horizon_deg.to_radians(), threads)?;
     let wall_s = start.elapsed().as_secs_f64();

@@ -17,7 +17,7 @@ pub enum PhaseArg {
     Gravity,
 }
 
-pub fn run(kind: PhaseArg, out: Option<&std::path::Path>, json: bool, jobs: usize) -> Result<ExitCode> {
+pub fn run(kind: PhaseArg, out: Option<&std::path::Path>, json: bool, threads: usize) -> Result<ExitCode> {
     use ribbon_actuator::phase::{self, PhaseKind};
     let kind = match kind {
         PhaseArg::FlipFold => PhaseKind::FlipFold,
@@ -26,7 +26,6 @@ pub fn run(kind: PhaseArg, out: Option<&std::path::Path>, json: bool, jobs: usiz
     };
     let base = SimConfig::default();
     let configs = phase::configs(kind, &base);
-    let threads = jobs;
     let start = std::time::Instant::now();
     let shown = std::io::stderr().is_terminal();
     let progress = |done: usize, total: usize| {
