@@ -327,12 +327,24 @@ pub fn shape(model: &RodModel, state: &RodState, eval: &Evaluation) -> Shape {
     };
     let z_max = pts.iter().map(|p| p[2]).fold(Real::NEG_INFINITY, Real::max);
     let dip = (z_max - z_mid) / r.arch_radius;
-    // Vertex v (1..=N) joins edges v - 1 and v, at s = ((v - 1/2)/N - 1/2) L_d; average the
-    // three vertices nearest to each fraction of the arch.
+    // Vertex v (1..=N) joins edges v - 1 and v, at s = ((v - 1/2)/N - 1/2) L_d, so the
+    // fraction `frac` of the arch lies at the vertex position x = frac N + 1/2: the mean of
+    // three vertices about each vertex, interpolated linearly to x. That keeps the mirror
+    // x -> -x (vertex v to N + 1 - v, x to N + 1 - x): the middle of an even N lies between
+    // two vertices, and the rounding to one of them that this replaced read the two mirror
+    // images of a ribbon whose middle is nearly straight differently (twelve of the 144 rays
+    // of the default ribbon's map had their snap's kind changed by the mirror, 2026-12-22).
     let omega2 = |v: usize| vertex_omega2(model, kin, v);
+    let smoothed = |v: usize| (omega2(v - 1) + omega2(v) + omega2(v + 1)) / 3.0;
     let at = |frac: Real| {
-        let v = ((frac * n as Real + 0.5).round() as usize).clamp(2, n - 1);
-        (omega2(v - 1) + omega2(v) + omega2(v + 1)) / 3.0 * r.arch_radius
+        let x = (frac * n as Real + 0.5).clamp(2.0, (n - 1) as Real);
+        let (lo, f) = (x.floor() as usize, x.fract());
+        let value = if f == 0.0 {
+            smoothed(lo)
+        } else {
+            (1.0 - f) * smoothed(lo) + f * smoothed(lo + 1)
+        };
+        value * r.arch_radius
     };
     let omega2_r = [at(0.25), at(0.5), at(0.75)];
     Shape {
