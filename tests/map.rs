@@ -5,9 +5,26 @@ mod common;
 
 use common::solver;
 use ribbon_actuator::config::SimConfig;
-use ribbon_actuator::solver::map::fold_map;
+use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
+use ribbon_actuator::solver::map::{RayFold, fold_along, fold_map, ray_direction};
 use ribbon_actuator::solver::sweep::{SnapKind, SweepOptions, sweep};
 use std::f64::consts::PI;
+
+/// Two locations of the same fold agree within 0.01 deg (each is located to half the 0.01 deg
+/// interval), in the same kind of snap.
+fn same_fold(followed: &RayFold, mapped: &RayFold, what: &str) {
+    let tol = 0.01f64.to_radians();
+    assert_eq!(followed.kind, mapped.kind, "{what}");
+    assert_eq!(followed.direction, mapped.direction, "{what}");
+    match (followed.fold, mapped.fold) {
+        (Some(f), Some(g)) => assert!(
+            (f[0] - g[0]).abs() <= tol && (f[1] - g[1]).abs() <= tol,
+            "{what}: followed {f:?}, mapped {g:?}"
+        ),
+        (None, None) => {}
+        other => panic!("{what}: {other:?}"),
+    }
+}
 
 #[test]
 fn the_snap_map_has_the_ribbons_symmetries_and_the_sweeps_folds() {
@@ -53,10 +70,79 @@ fn the_snap_map_has_the_ribbons_symmetries_and_the_sweeps_folds() {
             other => panic!("ray {k} and its mirror: {other:?}"),
         }
     }
+    // The map follows a quarter of the base rays and mirrors them (x -> -x swaps the stages,
+    // y -> -y turns them the other way): rays followed from the base state meet the same
+    // folds as the mirrored ones, in the same kinds of snap. Every third ray: rays 0 and 3
+    // are followed, the others mirrored from rays 0-3 by each of the mirrors. Measured: within
+    // 6e-8 deg of each other (the solver's tolerance carried through the folds' location).
+    let mut b0 = s.model.base_state();
+    solver(&cfg).newton(&mut b0).unwrap();
+    for k in (0..24).step_by(3) {
+        let direct = fold_along(
+            &mut solver(&cfg),
+            &b0,
+            ray_direction(2.0 * PI * k as f64 / 24.0),
+            2.0 * PI,
+        )
+        .unwrap();
+        same_fold(&direct, &map.base[k], &format!("base ray {k}"));
+    }
+    // The inverted rays are the base rays moved by (pi, pi) (the arch with its directors
+    // turned by pi): rays followed from the inverted arch itself, where the diagonal's
+    // continuation leaves it, meet the same folds, in the same kinds of snap. Every third
+    // ray, so that each kind of fold of the map is among them (one stage alone, both
+    // together, the antisymmetric ones). Measured: within 2e-6 deg of each other, far inside
+    // the 0.01 deg interval.
+    let mut st = s.model.base_state();
+    let mut sv = solver(&cfg);
+    sv.newton(&mut st).unwrap();
+    Continuation::new(&mut sv, &mut st, ContinuationOptions::default())
+        .advance(&mut st, [1.0, 1.0], PI)
+        .unwrap();
+    for k in (0..24).step_by(3) {
+        let direct = fold_along(
+            &mut solver(&cfg),
+            &st,
+            ray_direction(2.0 * PI * k as f64 / 24.0),
+            2.0 * PI,
+        )
+        .unwrap();
+        same_fold(&direct, &map.inverted[k], &format!("inverted ray {k}"));
+    }
     // One stage alone snaps too, later than both together (about 1.8 times).
     let one = map.base[0].travel.expect("the left stage alone snaps");
     assert!(
         one > 1.5 * phi_star && one < 2.0 * phi_star,
         "one-sided {one} vs {phi_star}"
     );
+}
+
+/// Gravity along x breaks the mirror x -> -x (it pulls the ribbon toward one clamp) but keeps
+/// y -> -y: the map then follows every ray that mirror does not give, and each ray, followed
+/// or mirrored, meets the fold that a ray followed on its own meets. Eight rays, a full turn.
+#[test]
+fn with_gravity_along_x_only_the_mirror_it_keeps_is_used() {
+    let mut cfg = SimConfig::default_config();
+    cfg.gravity = nalgebra::Vector3::new(2.0, 0.0, -9.81);
+    let s = solver(&cfg);
+    let map = fold_map(&s, 8, 2.0 * PI, 2).unwrap();
+    let mut b0 = s.model.base_state();
+    solver(&cfg).newton(&mut b0).unwrap();
+    let mut folds = 0;
+    for (k, mapped) in map.base.iter().enumerate() {
+        let direct = fold_along(
+            &mut solver(&cfg),
+            &b0,
+            ray_direction(2.0 * PI * k as f64 / 8.0),
+            2.0 * PI,
+        )
+        .unwrap();
+        same_fold(&direct, mapped, &format!("ray {k}"));
+        folds += usize::from(direct.fold.is_some());
+    }
+    assert_eq!(folds, 8);
+    // Swapped, the left stage alone is not the right stage alone any more: a map that used
+    // the broken mirror would have put ray 2's fold where ray 0's is (measured 0.39 deg apart).
+    let (left, right) = (map.base[0].travel.unwrap(), map.base[2].travel.unwrap());
+    assert!((left - right).abs() > 0.01f64.to_radians(), "{left} vs {right}");
 }

@@ -11,6 +11,11 @@
 //! lies inside both curves, the ribbon is bistable there; the crossing of a curve is a snap,
 //! whatever the path and the speed.
 //!
+//! The map follows only the rays that the ribbon's symmetries do not give: the mirrors
+//! `x -> -x` and `y -> -y` of the base branch ([`fold_map`]'s base rays), and the turn of every
+//! director by pi that takes the base arch to the inverted one (its rays are the base rays
+//! moved by `(pi, pi)`).
+//!
 //! The same ray search, from the equilibrium at hand, answers a controller's question "how
 //! far can the stages go before the ribbon snaps" ([`margins`]).
 
@@ -106,6 +111,11 @@ pub fn margins(
     })
 }
 
+/// How far (relative to R) the inverted arch's nodes may lie from the base state's for its
+/// rays to be the base rays moved by (pi, pi) ([`fold_map`]): the two are the same arch to the
+/// solver's tolerance (1e-9).
+const TURNED_ARCH: Real = 1e-6;
+
 /// The fold curves of the base and the inverted branch.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct FoldMap {
@@ -145,35 +155,130 @@ pub fn fold_map(solver: &Solver, rays: usize, horizon: Real, threads: usize) -> 
         classify(j, &sa, &sb) == SnapKind::Flip
     });
     let angles: Vec<Real> = (0..rays).map(|k| 2.0 * PI * k as Real / rays as Real).collect();
-    let mut jobs: Vec<(usize, &RodState, Real)> = angles.iter().map(|&a| (0, &base, a)).collect();
-    if flipped {
-        jobs.extend(angles.iter().map(|&a| (1, &inverted, a)));
-    }
     // Each ray on a fresh copy of the solver: one warmed by the ray before it (its lowest
     // mode's start, its factorization) would make a ray's result depend on which thread
     // ran which rays before it.
-    let results = crate::parallel::ordered_map(
-        &jobs,
-        threads,
-        |&(branch, state, angle)| {
-            (
-                branch,
-                fold_along(&mut solver.clone(), state, ray_direction(angle), horizon),
-            )
-        },
-        &|_, _| {},
-    );
-    let mut map = FoldMap {
-        base: Vec::new(),
-        inverted_at: flipped.then_some(inverted.stage),
-        inverted: Vec::new(),
-        horizon,
+    let rays_from = |from: &RodState, angles: &[Real]| -> Result<Vec<RayFold>, ContinuationError> {
+        crate::parallel::ordered_map(
+            angles,
+            threads,
+            |&angle| fold_along(&mut solver.clone(), from, ray_direction(angle), horizon),
+            &|_, _| {},
+        )
+        .into_iter()
+        .collect()
     };
-    for (branch, r) in results {
-        let r = r?;
-        if branch == 0 { &mut map.base } else { &mut map.inverted }.push(r);
+    let base_rays = base_rays(&s.model, &angles, rays_from, &base)?;
+    // The inverted arch at (pi, pi) is the base state with every director turned by pi
+    // about the tangent, which adds pi to both stage angles and changes no energy, no shape
+    // and no eigenvalue (gravity included: it acts on the centerline alone). So the
+    // inverted branch along `(pi, pi) + t u` is the base branch along `t u` so turned: it
+    // folds after the same travel, in the same kind of snap, and its rays are the base
+    // rays moved by (pi, pi) (tests/map.rs holds them against rays followed from the
+    // inverted arch). A diagonal that ended elsewhere, which no ribbon of ours does, has
+    // its rays followed.
+    let r = s.model.ribbon.arch_radius;
+    let turned = (0..s.model.nodes()).all(|k| (inverted.node(k) - base.node(k)).norm() <= TURNED_ARCH * r);
+    let inverted_rays = if !flipped {
+        Vec::new()
+    } else if turned {
+        base_rays
+            .iter()
+            .map(|r| RayFold {
+                fold: r.fold.map(|f| [f[0] + PI, f[1] + PI]),
+                ..*r
+            })
+            .collect()
+    } else {
+        rays_from(&inverted, &angles)?
+    };
+    Ok(FoldMap {
+        base: base_rays,
+        inverted_at: flipped.then_some(inverted.stage),
+        inverted: inverted_rays,
+        horizon,
+    })
+}
+
+/// A symmetry of the base branch in the stage plane: the stage angles swapped (the mirror
+/// `x -> -x`, which exchanges the clamps), negated (the mirror `y -> -y`, which turns each
+/// stage the other way), or both.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Mirror {
+    swap: bool,
+    negate: bool,
+}
+
+impl Mirror {
+    /// The fold of the mirrored ray (stage angles, rad).
+    fn fold(self, f: [Real; 2]) -> [Real; 2] {
+        let f = if self.swap { [f[1], f[0]] } else { f };
+        if self.negate { [-f[0], -f[1]] } else { f }
     }
-    Ok(map)
+
+    /// The index of the mirror image of ray `k` of `n` evenly spaced ones (angle `2 pi k / n`
+    /// goes to `pi/2 - angle` when swapped, to `angle + pi` when negated).
+    fn ray(self, k: usize, n: usize) -> usize {
+        let k = if self.swap { (n / 4 + n - k % n) % n } else { k };
+        if self.negate { (k + n / 2) % n } else { k }
+    }
+}
+
+/// The base branch's rays at `angles` (the `n` evenly spaced ones of [`fold_map`]): each
+/// followed by `rays_from` from the base state, or, where a mirror of the model's maps it to
+/// one that is, that ray mirrored. The base state lies in the plane `y = 0` and is symmetric
+/// under `x -> -x`, and every energy term keeps both mirrors, gravity too when it has no
+/// component along the mirror's axis: the branch along the ray at `a` is then the mirror
+/// image of the branch along the ray at `pi/2 - a` (`x -> -x`, `g_x = 0`) or at `a + pi`
+/// (`y -> -y`, `g_y = 0`), and meets its fold after the same travel, in the same kind of snap
+/// (the classification counts a change of sign of the middle's curvature, and the share of
+/// the twist at the ends, which both mirrors keep). With both, a quarter of the rays are
+/// followed. (tests/map.rs holds mirrored rays against followed ones.)
+fn base_rays(
+    model: &crate::rod::RodModel,
+    angles: &[Real],
+    rays_from: impl Fn(&RodState, &[Real]) -> Result<Vec<RayFold>, ContinuationError>,
+    base: &RodState,
+) -> Result<Vec<RayFold>, ContinuationError> {
+    let n = angles.len();
+    let mut mirrors = vec![Mirror {
+        swap: false,
+        negate: false,
+    }];
+    let swap = model.gravity.x == 0.0 && n % 4 == 0;
+    let negate = model.gravity.y == 0.0 && n % 2 == 0;
+    for (sw, ng) in [(true, false), (false, true), (true, true)] {
+        if (swap || !sw) && (negate || !ng) {
+            mirrors.push(Mirror { swap: sw, negate: ng });
+        }
+    }
+    // Each ray's representative: the lowest index its mirrors reach, and the mirror that
+    // takes the representative to it (each mirror is its own inverse).
+    let source: Vec<(usize, Mirror)> = (0..n)
+        .map(|k| {
+            mirrors
+                .iter()
+                .map(|&m| (m.ray(k, n), m))
+                .min_by_key(|&(r, _)| r)
+                .expect("the identity")
+        })
+        .collect();
+    let followed: Vec<usize> = (0..n).filter(|&k| source[k].0 == k).collect();
+    let followed_angles: Vec<Real> = followed.iter().map(|&k| angles[k]).collect();
+    let results = rays_from(base, &followed_angles)?;
+    let at = |k: usize| &results[followed.binary_search(&k).expect("a followed ray")];
+    Ok((0..n)
+        .map(|k| {
+            let (r, m) = source[k];
+            let u = ray_direction(angles[k]);
+            RayFold {
+                angle: u[1].atan2(u[0]),
+                direction: u,
+                fold: at(r).fold.map(|f| m.fold(f)),
+                ..*at(r)
+            }
+        })
+        .collect())
 }
 
 /// A question for a [`Scout`]: the followed equilibrium and the direction of motion.
