@@ -395,3 +395,61 @@ fn the_lowest_eigenvalue_is_the_lowest_whatever_the_iteration_starts_from() {
         assert!(checked > 100);
     }
 }
+
+/// The inside-out image ([`RodState::inside_out`]) of an equilibrium is an equilibrium at the
+/// image's stage angles, with the same energies, `y0` and the torques reversed, and as stable:
+/// on the default ribbon (its in-plane stretching term included) off the diagonal, where no
+/// other symmetry holds, and with gravity in the bending plane. Bounds: the image's gradient
+/// within 1e-6 of the original's largest force scale `C/R` on the free DOFs (the original's
+/// own residual is at the solver's 1e-9 tolerance, and the map is exact up to round-off, so a
+/// wrong sign of a twist or a reference director leaves forces of order `C/R`); the energies
+/// within 1e-12 relative (round-off).
+#[test]
+fn the_inside_out_image_of_an_equilibrium_is_an_equilibrium_at_pi_minus_phi() {
+    for gravity in [[0.0, 0.0, 0.0], [2.0, 0.0, -9.81]] {
+        let mut cfg = ribbon_actuator::config::SimConfig::default_config();
+        cfg.gravity = nalgebra::Vector3::from(gravity);
+        let mut s = solver(&cfg);
+        assert!(s.model.keeps_inside_out_symmetry());
+        let mut state = s.model.base_state();
+        s.newton(&mut state).unwrap();
+        let mut cont = Continuation::new(&mut s, &mut state, ContinuationOptions::default());
+        assert!(cont.advance(&mut state, [1.0, 0.4], 1.1).unwrap().is_empty());
+        let s = &mut *cont.solver;
+        let before = s.observe(&mut state);
+        let mut image = state.inside_out();
+        let pi = std::f64::consts::PI;
+        assert_eq!(image.stage, [pi - state.stage[0], pi - state.stage[1]]);
+        let after = s.observe(&mut image);
+        s.evaluate(&mut image, Level::Gradient);
+        let r = cfg.ribbon.arch_radius;
+        let scale = s.model.c / r;
+        let free = s.model.free_range();
+        let worst = s.eval.grad[free].iter().fold(0.0f64, |m, g| m.max(g.abs()));
+        assert!(
+            worst < 1e-6 * scale,
+            "g = {gravity:?}: residual {worst:e} of C/R {scale:e}"
+        );
+        let (e0, e1) = (before.energy.elastic(), after.energy.elastic());
+        assert!((e1 / e0 - 1.0).abs() < 1e-12, "energy {e1} vs {e0}");
+        assert!(
+            (after.y0 + before.y0).abs() < 1e-12 * r,
+            "y0 {} vs {}",
+            after.y0,
+            before.y0
+        );
+        for k in 0..2 {
+            let t = s.model.c / r;
+            assert!(
+                (after.stage_torque[k] + before.stage_torque[k]).abs() < 1e-6 * t,
+                "torque {k}: {} vs {}",
+                after.stage_torque[k],
+                before.stage_torque[k]
+            );
+        }
+        assert_eq!(s.stability(&mut image), 0);
+        // Newton has nothing left to do.
+        let report = s.newton(&mut image).unwrap();
+        assert!(report.iterations <= 1, "{report:?}");
+    }
+}

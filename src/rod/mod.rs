@@ -176,6 +176,13 @@ impl RodModel {
         m
     }
 
+    /// Whether [`RodState::inside_out`] maps the model's equilibria to equilibria: every
+    /// energy term keeps the mirror `y -> -y` but gravity, which keeps it when it lies in the
+    /// bending plane.
+    pub fn keeps_inside_out_symmetry(&self) -> bool {
+        self.gravity.y == 0.0
+    }
+
     /// The base state: the planar arch, untwisted, stage angles zero.
     pub fn base_state(&self) -> RodState {
         let n = self.segments;
@@ -273,5 +280,47 @@ impl RodState {
     /// Position of node `i`.
     pub fn node(&self, i: usize) -> Vector3<Real> {
         frames::node(&self.q, i)
+    }
+
+    /// The state turned inside out: the mirror image `y -> -y` with every director turned by
+    /// pi about the tangent, at the stage angles `(pi - phi_left, pi - phi_right)`. Turning
+    /// the directors by pi adds pi to both stage angles and changes no energy (the section is
+    /// symmetric under it); the mirror changes the stage angles' signs, reverses the twist and
+    /// keeps every energy term, since none has a handedness. So the image of an equilibrium
+    /// at `phi` is an equilibrium, as stable, at `pi - phi`, and the inverted branch past a
+    /// flip at `phi` is the base branch's image at `pi - phi` (a tracker lands past a fold
+    /// from the image of a landing met before: [`crate::solver::continuation::land_among`]).
+    /// Gravity keeps the symmetry when it lies in the bending plane (`g_y = 0`), which
+    /// [`RodModel::keeps_inside_out_symmetry`] says.
+    ///
+    /// In the DOFs: a node `(x, y, z)` goes to `(x, -y, z)`; with the mirrored reference
+    /// director `a1' = P a1` (`P` the mirror) the second reference director is `a2' = -P a2`,
+    /// so the mirrored material director `P d1 = cos(theta) a1' - sin(theta) a2'` has the angle
+    /// `-theta`, and turned by pi, `-theta - pi`; the reference twist changes sign. At the
+    /// clamps (`a1` in the bending plane, left unmoved by the mirror) that is `theta = -phi`
+    /// again at the new stage angles.
+    pub fn inside_out(&self) -> RodState {
+        let mirror = |v: &Vector3<Real>| Vector3::new(v.x, -v.y, v.z);
+        let q = self
+            .q
+            .iter()
+            .enumerate()
+            .map(|(k, &x)| {
+                if is_twist(k) {
+                    -x - PI
+                } else if k % DOF_BLOCK == 1 {
+                    -x
+                } else {
+                    x
+                }
+            })
+            .collect();
+        RodState {
+            q,
+            ref_d1: self.ref_d1.iter().map(mirror).collect(),
+            ref_tangent: self.ref_tangent.iter().map(mirror).collect(),
+            ref_twist: self.ref_twist.iter().map(|t| -t).collect(),
+            stage: [PI - self.stage[0], PI - self.stage[1]],
+        }
     }
 }

@@ -73,6 +73,8 @@ pub struct Jump {
     pub lowest_eigenvalue_before: Real,
     /// Largest node displacement of the jump, relative to R.
     pub displacement: Real,
+    /// How the post-jump equilibrium was found, and its Newton iterations ([`land_among`]).
+    pub landing: LandingWork,
     /// The last stable state before the fold.
     #[serde(skip)]
     pub state_before: RodState,
@@ -115,6 +117,40 @@ impl Fold {
         self.lowest_eigenvalue_before <= FOLD_EIGENVALUE_RATIO * self.lowest_eigenvalue_max
     }
 }
+
+/// How a landing past a fold was found ([`land_among`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LandingPath {
+    /// The landing of the same fold met before, polished.
+    Known,
+    /// The inside-out image of the landing of the fold's image met before, polished.
+    Image,
+    /// The descent from the fold.
+    Descent,
+}
+
+/// The work of a landing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct LandingWork {
+    /// Which way it was found.
+    pub path: LandingPath,
+    /// Newton iterations (the polish's, or the descent's).
+    pub iterations: usize,
+}
+
+/// A landing met before: the last stable state before its fold, and where it landed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KnownLanding {
+    /// The last stable state before the fold.
+    pub before: RodState,
+    /// The equilibrium the descent from it landed on.
+    pub after: RodState,
+}
+
+/// Landings a tracker remembers ([`land_among`]), the latest last: a cycle's two snaps and
+/// their images, with room for a third path.
+pub const KNOWN_LANDINGS: usize = 4;
 
 /// Where a descent past a [`Fold`] landed.
 #[derive(Debug, Clone, PartialEq)]
@@ -224,6 +260,8 @@ pub struct Continuation<'a> {
     /// Settings.
     pub options: ContinuationOptions,
     branch: Branch,
+    /// Landings met before, which the landings past later folds try first ([`land_among`]).
+    known: Vec<KnownLanding>,
 }
 
 impl<'a> Continuation<'a> {
@@ -240,6 +278,7 @@ impl<'a> Continuation<'a> {
             solver,
             options,
             branch,
+            known: Vec::new(),
         }
     }
 
@@ -250,6 +289,7 @@ impl<'a> Continuation<'a> {
             solver,
             options,
             branch,
+            known: Vec::new(),
         }
     }
 
@@ -441,7 +481,7 @@ impl<'a> Continuation<'a> {
                         self.branch.step = dt;
                         return Ok((jumps, Some(fold)));
                     }
-                    let landing = match land(self.solver, &fold) {
+                    let landing = match land_among(self.solver, &fold, &self.known) {
                         Ok(l) => l,
                         Err(_) if ratio > FOLD_EIGENVALUE_RATIO => {
                             return Err(ContinuationError::StepFailed {
@@ -464,6 +504,7 @@ impl<'a> Continuation<'a> {
                         self.branch.lambda_max = self.branch.lambda_max.max(self.branch.lambda);
                         dt = tol_dt;
                     } else {
+                        remember(&mut self.known, &jump);
                         jumps.push(jump);
                         if first_only {
                             break;
@@ -505,18 +546,40 @@ impl<'a> Continuation<'a> {
 /// the same landing on any thread, and its factorization is then the landing's, as the
 /// continuation's is after a landing of its own.
 pub fn land(solver: &mut Solver, fold: &Fold) -> Result<Landing, ContinuationError> {
+    land_among(solver, fold, &[])
+}
+
+/// [`land`], which first looks among the landings met before (`known`, the latest last) for
+/// the same fold: one whose last stable state lies within [`SAME_FOLD_DISTANCE`] of this
+/// fold's and within [`SAME_FOLD_STAGE`] in stage angles (met again along the same path, a
+/// fold's last stable state is found again to round-off), or, where the model keeps the
+/// symmetry, the inside-out image of one ([`RodState::inside_out`]: the return leg's fold of
+/// a cycle is the image of its forward leg's). The descent from the same fold lands where it
+/// landed before (it starts along the same softest mode, downhill, and runs down the same
+/// valley), so that landing, or its image, polished by Newton at this landing's stage angles
+/// (at most [`SHORTCUT_ITERATIONS`], within [`SHORTCUT_TRAVEL`]), is this one's. Otherwise,
+/// or if the polish fails, the descent lands. The jump says which ([`Jump::landing`]);
+/// tests/landing.rs holds the two against each other.
+pub fn land_among(solver: &mut Solver, fold: &Fold, known: &[KnownLanding]) -> Result<Landing, ContinuationError> {
     let model = solver.model.clone();
     let state = &fold.state_before;
     let stage_after = fold.stage_after;
-    let mut next = state.clone();
-    next.set_stage(&model, stage_after);
-    solver.nudge_downhill(&mut next, &fold.mode, LANDING_NUDGE);
     let landing_error = |source| ContinuationError::NoLanding {
         phi_deg: stage_after[0].to_degrees(),
         source,
     };
-    solver.descend(&mut next).map_err(landing_error)?;
-    // A descent may stop on a saddle of a symmetric subspace: push off it.
+    let (mut next, mut iterations, path) = match known_landing(solver, fold, known) {
+        Some(found) => found,
+        None => {
+            let mut next = state.clone();
+            next.set_stage(&model, stage_after);
+            solver.nudge_downhill(&mut next, &fold.mode, LANDING_NUDGE);
+            let iterations = solver.descend(&mut next).map_err(landing_error)?.iterations;
+            (next, iterations, LandingPath::Descent)
+        }
+    };
+    // A descent may stop on a saddle of a symmetric subspace: push off it. (A polish
+    // converges only on a stable equilibrium.)
     for _ in 0..8 {
         if solver.stability(&mut next) == 0 {
             break;
@@ -524,13 +587,10 @@ pub fn land(solver: &mut Solver, fold: &Fold) -> Result<Landing, ContinuationErr
         let (_, v) = solver.lowest_mode(&mut next);
         let size = solver.size_of(&v).max(Real::MIN_POSITIVE);
         solver.advance(&mut next, &v, 1e-2 / size);
-        solver.descend(&mut next).map_err(landing_error)?;
+        iterations += solver.descend(&mut next).map_err(landing_error)?.iterations;
     }
     let after = solver.observe(&mut next);
-    let r = model.ribbon.arch_radius;
-    let displacement = (0..model.nodes())
-        .map(|k| (next.node(k) - state.node(k)).norm() / r)
-        .fold(0.0, Real::max);
+    let displacement = node_distance(&model, &next, state);
     let lowest_eigenvalue = solver.lowest_eigenvalue(&mut next);
     let jump = Jump {
         stage_at_fold: fold.stage_at_fold,
@@ -540,15 +600,115 @@ pub fn land(solver: &mut Solver, fold: &Fold) -> Result<Landing, ContinuationErr
         after,
         lowest_eigenvalue_before: fold.lowest_eigenvalue_before,
         displacement,
+        landing: LandingWork { path, iterations },
         state_before: state.clone(),
         state_after: next,
     };
-    let same_branch = same_branch(solver, &jump.state_before, &jump.state_after, fold.dir, fold.step);
+    // A known landing was a jump off its fold's branch.
+    let same_branch =
+        path == LandingPath::Descent && same_branch(solver, &jump.state_before, &jump.state_after, fold.dir, fold.step);
     Ok(Landing {
         jump,
         lowest_eigenvalue,
         same_branch,
     })
+}
+
+/// The landing the descent finds past the fold of `jump`, whatever landing `jump` took: its
+/// last stable state nudged along its softest mode downhill at its landing's stage angles, as
+/// [`land`] does. It checks a landing taken from one met before ([`land_among`]).
+pub fn land_by_descent(solver: &mut Solver, jump: &Jump) -> Result<Landing, ContinuationError> {
+    let mut state_before = jump.state_before.clone();
+    let (lambda, mode) = solver.lowest_mode(&mut state_before);
+    let d = [
+        jump.stage_after[0] - jump.stage_before[0],
+        jump.stage_after[1] - jump.stage_before[1],
+    ];
+    let step = d[0].abs().max(d[1].abs());
+    let fold = Fold {
+        stage_at_fold: jump.stage_at_fold,
+        stage_after: jump.stage_after,
+        before: jump.before.clone(),
+        lowest_eigenvalue_before: lambda,
+        lowest_eigenvalue_max: lambda,
+        dir: [d[0] / step, d[1] / step],
+        step,
+        state_before,
+        mode,
+    };
+    land(solver, &fold)
+}
+
+/// Keeps `jump`'s fold and landing among `known`, the oldest dropped past
+/// [`KNOWN_LANDINGS`].
+fn remember(known: &mut Vec<KnownLanding>, jump: &Jump) {
+    if known.len() == KNOWN_LANDINGS {
+        known.remove(0);
+    }
+    known.push(KnownLanding {
+        before: jump.state_before.clone(),
+        after: jump.state_after.clone(),
+    });
+}
+
+/// Largest node distance (relative to R) between the last stable states of two meetings of
+/// the same fold. Met along the same path, a fold's last stable state is found again to
+/// 1e-8 R (the continuation's steps toward it are set by the fold's normal form); a fold
+/// met one locating step short of where it was met before (a corrector that fails 0.01 deg
+/// short of the fold, whose descent returns to the branch) lies some 1e-2 R away, and must
+/// not pass for it.
+pub const SAME_FOLD_DISTANCE: Real = 1e-6;
+
+/// Largest stage distance (rad, max-norm) between the last stable states of two meetings of
+/// the same fold (found again to 1e-10 deg along the same path).
+pub const SAME_FOLD_STAGE: Real = 1e-6;
+
+/// Newton iterations allowed to polish a known landing at the new stage angles (within two
+/// locating steps of where it was found, it converges in 2-4).
+pub const SHORTCUT_ITERATIONS: usize = 12;
+
+/// How far a known landing may move while it is polished (relative to R and in rad): farther,
+/// it was not this fold's landing after all, and the descent decides.
+pub const SHORTCUT_TRAVEL: Real = 0.05;
+
+/// The largest node displacement between two states (relative to R). (Their twists are
+/// measured against reference frames of their own, so only the centerline compares.)
+fn node_distance(model: &crate::rod::RodModel, a: &RodState, b: &RodState) -> Real {
+    let r = model.ribbon.arch_radius;
+    (0..model.nodes())
+        .map(|k| (a.node(k) - b.node(k)).norm() / r)
+        .fold(0.0, Real::max)
+}
+
+/// The landing of the same fold among `known` (the latest first), or of its image, polished
+/// at `fold`'s landing stage angles; with its Newton iterations and which it was.
+fn known_landing(solver: &mut Solver, fold: &Fold, known: &[KnownLanding]) -> Option<(RodState, usize, LandingPath)> {
+    let model = solver.model.clone();
+    let here = &fold.state_before;
+    let same = |before: &RodState| {
+        let stage = (before.stage[0] - here.stage[0])
+            .abs()
+            .max((before.stage[1] - here.stage[1]).abs());
+        stage <= SAME_FOLD_STAGE && node_distance(&model, before, here) <= SAME_FOLD_DISTANCE
+    };
+    let symmetric = model.keeps_inside_out_symmetry();
+    for k in known.iter().rev() {
+        let candidate = if same(&k.before) {
+            Some((k.after.clone(), LandingPath::Known))
+        } else if symmetric && same(&k.before.inside_out()) {
+            Some((k.after.inside_out(), LandingPath::Image))
+        } else {
+            None
+        };
+        let Some((mut next, path)) = candidate else {
+            continue;
+        };
+        next.set_stage(&model, fold.stage_after);
+        if let Ok(report) = solver.descend_within(&mut next, SHORTCUT_TRAVEL, SHORTCUT_ITERATIONS) {
+            return Some((next, report.iterations, path));
+        }
+    }
+    None
 }
 
 /// Whether the equilibrium `other`, at `h` along `dir` from the equilibrium `state`, lies on
@@ -585,6 +745,8 @@ pub struct Tracker {
     /// Settings.
     pub options: ContinuationOptions,
     branch: Branch,
+    /// The landings met so far ([`land_among`]).
+    known: Vec<KnownLanding>,
 }
 
 impl Tracker {
@@ -596,7 +758,19 @@ impl Tracker {
             state,
             options,
             branch,
+            known: Vec::new(),
         }
+    }
+
+    /// The landings met so far, the latest last: a landing computed elsewhere for this
+    /// tracker ([`Tracker::follow_deferring`]) looks among them first ([`land_among`]).
+    pub fn known_landings(&self) -> &[KnownLanding] {
+        &self.known
+    }
+
+    /// Forgets the landings met so far: the next fold lands by the descent.
+    pub fn forget_landings(&mut self) {
+        self.known.clear();
     }
 
     /// Brings the followed equilibrium to the stage angles `to` along the straight line from
@@ -617,7 +791,9 @@ impl Tracker {
         let from = self.state.stage;
         let d = [to[0] - from[0], to[1] - from[1]];
         let mut cont = Continuation::resume(&mut self.solver, std::mem::take(&mut self.branch), self.options);
+        cont.known = std::mem::take(&mut self.known);
         let result = cont.advance_or_defer(&mut self.state, d, 1.0, false, defer);
+        self.known = std::mem::take(&mut cont.known);
         self.branch = cont.into_branch();
         result
     }
@@ -629,6 +805,9 @@ impl Tracker {
     pub fn land_on(&mut self, solver: Solver, fold: &Fold, landing: &Landing) {
         self.solver = solver;
         self.state.clone_from(&landing.jump.state_after);
+        if !landing.same_branch {
+            remember(&mut self.known, &landing.jump);
+        }
         let lambda = landing.lowest_eigenvalue;
         let (lambda_max, step) = if landing.same_branch {
             // The same branch: on along it, carefully.

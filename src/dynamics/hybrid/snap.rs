@@ -55,7 +55,7 @@ use crate::Real;
 use crate::observe::{Observables, Shape};
 use crate::rod::RodState;
 use crate::solver::Solver;
-use crate::solver::continuation::{ContinuationError, Fold, Jump, Landing, Tracker, land};
+use crate::solver::continuation::{ContinuationError, Fold, Jump, KnownLanding, Landing, Tracker, land_among};
 
 /// How a snap's record ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -234,8 +234,8 @@ enum Worker {
 }
 
 /// Lands past `fold` with `solver`, and looks at the shapes before and after.
-fn land_with_shapes(mut solver: Solver, fold: &Fold) -> Worked {
-    let result = land(&mut solver, fold).map(|landing| {
+fn land_with_shapes(mut solver: Solver, fold: &Fold, known: &[KnownLanding]) -> Worked {
+    let result = land_among(&mut solver, fold, known).map(|landing| {
         let j = &landing.jump;
         let landed = Landed::between(&mut solver, &j.state_before, &j.state_after, j.after.clone());
         (landing, landed)
@@ -246,15 +246,20 @@ fn land_with_shapes(mut solver: Solver, fold: &Fold) -> Worked {
 impl Deferred {
     /// Starts landing past `fold` on a thread of its own, with a copy of `solver`, to be
     /// taken at `due` at the latest.
-    fn start(solver: &Solver, fold: Fold, due: Real) -> Self {
-        let (copy, job) = (solver.clone(), fold.clone());
+    fn start(tracker: &Tracker, fold: Fold, due: Real) -> Self {
+        let solver = &tracker.solver;
+        let (copy, job, known) = (solver.clone(), fold.clone(), tracker.known_landings().to_vec());
         let worker = match std::thread::Builder::new().name("landing".into()).spawn(move || {
             crate::background::lower_priority(crate::background::Priority::Below);
-            land_with_shapes(copy, &job)
+            land_with_shapes(copy, &job, &known)
         }) {
             Ok(handle) => Worker::Thread(handle),
             // No thread to be had: land here and now, as without deferral.
-            Err(_) => Worker::Done(Box::new(land_with_shapes(solver.clone(), &fold))),
+            Err(_) => Worker::Done(Box::new(land_with_shapes(
+                solver.clone(),
+                &fold,
+                tracker.known_landings(),
+            ))),
         };
         Self { worker, fold, due }
     }
@@ -595,7 +600,7 @@ impl Simulation {
         ));
         self.carry_motion(provisional);
         self.lost = None;
-        self.deferred = Some(Deferred::start(&self.tracker.solver, fold, time + LANDING_DEADLINE));
+        self.deferred = Some(Deferred::start(&self.tracker, fold, time + LANDING_DEADLINE));
     }
 
     /// During a snap, at each update of the followed equilibrium: whether the ribbon has
