@@ -146,3 +146,28 @@ fn with_gravity_along_x_only_the_mirror_it_keeps_is_used() {
     let (left, right) = (map.base[0].travel.unwrap(), map.base[2].travel.unwrap());
     assert!((left - right).abs() > 0.01f64.to_radians(), "{left} vs {right}");
 }
+
+/// A fold whose jump is small (0.005 R) and whose bistable stretch is shorter than the
+/// continuation's 0.5 deg step: the wide ribbon's ray at 102.5 deg, where the lowest
+/// eigenvalue falls like the square root of the distance to the fold at 42.497 deg of
+/// travel (measured with 0.01 deg steps: 1444 1/s² at 42.49 deg, against 15 140 at 38.5 deg).
+/// A step across it landed on the branch past it, and the reversibility test passed it (the
+/// branch past the fold does not reach back to the step's start, and the descent it then
+/// makes returns to the branch left), so the ray reported the next fold, at 69.2 deg. A step
+/// whose eigenvalue rises after falling while the state moved unlike the branch before it is
+/// now halved until it is a locating step.
+#[test]
+fn a_small_jump_shorter_than_a_step_is_not_stepped_over() {
+    let mut p = ribbon_actuator::params::ParamMap::defaults();
+    p.load_file(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/wide.yaml"))
+        .unwrap();
+    let cfg = SimConfig::from_params(&p).unwrap();
+    let mut s = solver(&cfg);
+    let mut b0 = s.model.base_state();
+    s.newton(&mut b0).unwrap();
+    let ray = fold_along(&mut s, &b0, ray_direction(102.5f64.to_radians()), PI).unwrap();
+    let travel = ray.travel.expect("a fold within half a turn").to_degrees();
+    // Located to 0.005 deg (half the 0.01 deg interval), against the 0.01 deg steps' 42.497.
+    assert!((travel - 42.497).abs() < 0.01, "first fold at {travel} deg of travel");
+    assert_eq!(ray.kind, Some(SnapKind::Other));
+}

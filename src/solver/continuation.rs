@@ -242,17 +242,22 @@ impl Branch {
 /// ## Never across a fold unseen
 /// A natural-parameter continuation can step over a fold and converge on another stable
 /// branch (near the cusp the branches lie close together, within the corrector's reach).
-/// Two guards keep it on its branch:
+/// Three guards keep it on its branch:
 /// - Step control by the fold's normal form: along a path that crosses a fold
 ///   transversally `lambda² ~ (t* - t)`, so the last two points predict the fold, and no
 ///   step goes beyond half the predicted distance (but at least the locating resolution).
 ///   The steps shrink geometrically toward the fold until the corrector fails at the
 ///   resolution, which locates it.
-/// - A reversibility test: a step whose lowest eigenvalue rises after falling (the
-///   signature of a landing on a branch past the fold, or of a smooth minimum of `lambda`),
-///   and every landing after a failed corrector, is tracked back to where it came from. On
-///   one branch that returns to the start within [`SAME_BRANCH_DISTANCE`]; from another
-///   branch it cannot. A step that fails the test is a failed step, halved like one.
+/// - A step whose lowest eigenvalue rises after falling (the signature of a landing on a
+///   branch past the fold, or of a smooth minimum of `lambda`) and whose state moved unlike
+///   the branch before it (corrected by more than a tenth of its move, or twice as fast) is
+///   halved until it is a locating step: past a fold whose jump is small and whose bistable
+///   stretch is shorter than the step, the reversibility test below is fooled.
+/// - A reversibility test: such a locating step, a step whose corrector moved it far or
+///   whose state sped up (the other signs of a landing past a fold), and every landing after
+///   a failed corrector, is tracked back to where it came from. On one branch that returns
+///   to the start within [`SAME_BRANCH_DISTANCE`]; from another branch it cannot. A step
+///   that fails the test is a failed step, halved like one.
 #[derive(Debug)]
 pub struct Continuation<'a> {
     /// The solver, whose last factorization belongs to `state`.
@@ -314,6 +319,17 @@ impl<'a> Continuation<'a> {
         self.solver.track_with_report(state, dir, t, previous, older)
     }
 
+    /// Whether the lowest eigenvalue `lambda` of a step's end is above the current point's
+    /// after it fell into it: a minimum within the last two steps, or a fold crossed.
+    fn eigenvalue_minimum(&self, lambda: Real) -> bool {
+        let falling = self
+            .branch
+            .previous
+            .as_ref()
+            .is_some_and(|(_, lp, _)| self.branch.lambda < *lp);
+        falling && lambda > self.branch.lambda
+    }
+
     /// Whether an accepted step of `h` shows a sign of a landing on another branch, so
     /// that it must pass the reversibility test: the lowest eigenvalue rises after falling;
     /// the corrector's correction exceeded a tenth of the whole move (a predictor within
@@ -329,8 +345,15 @@ impl<'a> Continuation<'a> {
             .previous
             .as_ref()
             .is_none_or(|(_, lp, _)| self.branch.lambda < *lp);
+        (lambda > self.branch.lambda && falling) || self.moved_apart(report, h)
+    }
+
+    /// Whether a step of `h` moved the state unlike the branch so far: the corrector's
+    /// correction exceeded a tenth of the whole move, or the state moved more than twice as
+    /// fast per unit of stage travel as in the previous step ([`Continuation::suspicious`]).
+    fn moved_apart(&self, report: &TrackReport, h: Real) -> bool {
         let faster = self.branch.previous.is_some() && report.movement > 2.0 * self.branch.speed * h;
-        (lambda > self.branch.lambda && falling) || report.correction > 0.1 * report.movement || faster
+        report.correction > 0.1 * report.movement || faster
     }
 
     /// Moves `state` along `dir` (rad per unit of `t`) by `t_total`, following the stable
@@ -432,7 +455,21 @@ impl<'a> Continuation<'a> {
             let stepped = match attempt {
                 Ok((mut next, report)) => {
                     let lambda = self.solver.lowest_eigenvalue(&mut next);
-                    if self.suspicious(lambda, &report, h) && !same_branch(self.solver, state, &next, unit, h) {
+                    // A lowest eigenvalue that rises after falling, in a step that moved the
+                    // state unlike the branch before it, may have passed through zero within
+                    // the step: a fold stepped over onto the branch past it. Where that jump is
+                    // small and the bistable stretch shorter than the step, the reversibility
+                    // test is fooled (the branch past the fold does not reach back to the
+                    // step's start, and the descent it then makes lands on the branch left),
+                    // so such a step is refused, and halved, until it is a locating step: a
+                    // fold is then met as one. (The wide ribbon's ray at 102.5 deg stepped over
+                    // a fold at 42.5 deg whose jump is 0.005 R. A smooth minimum of the
+                    // eigenvalue, where the state moves on as before, goes to the test.)
+                    let minimum =
+                        self.eigenvalue_minimum(lambda) && self.moved_apart(&report, h) && h > tol_dt * (1.0 + 1e-9);
+                    if minimum
+                        || (self.suspicious(lambda, &report, h) && !same_branch(self.solver, state, &next, unit, h))
+                    {
                         // Landed past a fold on another branch: refused, like a failed step.
                         self.solver.recycle(next);
                         Err(SolveError::LeftBranch {
