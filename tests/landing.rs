@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::solver;
+use common::{config_file, solver};
 use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::solver::continuation::{ContinuationOptions, Jump, LandingPath, Tracker, land_by_descent};
 
@@ -142,10 +142,7 @@ fn one_stage_alone_and_the_antisymmetric_path_land_from_the_last_cycle() {
 
 #[test]
 fn the_elastomers_two_snaps_land_from_those_met_before() {
-    let mut p = ribbon_actuator::params::ParamMap::defaults();
-    p.load_file(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/elastomer.yaml"))
-        .unwrap();
-    let cfg = SimConfig::from_params(&p).unwrap();
+    let cfg = config_file("elastomer.yaml");
     let pi = std::f64::consts::PI;
     let jumps = same_landings(&cfg, [pi, pi], 2);
     assert!(jumps.len() >= 3, "{} jumps", jumps.len());

@@ -3,8 +3,9 @@
 
 mod common;
 
-use common::solver;
+use common::{config_file, solver};
 use ribbon_actuator::config::SimConfig;
+use ribbon_actuator::rod::RodState;
 use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
 use ribbon_actuator::solver::map::{RayFold, fold_along, fold_map, ray_direction};
 use ribbon_actuator::solver::sweep::{SnapKind, SweepOptions, sweep};
@@ -75,18 +76,16 @@ fn the_snap_map_has_the_ribbons_symmetries_and_the_sweeps_folds() {
     // folds as the mirrored ones, in the same kinds of snap. Every third ray: rays 0 and 3
     // are followed, the others mirrored from rays 0-3 by each of the mirrors. Measured: within
     // 6e-8 deg of each other (the solver's tolerance carried through the folds' location).
+    let every_third = |from: &RodState, mapped: &[RayFold], what: &str| {
+        for k in (0..24).step_by(3) {
+            let u = ray_direction(2.0 * PI * k as f64 / 24.0);
+            let followed = fold_along(&mut solver(&cfg), from, u, 2.0 * PI).unwrap();
+            same_fold(&followed, &mapped[k], &format!("{what} ray {k}"));
+        }
+    };
     let mut b0 = s.model.base_state();
     solver(&cfg).newton(&mut b0).unwrap();
-    for k in (0..24).step_by(3) {
-        let direct = fold_along(
-            &mut solver(&cfg),
-            &b0,
-            ray_direction(2.0 * PI * k as f64 / 24.0),
-            2.0 * PI,
-        )
-        .unwrap();
-        same_fold(&direct, &map.base[k], &format!("base ray {k}"));
-    }
+    every_third(&b0, &map.base, "base");
     // The inverted rays are the base rays moved by (pi, pi) (the arch with its directors
     // turned by pi): rays followed from the inverted arch itself, where the diagonal's
     // continuation leaves it, meet the same folds, in the same kinds of snap. Every third
@@ -99,16 +98,7 @@ fn the_snap_map_has_the_ribbons_symmetries_and_the_sweeps_folds() {
     Continuation::new(&mut sv, &mut st, ContinuationOptions::default())
         .advance(&mut st, [1.0, 1.0], PI)
         .unwrap();
-    for k in (0..24).step_by(3) {
-        let direct = fold_along(
-            &mut solver(&cfg),
-            &st,
-            ray_direction(2.0 * PI * k as f64 / 24.0),
-            2.0 * PI,
-        )
-        .unwrap();
-        same_fold(&direct, &map.inverted[k], &format!("inverted ray {k}"));
-    }
+    every_third(&st, &map.inverted, "inverted");
     // One stage alone snaps too, later than both together (about 1.8 times).
     let one = map.base[0].travel.expect("the left stage alone snaps");
     assert!(
@@ -158,10 +148,7 @@ fn with_gravity_along_x_only_the_mirror_it_keeps_is_used() {
 /// now halved until it is a locating step.
 #[test]
 fn a_small_jump_shorter_than_a_step_is_not_stepped_over() {
-    let mut p = ribbon_actuator::params::ParamMap::defaults();
-    p.load_file(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/wide.yaml"))
-        .unwrap();
-    let cfg = SimConfig::from_params(&p).unwrap();
+    let cfg = config_file("wide.yaml");
     let mut s = solver(&cfg);
     let mut b0 = s.model.base_state();
     s.newton(&mut b0).unwrap();

@@ -6,6 +6,18 @@ use ribbon_actuator::rod::RodModel;
 use ribbon_actuator::solver::Solver;
 use ribbon_actuator::solver::sweep::{SweepOptions, SweepResult, sweep};
 
+/// The configuration of the parameter file `config/<name>` of the repository.
+pub fn config_file(name: &str) -> SimConfig {
+    let mut p = ribbon_actuator::params::ParamMap::defaults();
+    p.load_file(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("config")
+            .join(name),
+    )
+    .expect("a config of the repository");
+    SimConfig::from_params(&p).expect("a valid config")
+}
+
 /// The default (narrow steel) configuration without the in-plane stretching term.
 pub fn kirchhoff(f: impl FnOnce(&mut SimConfig)) -> SimConfig {
     let mut cfg = SimConfig::default_config();
