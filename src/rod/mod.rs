@@ -183,6 +183,16 @@ impl RodModel {
         self.gravity.y == 0.0
     }
 
+    /// The largest node displacement between two states of this model, relative to R. (Their
+    /// twists are measured against reference frames of their own, so only the centerlines
+    /// compare.)
+    pub fn node_distance(&self, a: &RodState, b: &RodState) -> Real {
+        let r = self.ribbon.arch_radius;
+        (0..self.nodes())
+            .map(|k| (a.node(k) - b.node(k)).norm() / r)
+            .fold(0.0, Real::max)
+    }
+
     /// The base state: the planar arch, untwisted, stage angles zero.
     pub fn base_state(&self) -> RodState {
         let n = self.segments;

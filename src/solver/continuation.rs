@@ -627,7 +627,7 @@ pub fn land_among(solver: &mut Solver, fold: &Fold, known: &[KnownLanding]) -> R
         iterations += solver.descend(&mut next).map_err(landing_error)?.iterations;
     }
     let after = solver.observe(&mut next);
-    let displacement = node_distance(&model, &next, state);
+    let displacement = model.node_distance(&next, state);
     let lowest_eigenvalue = solver.lowest_eigenvalue(&mut next);
     let jump = Jump {
         stage_at_fold: fold.stage_at_fold,
@@ -700,22 +700,13 @@ pub const SAME_FOLD_DISTANCE: Real = 1e-6;
 /// the same fold (found again to 1e-10 deg along the same path).
 pub const SAME_FOLD_STAGE: Real = 1e-6;
 
-/// Newton iterations allowed to polish a known landing at the new stage angles (within two
-/// locating steps of where it was found, it converges in 2-4).
+/// Newton iterations allowed to polish a known landing at the new stage angles (the same
+/// fold's, within [`SAME_FOLD_STAGE`] of where it was found: 1 measured, `tests/landing.rs`).
 pub const SHORTCUT_ITERATIONS: usize = 12;
 
 /// How far a known landing may move while it is polished (relative to R and in rad): farther,
 /// it was not this fold's landing after all, and the descent decides.
 pub const SHORTCUT_TRAVEL: Real = 0.05;
-
-/// The largest node displacement between two states (relative to R). (Their twists are
-/// measured against reference frames of their own, so only the centerline compares.)
-fn node_distance(model: &crate::rod::RodModel, a: &RodState, b: &RodState) -> Real {
-    let r = model.ribbon.arch_radius;
-    (0..model.nodes())
-        .map(|k| (a.node(k) - b.node(k)).norm() / r)
-        .fold(0.0, Real::max)
-}
 
 /// The landing of the same fold among `known` (the latest first), or of its image, polished
 /// at `fold`'s landing stage angles; with its Newton iterations and which it was.
@@ -726,7 +717,7 @@ fn known_landing(solver: &mut Solver, fold: &Fold, known: &[KnownLanding]) -> Op
         let stage = (before.stage[0] - here.stage[0])
             .abs()
             .max((before.stage[1] - here.stage[1]).abs());
-        stage <= SAME_FOLD_STAGE && node_distance(&model, before, here) <= SAME_FOLD_DISTANCE
+        stage <= SAME_FOLD_STAGE && model.node_distance(before, here) <= SAME_FOLD_DISTANCE
     };
     let symmetric = model.keeps_inside_out_symmetry();
     for k in known.iter().rev() {

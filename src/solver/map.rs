@@ -177,16 +177,14 @@ pub fn fold_map(solver: &Solver, rays: usize, horizon: Real, threads: usize) -> 
     // rays moved by (pi, pi) (tests/map.rs holds them against rays followed from the
     // inverted arch). A diagonal that ended elsewhere, which no ribbon of ours does, has
     // its rays followed.
-    let r = s.model.ribbon.arch_radius;
-    let turned = (0..s.model.nodes()).all(|k| (inverted.node(k) - base.node(k)).norm() <= TURNED_ARCH * r);
     let inverted_rays = if !flipped {
         Vec::new()
-    } else if turned {
+    } else if s.model.node_distance(&inverted, &base) <= TURNED_ARCH {
         base_rays
             .iter()
-            .map(|r| RayFold {
-                fold: r.fold.map(|f| [f[0] + PI, f[1] + PI]),
-                ..*r
+            .map(|ray| RayFold {
+                fold: ray.fold.map(|f| [f[0] + PI, f[1] + PI]),
+                ..*ray
             })
             .collect()
     } else {
