@@ -39,6 +39,32 @@ pub fn lower_priority(priority: Priority) {
     let _ = priority;
 }
 
+/// The real-time priority of a thread that publishes a loop's results at their time
+/// ([`raise_to_realtime`]): low among real-time priorities, as ros2_control's
+/// `configure_sched_fifo` suggests for a control thread (it is above every normal thread).
+pub const REALTIME_PRIORITY: i32 = 10;
+
+/// Puts the calling thread under `SCHED_FIFO` at [`REALTIME_PRIORITY`], where a thread that
+/// wakes takes a core from any normal one at once (under the normal scheduler, with as many
+/// busy threads as cores, it waits for its slice: milliseconds). For a thread that works
+/// microseconds at a time and then sleeps. Needs the privilege (`CAP_SYS_NICE`, or an
+/// `rtprio` limit); the refusal is returned, and the thread keeps its priority.
+pub fn raise_to_realtime() -> Result<(), String> {
+    #[cfg(target_os = "linux")]
+    // SAFETY: sched_param is plain data, fully initialized; pthread_self is this thread.
+    unsafe {
+        let param = libc::sched_param {
+            sched_priority: REALTIME_PRIORITY,
+        };
+        match libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) {
+            0 => Ok(()),
+            e => Err(std::io::Error::from_raw_os_error(e).to_string()),
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    Err("real-time scheduling is only asked for on Linux".into())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

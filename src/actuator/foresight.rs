@@ -13,9 +13,11 @@ use std::time::{Duration, Instant};
 /// travel to it is exact as long as the stages keep to that line and the ribbon to its
 /// branch; a new question is asked when either changes, and when the stages have moved
 /// [`FORESIGHT_REFRESH`] from where the last one was asked and its answer is
-/// [`FORESIGHT_PAUSE`] old (the single-stage margins are those of that point).
+/// [`FORESIGHT_PAUSE`] old (the single-stage margins are those of that point). Its copies
+/// share the scout.
+#[derive(Debug, Clone)]
 pub struct Foresight {
-    scout: Scout,
+    scout: std::sync::Arc<Scout>,
     /// The last questions, the latest last.
     history: std::collections::VecDeque<Question>,
     next_id: u64,
@@ -52,7 +54,7 @@ impl Foresight {
     /// Starts a scout on a copy of `sim`'s solver.
     pub fn new(sim: &Simulation) -> Self {
         Self {
-            scout: Scout::start(sim.solver.clone(), FORESIGHT_HORIZON),
+            scout: std::sync::Arc::new(Scout::start(sim.solver.clone(), FORESIGHT_HORIZON)),
             history: std::collections::VecDeque::new(),
             next_id: 0,
             last_direction: None,

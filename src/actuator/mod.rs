@@ -93,7 +93,10 @@ pub enum Notice {
     },
 }
 
-/// The hybrid simulation with its observers, stepped by [`Actuator::period`].
+/// The hybrid simulation with its observers, stepped by [`Actuator::period`]. A copy goes on
+/// from the same state, and shares the scout and a landing under way with the original (what
+/// a loop that runs ahead of the wall clock keeps, to go back to when a command comes).
+#[derive(Debug, Clone)]
 pub struct Actuator {
     sim: Simulation,
     cfg: SimConfig,

@@ -71,6 +71,12 @@ fn flush_period(x: f64) -> bool {
     x.is_finite() && (0.01..=60.0).contains(&x)
 }
 
+/// `clock.lead`: from 0 (off) to a second ahead of the wall clock (each period ahead holds a
+/// copy of the simulation, some 0.3 MB at N = 50: a second is 300 MB).
+fn lead(x: f64) -> bool {
+    x.is_finite() && (0.0..=1.0).contains(&x)
+}
+
 fn frame_name(s: &str) -> bool {
     !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/')
 }
@@ -255,6 +261,15 @@ pub const PARAMETERS: &[ParamSpec] = &[
         kind: ParamKind::Choice(CLOCK_MODES),
         default: "realtime",
         doc: "node clock: realtime (paced to the wall clock) | fast (as fast as it goes, publishing /clock)",
+    },
+    ParamSpec {
+        name: "clock.lead",
+        kind: ParamKind::Double {
+            range: "in [0, 1]",
+            check: lead,
+        },
+        default: "0.25",
+        doc: "node, realtime: how far ahead of the wall clock (s) the simulation may run while the ribbon moves, each period published at its time and taken back when a command, a reset or new parameters come first; 0: off; read at start-up",
     },
     ParamSpec {
         name: "frame_id",

@@ -474,8 +474,7 @@ impl Recorder {
             );
         }
         if inputs.take_landing {
-            let n = self.landings.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
-            self.record(Topic::Landings, t, &n);
+            self.landing_taken(t);
         }
         for c in &inputs.commands {
             match c {
@@ -498,6 +497,13 @@ impl Recorder {
                 ),
             }
         }
+    }
+
+    /// Records that the control period begun at `t` took the landing computed off the
+    /// simulation's thread.
+    pub fn landing_taken(&self, t: Real) {
+        let n = self.landings.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+        self.record(Topic::Landings, t, &n);
     }
 
     /// Records that the control period begun at `t` was interrupted after `steps` dynamic

@@ -6,16 +6,17 @@ For each N: the onsets (a `state` with `snapping` and new `snap_onset_*` angles)
 each reached the subscriber: its receipt time minus its simulated time, less the smallest such
 difference over all `state` messages of the run (the offset of the clocks and the fastest
 delivery); the node's overrun control periods and its worst real-time factor over any second
-(both from `state`), and the node's own period-work percentiles and onset lateness from
-`/diagnostics`. One row per N.
+(both from `state`), the node's own onset lateness from `/diagnostics`, and the node's peak
+resident memory (VmHWM). One row per N.
 
 Run with the interop suite's environment (tests/run-all sets it; a timing, not a test, so it
 is not in the suite):
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST RIBBON_NODE_BIN=target/release/ribbon_actuator \\
         PYTHONPATH=<target/ros2-msgs site-packages> LD_LIBRARY_PATH=<target/ros2-msgs lib> \\
-        target/venv/bin/python tests/ros2/bench_onsets.py [CYCLES] [N ...] [-v]
+        target/venv/bin/python tests/ros2/bench_onsets.py [CYCLES] [N ...] [NAME:=VALUE ...] [-v]
 
-`-v` prints every onset's lateness in order.
+`NAME:=VALUE` sets a node parameter (`clock.lead:=0`, for example); `-v` prints every onset's
+lateness in order.
 """
 
 import math
@@ -34,8 +35,20 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 DOMAIN = 68
 
 
-def run(segments, cycles, verbose):
-    node = NodeProcess(DOMAIN, [f"model.segments:={segments}", "iceoryx2.enabled:=false"])
+def peak_rss_mb(pid):
+    """The process's peak resident memory (MB), from /proc (Linux); nan elsewhere."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return float("nan")
+
+
+def run(segments, cycles, verbose, extra):
+    node = NodeProcess(DOMAIN, [f"model.segments:={segments}", "iceoryx2.enabled:=false", *extra])
     peer = Peer(DOMAIN, name="onset_bench")
     try:
         qos = QoSProfile(depth=100)
@@ -58,6 +71,7 @@ def run(segments, cycles, verbose):
 
             peer.spin_until(arrived, 60, f"the stages at {target:.3f} rad")
         peer.spin_for(1.5)  # the last snap's state, and a last /diagnostics
+        peak_mb = peak_rss_mb(node.process.pid)
     finally:
         peer.close()
         node.stop()
@@ -90,22 +104,24 @@ def run(segments, cycles, verbose):
         "periods": periods,
         "rtf_min": min(rtfs) if rtfs else float("nan"),
         "late_node": work.get("late onsets (over 5.000 ms)", "-"),
+        "peak_mb": peak_mb,
     }
 
 
 def main():
-    args = [a for a in sys.argv[1:] if not a.startswith("-")]
+    extra = [a for a in sys.argv[1:] if ":=" in a]
+    args = [a for a in sys.argv[1:] if not a.startswith("-") and ":=" not in a]
     verbose = "-v" in sys.argv
     cycles = int(args[0]) if args else 20
     sizes = [int(a) for a in args[1:]] or [50, 100]
-    print(f"{cycles} cycles 0 <-> pi at the speed limit, no dwell; onset lateness at an rclpy subscriber")
-    print(f"{'N':>4} {'onsets':>6} {'median ms':>9} {'max ms':>8} {'>5 ms':>6} {'overruns':>9} {'periods':>8} {'share':>7} {'min rtf':>8} {'late (node)':>11}")
+    print(f"{cycles} cycles 0 <-> pi at the speed limit, no dwell; onset lateness at an rclpy subscriber {' '.join(extra)}")
+    print(f"{'N':>4} {'onsets':>6} {'median ms':>9} {'max ms':>8} {'>5 ms':>6} {'overruns':>9} {'periods':>8} {'share':>7} {'min rtf':>8} {'late (node)':>11} {'peak MB':>8}")
     for n in sizes:
-        r = run(n, cycles, verbose)
+        r = run(n, cycles, verbose, extra)
         share = r["overruns"] / max(r["periods"], 1)
         print(
             f"{r['N']:>4} {r['onsets']:>6} {r['median']:>9.2f} {r['max']:>8.2f} {r['over5']:>6} "
-            f"{r['overruns']:>9} {r['periods']:>8} {share:>7.2%} {r['rtf_min']:>8.3f} {r['late_node']:>11}"
+            f"{r['overruns']:>9} {r['periods']:>8} {share:>7.2%} {r['rtf_min']:>8.3f} {r['late_node']:>11} {r['peak_mb']:>8.0f}"
         )
 
 

@@ -561,7 +561,8 @@ def test_diagnostics_report_every_part_ok_at_rest(start_node, peer):
 
 def test_an_overrunning_node_says_so_on_diagnostics(start_node, peer):
     # A local-error tolerance far below the default's makes every period of motion take
-    # longer than 1 ms: the control period's status must say WARN or ERROR with the figure,
+    # longer than 1 ms, so that the node falls behind whatever it simulated ahead: the
+    # control period's status must say WARN or ERROR with the figure,
     # and the real time's fall below OK once the simulation falls behind.
     start_node(["model.segments:=50", "dynamics.tolerance:=1e-10", "stage.max_speed:=3.14"])
     diag = Latest(peer, DiagnosticArray, "/diagnostics")
@@ -571,9 +572,16 @@ def test_an_overrunning_node_says_so_on_diagnostics(start_node, peer):
     def overrunning():
         commands.publish(Float64MultiArray(data=[3.0, 3.0]))
         status, values = diagnostics_of(peer, diag.last, "control period")
-        return status.level >= DiagnosticStatus.WARN and int(values["overruns in the last second"]) > 0
+        # (A single late period, such as the first one's, is not yet the motion's.)
+        return (
+            status.level >= DiagnosticStatus.WARN
+            and int(values["overruns in the last second"]) > 0
+            and float(values["work max [ms]"]) > 1.0
+        )
 
     peer.spin_until(overrunning, 60, "the control period's status at WARN or ERROR")
     status, values = diagnostics_of(peer, diag.last, "control period")
     assert float(values["work max [ms]"]) > 1.0, values
-    assert "control periods over 1 ms" in status.message, status.message
+    assert "control periods published after their end" in status.message, status.message
+    # Behind the wall clock, with nothing ahead: the lead says so.
+    assert float(values["least lead in the last second [ms]"]) < 0.0, values

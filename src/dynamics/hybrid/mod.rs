@@ -194,8 +194,9 @@ pub enum SimError {
     },
 }
 
-/// The simulation: rod, stages, integrator, mode, events.
-#[derive(Debug)]
+/// The simulation: rod, stages, integrator, mode, events. A copy goes on from the same
+/// state as the original, and shares a landing being computed off the thread with it.
+#[derive(Debug, Clone)]
 pub struct Simulation {
     /// The solver of the dynamics (owns the model).
     pub solver: Solver,

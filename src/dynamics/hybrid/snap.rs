@@ -56,6 +56,7 @@ use crate::observe::{Observables, Shape};
 use crate::rod::RodState;
 use crate::solver::Solver;
 use crate::solver::continuation::{ContinuationError, Fold, Jump, KnownLanding, Landing, Tracker, land_among};
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// How a snap's record ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -194,7 +195,7 @@ impl Landed {
 type Worked = (Solver, Result<(Landing, Landed), ContinuationError>);
 
 /// A landing computed off the simulation's thread.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub(super) struct Deferred {
     /// The landing's thread (or, if none could be started, its result).
     worker: Worker,
@@ -227,10 +228,13 @@ impl Piece {
     }
 }
 
-#[derive(Debug)]
-enum Worker {
-    Thread(std::thread::JoinHandle<Worked>),
-    Done(Box<Worked>),
+/// The landing's thread, shared by the copies of a simulation ([`Simulation`] is cloned
+/// to run ahead of the wall clock and go back when a command comes): whichever copy
+/// takes the landing first joins the thread, and the others take a copy of its result.
+#[derive(Debug, Clone)]
+struct Worker {
+    handle: Arc<Mutex<Option<std::thread::JoinHandle<Worked>>>>,
+    result: Arc<OnceLock<Option<Worked>>>,
 }
 
 /// Lands past `fold` with `solver`, and looks at the shapes before and after.
@@ -253,30 +257,42 @@ impl Deferred {
             crate::background::lower_priority(crate::background::Priority::Below);
             land_with_shapes(copy, &job, &known)
         }) {
-            Ok(handle) => Worker::Thread(handle),
+            Ok(handle) => Worker {
+                handle: Arc::new(Mutex::new(Some(handle))),
+                result: Arc::new(OnceLock::new()),
+            },
             // No thread to be had: land here and now, as without deferral.
-            Err(_) => Worker::Done(Box::new(land_with_shapes(
-                solver.clone(),
-                &fold,
-                tracker.known_landings(),
-            ))),
+            Err(_) => Worker {
+                handle: Arc::new(Mutex::new(None)),
+                result: Arc::new(OnceLock::from(Some(land_with_shapes(
+                    solver.clone(),
+                    &fold,
+                    tracker.known_landings(),
+                )))),
+            },
         };
         Self { worker, fold, due }
     }
 
     fn ready(&self) -> bool {
-        match &self.worker {
-            Worker::Thread(handle) => handle.is_finished(),
-            Worker::Done(_) => true,
-        }
+        let w = &self.worker;
+        w.result.get().is_some() || w.lock_handle().as_ref().is_some_and(|h| h.is_finished())
+    }
+}
+
+impl Worker {
+    /// The thread's handle, until it is joined.
+    fn lock_handle(&self) -> std::sync::MutexGuard<'_, Option<std::thread::JoinHandle<Worked>>> {
+        // The lock only guards the handle's hand-over: a panic elsewhere leaves it usable.
+        self.handle.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    /// The landing, waited for; `None` if its thread panicked.
-    fn join(worker: Worker) -> Option<Worked> {
-        match worker {
-            Worker::Thread(handle) => handle.join().ok(),
-            Worker::Done(worked) => Some(*worked),
-        }
+    /// The landing, waited for (by the first of the copies to ask; the others read what it
+    /// found); `None` if its thread panicked.
+    fn join(&self) -> Option<Worked> {
+        self.result
+            .get_or_init(|| self.lock_handle().take().and_then(|h| h.join().ok()))
+            .clone()
     }
 }
 
@@ -410,7 +426,7 @@ impl Simulation {
         let Some(Deferred { worker, fold, .. }) = self.deferred.take() else {
             return;
         };
-        match Deferred::join(worker) {
+        match worker.join() {
             Some((solver, Ok((landing, landed)))) => {
                 self.tracker.land_on(solver, &fold, &landing);
                 if landing.same_branch {

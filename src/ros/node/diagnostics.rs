@@ -5,7 +5,7 @@
 //! | status (`<node>: ...`) | OK | WARN | ERROR |
 //! |---|---|---|---|
 //! | `real time` | real-time factor >= [`RTF_OK`] (`realtime` mode; always OK in `fast`) | >= [`RTF_WARN`] | below |
-//! | `control period` | no period of the last second overran its 1 ms | at most [`OVERRUN_WARN`] of them did | more |
+//! | `control period` | no period of the last second overran (was published after its end, [`super::sim_thread`]) | at most [`OVERRUN_WARN`] of them did | more |
 //! | `snap onsets` | every onset of the last 10 s left the simulation within [`ONSET_LATE`] of the wall clock | within [`ONSET_WARN`] | later |
 //! | `commands` | none refused or limited in the last 10 s | some | - |
 //! | `tracking` | the followed equilibrium was not lost in the last 10 s | it was (found again from the motion) | - |
@@ -97,11 +97,12 @@ pub fn statuses(id: &Identity, h: &Health, record: Option<&RecordStatus>) -> Vec
             "control period",
             period_level,
             format!(
-                "{} of {} control periods over 1 ms in the last second (work p99.9 {} ms, max {} ms)",
+                "{} of {} control periods published after their end in the last second (work p99.9 {} ms, max {} ms; ahead of the wall clock by {} ms at least)",
                 h.window_overruns,
                 h.window_periods,
                 ms(h.work[2]),
-                ms(h.work[3])
+                ms(h.work[3]),
+                ms(h.lead_min)
             ),
             vec![
                 kv("periods in the last second", h.window_periods),
@@ -112,6 +113,9 @@ pub fn statuses(id: &Identity, h: &Health, record: Option<&RecordStatus>) -> Vec
                 kv("work p99 [ms]", ms(h.work[1])),
                 kv("work p99.9 [ms]", ms(h.work[2])),
                 kv("work max [ms]", ms(h.work[3])),
+                kv("least lead in the last second [ms]", ms(h.lead_min)),
+                kv("lead allowed [ms]", ms(h.lead)),
+                kv("periods taken back since the start", h.taken_back),
             ],
         ),
         status(

@@ -57,7 +57,7 @@ pub struct NodeSettings {
 }
 
 /// A rate-limited warning: at most one line per second per kind, with a count.
-#[derive(Debug, Default)]
+#[derive(Debug, Default, Clone)]
 pub struct Warner {
     last: Option<Instant>,
     suppressed: u64,

@@ -1,6 +1,9 @@
 //! The simulation thread: the [`Actuator`] stepped at the control period, paced to the wall
 //! clock (realtime) or as fast as it goes, with the latest setpoint, resets and parameters
-//! taken from the [`Link`] and its views and snap events left there for the shell.
+//! taken from the [`Link`] and its views and snap events left there for the shell. In
+//! realtime mode, while the ribbon moves, it runs up to `clock.lead` ahead of the wall clock
+//! ([`LEAD`]), a release thread publishing each period at its time, and goes back to its
+//! copy of the last period published when news comes first.
 
 use super::Warner;
 use super::commands::{Command, fold};
@@ -99,6 +102,13 @@ pub struct Health {
     pub window_overruns: u64,
     /// One period's work (wall time, s) in the last second: p50, p99, p99.9, max.
     pub work: [Real; 4],
+    /// The least the simulation was ahead of the wall clock after a period in the last
+    /// second (s; negative: behind), and the most it may be (`clock.lead`).
+    pub lead_min: Real,
+    /// See `lead_min`.
+    pub lead: Real,
+    /// Periods simulated ahead and taken back since the start (news came before their time).
+    pub taken_back: u64,
     /// Snap onsets so far, and those whose state left the simulation more than
     /// [`ONSET_LATE`] behind the wall clock (realtime).
     pub onsets: u64,
@@ -257,10 +267,13 @@ pub struct Period {
 /// The deterministic part of the simulation thread: one control period from its inputs to
 /// its snapshot and events, with no clock, lock or I/O. Its results depend on the inputs of
 /// each period only, so that a recording's inputs replay it bit for bit
-/// (`ribbon-sim replay`); the node's loop around it paces, shares and publishes.
+/// (`ribbon-sim replay`); the node's loop around it paces, shares and publishes. A copy goes
+/// on from the same state (the loop keeps one to go back to when it ran ahead of the wall
+/// clock and a command came).
+#[derive(Debug, Clone)]
 pub struct Core {
     actuator: Actuator,
-    params: ParamMap,
+    params: std::sync::Arc<ParamMap>,
     last_onset: Option<[Real; 2]>,
     has_snapshot: bool,
     rejected: u64,
@@ -275,7 +288,7 @@ impl Core {
         actuator.defer_landings(params.choice("clock.mode").is_ok_and(|m| m == CLOCK_MODES[0]));
         Self {
             actuator,
-            params,
+            params: std::sync::Arc::new(params),
             last_onset: None,
             has_snapshot: false,
             rejected: 0,
@@ -318,7 +331,7 @@ impl Core {
         interrupt: &mut dyn FnMut(usize, Real) -> bool,
     ) -> Period {
         if let Some(p) = inputs.params {
-            self.params = p;
+            self.params = std::sync::Arc::new(p);
         }
         let mut events = Vec::new();
         let t_b = self.actuator.t_b();
@@ -414,10 +427,109 @@ pub fn reset_reply(result: &Result<(), String>) -> msg::TriggerResponse {
     }
 }
 
+/// How far ahead of the wall clock the realtime loop simulates while the ribbon moves (s),
+/// unless `clock.lead` says otherwise. The periods simulated ahead wait for their time to be
+/// published (by a thread of their own), and a command, a reset or new
+/// parameters send the simulation back to the last period published or that took news, so
+/// that what a controller sees is what a loop that never ran ahead would show it. The lead
+/// absorbs the bursts of work that a loop on time publishes late: the ringing after each
+/// flip at the speed limit, some 35 ms of simulated time whose periods take 2-10 ms of work
+/// each (at N = 100 one such burst used 120 ms of the lead).
+pub const LEAD: Real = 0.25;
+
+/// A control period simulated, waiting for its time to be published.
+#[derive(Debug)]
+struct Ahead {
+    /// The core before this period, to go back to if news comes before it is published;
+    /// `None` for a period simulated when due or one that took news (those stay).
+    before: Option<Box<Core>>,
+    /// Whether it took the landing computed off the thread, to be recorded when it is
+    /// published (a period that took news recorded its inputs when it took them).
+    record_landing: bool,
+    /// Simulated time at its start and its end (s).
+    start: Real,
+    end: Real,
+    /// Its results.
+    period: Period,
+    /// Whether it took commands (its state is published at once).
+    took_commands: bool,
+    /// The actuator's event count and lost equilibria after it, and its segments.
+    events_so_far: u32,
+    tracking_failures: u64,
+    segments: usize,
+}
+
+/// The periods simulated and not yet published, in order, between the simulation thread
+/// and the release thread.
+#[derive(Debug, Default)]
+struct Pipe {
+    state: Mutex<PipeState>,
+    wake: std::sync::Condvar,
+}
+
+#[derive(Debug, Default)]
+struct PipeState {
+    queue: std::collections::VecDeque<Ahead>,
+    stop: bool,
+}
+
+impl Pipe {
+    fn lock(&self) -> std::sync::MutexGuard<'_, PipeState> {
+        // Plain data: a panic elsewhere leaves it usable.
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Adds a period at the end.
+    fn push(&self, a: Ahead) {
+        self.lock().queue.push_back(a);
+        self.wake.notify_all();
+    }
+
+    /// Takes back the periods simulated ahead that are not published yet, and returns the
+    /// core from before the first of them (the state after the last period that stays).
+    /// The periods taken back go to `trash`, to be freed a few at a time.
+    fn take_back(&self, trash: &mut Vec<Ahead>) -> Option<Box<Core>> {
+        let mut s = self.lock();
+        let i = s.queue.iter().position(|a| a.before.is_some())?;
+        let core = s.queue[i].before.take();
+        trash.extend(s.queue.drain(i..));
+        core
+    }
+
+    /// The periods due (their start reached on `clock`), in order.
+    fn take_due(&self, clock: &Mutex<Timekeeper>) -> Vec<Ahead> {
+        let mut s = self.lock();
+        let clock = lock(clock);
+        let n = s.queue.iter().take_while(|a| clock.due(a.start)).count();
+        s.queue.drain(..n).collect()
+    }
+}
+
+/// Periods taken back that the simulation's thread frees after each period: each holds a
+/// copy of the core (some 0.3 MB at N = 50), and freeing the 250 of a whole lead at once
+/// takes some 4 ms, right after the command that took them back. (Freed on a thread of
+/// their own, they held the allocator's lock against the simulation's copies, for as long.)
+const FREED_PER_PERIOD: usize = 2;
+
+/// Locks the clock (plain data: a panic elsewhere leaves it usable).
+fn lock(clock: &Mutex<Timekeeper>) -> std::sync::MutexGuard<'_, Timekeeper> {
+    clock.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Whether `link` holds news for the simulation: a command, a reset, new parameters or the
+/// stop.
+fn has_news(link: &Link) -> bool {
+    let s = link.lock();
+    !s.commands.is_empty() || !s.reset.is_empty() || s.params.is_some() || s.stop
+}
+
 /// Steps `actuator` (built from `params` by the shell, before any DDS traffic) at the
 /// control period through a [`Core`], applies each period's commands, resets on request,
 /// and leaves snapshots and snap events in `link`, until told to stop; records each
-/// period's inputs to `recorder` if there is one.
+/// period's inputs to `recorder` if there is one. In realtime mode, while the ribbon moves,
+/// it simulates up to `clock.lead` ([`LEAD`]) ahead of the wall clock, and a thread of its
+/// own publishes each period at its time; at rest it simulates each period
+/// when due.
 pub fn run(
     link: &Link,
     actuator: Actuator,
@@ -426,77 +538,266 @@ pub fn run(
     stream_name: Option<String>,
     recorder: Option<Recorder>,
 ) {
-    // The zero-copy stream: opened here (iceoryx2 ports stay on their thread). If it cannot
-    // be opened the node goes on without it, and says why.
-    let mut stream = stream_name.and_then(|name| match StatePublisher::open(&name) {
-        Ok(p) => Some(p),
-        Err(e) => {
-            crate::log_line!("ribbon_actuator: {e}; the zero-copy state stream is off");
-            None
-        }
-    });
-    let mut stream_failures = Warner::default();
-    let mut step_state = Box::<StepState>::default();
-    let mut clock = Timekeeper::new(CONTROL_PERIOD, fast, actuator.time());
+    let clock = Mutex::new(Timekeeper::new(CONTROL_PERIOD, fast, actuator.time()));
+    let pipe = Pipe::default();
     if let Some(r) = &recorder {
         r.parameters(actuator.time(), None, &params);
     }
+    std::thread::scope(|scope| {
+        let released = {
+            let (clock, pipe, recorder, name) = (&clock, &pipe, recorder.clone(), stream_name.clone());
+            std::thread::Builder::new()
+                .name("ribbon-release".into())
+                .spawn_scoped(scope, move || release(pipe, clock, Outlet::open(link, name, recorder)))
+        };
+        let inline = match released {
+            Ok(_) => None,
+            Err(e) => {
+                crate::log_line!(
+                    "ribbon_actuator: no thread to publish the periods at their time ({e}); the simulation publishes them itself and does not run ahead"
+                );
+                Some(Outlet::open(link, stream_name, recorder.clone()))
+            }
+        };
+        simulate(link, &pipe, &clock, actuator, params, fast, recorder, inline);
+        pipe.lock().stop = true;
+        pipe.wake.notify_all();
+    });
+}
+
+/// The simulation thread's loop ([`run`]): `inline`, if the release thread could not be
+/// started, publishes each period as soon as it is due, without running ahead.
+#[allow(clippy::too_many_arguments)]
+fn simulate(
+    link: &Link,
+    pipe: &Pipe,
+    clock: &Mutex<Timekeeper>,
+    actuator: Actuator,
+    params: ParamMap,
+    fast: bool,
+    recorder: Option<Recorder>,
+    mut inline: Option<Outlet>,
+) {
+    let lead = if fast || inline.is_some() {
+        0.0
+    } else {
+        params.double("clock.lead").unwrap_or(LEAD)
+    };
+    lock(clock).health.lead = lead;
     let mut core = Core::new(actuator, params);
+    let mut idle = false;
+    let mut trash = Vec::new();
     loop {
-        let (inputs, replies, stop) = {
+        // At rest the loop sleeps up to IDLE_SLEEP_MS and falls behind the wall clock by
+        // design: it catches up (cheaply) before it takes news, so that a command applies
+        // from the period of its arrival, not one in the past.
+        let catching_up = idle && lock(clock).ahead(core.time()) < 0.0;
+        let (mut inputs, replies, stop) = {
             let mut s = link.lock();
-            let replies = std::mem::take(&mut s.reset);
-            let inputs = Inputs {
-                commands: std::mem::take(&mut s.commands),
-                resets: replies.len(),
-                params: s.params.take(),
-                take_landing: core.actuator().landing_ready(),
-            };
-            (inputs, replies, s.stop)
+            if catching_up {
+                (Inputs::default(), Vec::new(), s.stop)
+            } else {
+                let replies = std::mem::take(&mut s.reset);
+                let inputs = Inputs {
+                    commands: std::mem::take(&mut s.commands),
+                    resets: replies.len(),
+                    params: s.params.take(),
+                    take_landing: false,
+                };
+                (inputs, replies, s.stop)
+            }
         };
         if stop {
             break;
         }
-        let t = core.time();
-        let took_commands = !inputs.commands.is_empty();
-        if let Some(r) = recorder.as_ref().filter(|_| !inputs.is_empty()) {
-            r.inputs(t, &inputs, core.params());
+        let news = !inputs.is_empty();
+        for _ in 0..FREED_PER_PERIOD.min(trash.len()) {
+            drop(trash.pop());
         }
-        let work = Instant::now();
-        let mut reported = 0;
-        let mut replies = Some(replies);
-        let period = core.period_with(
-            inputs,
-            &mut |result| {
-                let reply = reset_reply(result);
-                if let Some(r) = &recorder {
-                    r.reset_reply(t, &reply);
+        if news {
+            let held = trash.len();
+            if let Some(before) = pipe.take_back(&mut trash) {
+                // What was simulated ahead assumed no news: back to the last period that stays.
+                core = *before;
+                lock(clock).taken_back(trash.len() - held);
+            }
+        }
+        let (ahead, due) = {
+            let c = lock(clock);
+            (c.ahead(core.time()), c.due(core.time()))
+        };
+        let speculate = !news && !due && ahead < lead && !idle;
+        if news || due || speculate {
+            inputs.take_landing = core.actuator().landing_ready();
+            let before = speculate.then(|| Box::new(core.clone()));
+            let t = core.time();
+            if let Some(r) = recorder.as_ref().filter(|_| news) {
+                r.inputs(t, &inputs, core.params());
+            }
+            let record_landing = !news && inputs.take_landing;
+            let took_commands = !inputs.commands.is_empty();
+            let work = Instant::now();
+            let mut reported = 0;
+            let mut replies = Some(replies);
+            let period = core.period_with(
+                inputs,
+                &mut |result| {
+                    let reply = reset_reply(result);
+                    if let Some(r) = &recorder {
+                        r.reset_reply(t, &reply);
+                    }
+                    for r in replies.take().into_iter().flatten() {
+                        let _ = r.send(reply.clone());
+                    }
+                },
+                &mut |steps, sim_time| {
+                    // A period ahead gives way to any news at once: it would be taken back.
+                    (speculate && has_news(link)) || long_period(link, clock, work, &mut reported, steps, sim_time)
+                },
+            );
+            lock(clock).work(work.elapsed(), core.time());
+            let before = match (before, &period.output) {
+                (Some(b), Output::Interrupted { .. }) => {
+                    // Given way to news before its time: as if never simulated.
+                    core = *b;
+                    continue;
                 }
-                for r in replies.take().into_iter().flatten() {
-                    let _ = r.send(reply.clone());
+                (before, _) => before,
+            };
+            if period.reset.as_ref().is_some_and(|r| r.is_ok()) {
+                lock(clock).restart(core.time());
+            }
+            idle = matches!(period.output, Output::Idle { .. });
+            let a = core.actuator();
+            pipe.push(Ahead {
+                before,
+                record_landing,
+                start: t,
+                end: core.time(),
+                period,
+                took_commands,
+                events_so_far: a.events_so_far(),
+                tracking_failures: a.simulation().counters.tracking_failures as u64,
+                segments: a.segments(),
+            });
+            if let Some(out) = inline.as_mut() {
+                for a in pipe.take_due(clock) {
+                    out.publish(a, clock);
                 }
-            },
-            &mut |steps, sim_time| long_period(link, &mut clock, work, &mut reported, steps, sim_time),
+            }
+        }
+        let next = lock(clock).ahead(core.time());
+        if fast {
+            std::thread::yield_now();
+        } else if next > 0.0 && (idle || next >= lead) {
+            // At rest, wake less often: the simulation catches up (cheaply) afterwards.
+            // Ahead by the whole lead: wait until it has shrunk.
+            let wait = if idle {
+                Duration::from_millis(IDLE_SLEEP_MS)
+            } else {
+                Duration::from_secs_f64(next - lead)
+                    .max(Duration::from_micros(100))
+                    .min(Duration::from_millis(IDLE_SLEEP_MS))
+            };
+            link.wait_for_news(wait);
+        }
+    }
+}
+
+/// The release thread ([`run`]): publishes each period through `out` once the wall clock
+/// reaches its start (a loop on time publishes a period as soon as it is simulated, before
+/// its end), until the simulation stops.
+fn release(pipe: &Pipe, clock: &Mutex<Timekeeper>, mut out: Outlet) {
+    if let Err(why) = crate::background::raise_to_realtime() {
+        crate::log_line!(
+            "ribbon_actuator: the thread that publishes each control period at its time runs at normal priority (SCHED_FIFO refused: {why}); on a busy machine the scheduler may publish periods late (counted as overruns)"
         );
-        let time = core.time();
-        if period.reset.as_ref().is_some_and(|r| r.is_ok()) {
-            clock.restart(time);
+    }
+    loop {
+        for a in pipe.take_due(clock) {
+            out.publish(a, clock);
         }
+        let s = pipe.lock();
+        if s.stop {
+            return;
+        }
+        // Until the next period is due, or one is added.
+        let wait = s.queue.front().map_or(Duration::from_millis(IDLE_SLEEP_MS), |a| {
+            Duration::from_secs_f64(lock(clock).ahead(a.start).clamp(0.0, 1.0))
+        });
+        if !wait.is_zero() {
+            let _ = pipe.wake.wait_timeout(s, wait);
+        }
+    }
+}
+
+/// Where the periods go when they are published: the shell's [`Link`], the zero-copy
+/// stream (whose ports stay on the thread that opened it), the recording.
+struct Outlet<'a> {
+    link: &'a Link,
+    stream: Option<StatePublisher>,
+    stream_failures: Warner,
+    step_state: Box<StepState>,
+    recorder: Option<Recorder>,
+}
+
+impl<'a> Outlet<'a> {
+    /// The outlet to `link`, with the zero-copy stream `name` if there is one and it opens
+    /// (if it cannot be opened the node goes on without it, and says why).
+    fn open(link: &'a Link, name: Option<String>, recorder: Option<Recorder>) -> Self {
+        let stream = name.and_then(|name| match StatePublisher::open(&name) {
+            Ok(p) => Some(p),
+            Err(e) => {
+                crate::log_line!("ribbon_actuator: {e}; the zero-copy state stream is off");
+                None
+            }
+        });
+        Self {
+            link,
+            stream,
+            stream_failures: Warner::default(),
+            step_state: Box::<StepState>::default(),
+            recorder,
+        }
+    }
+
+    /// Publishes a period: its snapshot or the clock's news, its events, the landing it
+    /// took to the recording; `clock` judges whether it is late.
+    fn publish(&mut self, a: Ahead, clock: &Mutex<Timekeeper>) {
+        let Ahead {
+            record_landing,
+            start,
+            end,
+            period,
+            took_commands,
+            events_so_far,
+            tracking_failures,
+            segments,
+            ..
+        } = a;
+        let link = self.link;
+        let mut clock = lock(clock);
+        if let (Some(r), true) = (&self.recorder, record_landing) {
+            r.landing_taken(start);
+        }
+        // Late: published after the period's end, which a loop on time publishes before it.
+        let late = clock.ahead(end) < 0.0;
         match period.output {
             Output::Idle {
                 time,
                 rejected,
                 margins,
             } => {
-                clock.tick(time, work.elapsed());
-                let failures = core.actuator().simulation().counters.tracking_failures as u64;
-                let health = clock.health(rejected, failures, false);
+                clock.tick(time, false);
+                let (rtf, overruns) = (clock.real_time_factor(), clock.overruns);
+                let health = clock.health(rejected, tracking_failures, false);
+                drop(clock);
                 {
                     let mut s = link.lock();
                     if let Some(snap) = s.snapshot.as_mut() {
                         snap.at_rest(time, rejected, margins);
-                        snap.rtf = clock.real_time_factor();
-                        snap.overruns = clock.overruns;
+                        snap.rtf = rtf;
+                        snap.overruns = overruns;
                     }
                     s.events.extend(period.events);
                     if let Some(mut h) = health {
@@ -509,59 +810,56 @@ pub fn run(
                         s.health = h;
                     }
                 }
-                step_state.sim_time = time;
-                publish_step(&mut stream, &step_state, &mut stream_failures);
-                // At rest, wake less often: the simulation catches up (cheaply) afterwards.
-                if !fast && clock.ahead(time) >= 0.0 {
-                    link.wait_for_news(Duration::from_millis(IDLE_SLEEP_MS));
-                }
-                clock.pace(time);
+                self.step_state.sim_time = time;
+                publish_step(&mut self.stream, &self.step_state, &mut self.stream_failures);
             }
             Output::Snapshot(mut snapshot, began) => {
+                let time = snapshot.view.time;
+                clock.tick(time, late);
                 snapshot.rtf = clock.real_time_factor();
                 snapshot.overruns = clock.overruns;
-                if stream.is_some() {
-                    let a = core.actuator();
-                    step_state.fill(&snapshot.view, a.segments(), a.events_so_far());
-                    publish_step(&mut stream, &step_state, &mut stream_failures);
+                if began {
+                    clock.onset(time);
                 }
                 let contact = snapshot.view.shape.is_some_and(|x| x.surface_gap_over_h < 1.0);
-                let rejected = snapshot.rejected;
+                let health = clock.health(snapshot.rejected, tracking_failures, contact);
+                drop(clock);
                 {
                     let mut s = link.lock();
                     if began {
                         s.onsets.push(snapshot.clone());
                     }
+                    if self.stream.is_some() {
+                        self.step_state.fill(&snapshot.view, segments, events_so_far);
+                    }
                     s.snapshot = Some(snapshot);
                     s.events.extend(period.events);
+                    if let Some(h) = health {
+                        s.health = h;
+                    }
                 }
                 if began || took_commands {
                     link.publish_now.notify_one();
                 }
-                if began {
-                    clock.onset(time);
+                if self.stream.is_some() {
+                    publish_step(&mut self.stream, &self.step_state, &mut self.stream_failures);
                 }
-                clock.tick(time, work.elapsed());
-                let failures = core.actuator().simulation().counters.tracking_failures as u64;
-                if let Some(h) = clock.health(rejected, failures, contact) {
-                    link.lock().health = h;
-                }
-                clock.pace(time);
             }
             Output::Interrupted { time, steps } => {
+                clock.tick(time, late);
+                let (rtf, overruns) = (clock.real_time_factor(), clock.overruns);
+                drop(clock);
                 let why = if link.lock().stop { "the stop" } else { "a reset" };
                 crate::log_line!(
-                    "ribbon_actuator: the control period at t = {t:.6} s gave way to {why} after {:.2} s of work ({steps} dynamic steps, to t = {time:.6} s)",
-                    work.elapsed().as_secs_f64()
+                    "ribbon_actuator: the control period at t = {start:.6} s gave way to {why} (its work to t = {time:.6} s, {steps} dynamic steps)"
                 );
-                if let Some(r) = &recorder {
-                    r.interrupted(t, steps);
+                if let Some(r) = &self.recorder {
+                    r.interrupted(start, steps);
                 }
-                clock.tick(time, work.elapsed());
                 let mut s = link.lock();
                 if let Some(snap) = s.snapshot.as_mut() {
-                    snap.rtf = clock.real_time_factor();
-                    snap.overruns = clock.overruns;
+                    snap.rtf = rtf;
+                    snap.overruns = overruns;
                 }
                 s.events.extend(period.events);
             }
@@ -575,7 +873,7 @@ pub fn run(
 /// date (the period's partial progress counts).
 fn long_period(
     link: &Link,
-    clock: &mut Timekeeper,
+    clock: &Mutex<Timekeeper>,
     started: Instant,
     reported: &mut u64,
     steps: usize,
@@ -586,9 +884,14 @@ fn long_period(
         return false;
     }
     let report = work.as_secs() > *reported;
+    let mut progress = None;
     if report {
         *reported = work.as_secs();
-        clock.progress(sim_time);
+        let mut c = lock(clock);
+        c.progress(sim_time);
+        // This period, still running, is over already.
+        progress = Some((c.real_time_factor(), c.overruns + u64::from(!c.fast)));
+        drop(c);
         crate::log_line!(
             "ribbon_actuator: one control period has taken {} s of work so far (simulated time {sim_time:.6} s, {steps} dynamic steps); a stop or a reset interrupts it",
             *reported
@@ -596,10 +899,9 @@ fn long_period(
     }
     // One lock for the snapshot's update and the question.
     let mut s = link.lock();
-    if report && let Some(snap) = s.snapshot.as_mut() {
-        snap.rtf = clock.real_time_factor();
-        // This period, still running, is over already.
-        snap.overruns = clock.overruns + u64::from(!clock.fast);
+    if let (Some((rtf, overruns)), Some(snap)) = (progress, s.snapshot.as_mut()) {
+        snap.rtf = rtf;
+        snap.overruns = overruns;
     }
     s.stop || !s.reset.is_empty()
 }
@@ -648,6 +950,8 @@ struct Timekeeper {
     periods: u64,
     /// The work of each period of the current window (s), and its overruns.
     works: Vec<Real>,
+    /// The least lead of the current window (s).
+    window_lead: Real,
     window_overruns: u64,
     /// Whether a window has ended since [`Timekeeper::health`] was last asked.
     rolled: bool,
@@ -676,6 +980,7 @@ impl Timekeeper {
             // A second of periods; a longer window (a machine faster than real time in
             // fast mode) keeps the first second's worth.
             works: Vec::with_capacity(4096),
+            window_lead: Real::INFINITY,
             window_overruns: 0,
             rolled: false,
             recent_onsets: std::collections::VecDeque::new(),
@@ -709,15 +1014,28 @@ impl Timekeeper {
         })
     }
 
-    /// After a control period whose simulation took `work` of wall time, at simulated time
-    /// `sim_time`: counts an overrun, says when the simulation is behind, and re-anchors the
-    /// realtime clock past [`MAX_LAG`].
-    fn tick(&mut self, sim_time: Real, work: Duration) {
-        self.periods += 1;
+    /// A control period's simulation took `work` of wall time (one published or not: a
+    /// period simulated ahead and gone back on was work too).
+    fn work(&mut self, work: Duration, reached: Real) {
         if self.works.len() < self.works.capacity() {
             self.works.push(work.as_secs_f64());
         }
-        let overran = !self.fast && work.as_secs_f64() > self.period;
+        if !self.fast {
+            self.window_lead = self.window_lead.min(self.ahead(reached));
+        }
+    }
+
+    /// `n` periods simulated ahead were taken back.
+    fn taken_back(&mut self, n: usize) {
+        self.health.taken_back += n as u64;
+    }
+
+    /// A control period ending at simulated time `sim_time` was published, `late` if after
+    /// its end (a loop on time publishes it before): counts an overrun, says when the
+    /// simulation is behind, and re-anchors the realtime clock past [`MAX_LAG`].
+    fn tick(&mut self, sim_time: Real, late: bool) {
+        self.periods += 1;
+        let overran = !self.fast && late;
         self.window_overruns += u64::from(overran);
         self.progress(sim_time);
         if self.fast {
@@ -772,6 +1090,8 @@ impl Timekeeper {
         h.work = [at(0.5), at(0.99), at(0.999), w.last().copied().unwrap_or(0.0)];
         h.window_periods = w.len() as u64;
         h.window_overruns = std::mem::take(&mut self.window_overruns);
+        let lead = std::mem::replace(&mut self.window_lead, Real::INFINITY);
+        h.lead_min = if lead.is_finite() { lead } else { 0.0 };
         w.clear();
         self.rolled = true;
     }
@@ -816,15 +1136,9 @@ impl Timekeeper {
         Some(h)
     }
 
-    /// Realtime: sleeps until the wall clock catches up with the simulation; fast: yields.
-    fn pace(&self, sim_time: Real) {
-        if self.fast {
-            std::thread::yield_now();
-        } else {
-            let ahead = self.ahead(sim_time);
-            if ahead > 0.0 {
-                std::thread::sleep(Duration::from_secs_f64(ahead));
-            }
-        }
+    /// Whether the period starting at simulated time `sim_time` is due: in realtime mode
+    /// once the wall clock has reached its start, in fast mode at once.
+    fn due(&self, sim_time: Real) -> bool {
+        self.fast || self.ahead(sim_time) <= 0.0
     }
 }
