@@ -79,16 +79,20 @@ fn a_core_gone_back_to_goes_on_as_one_that_never_ran_ahead() {
     let events = shown.iter().filter(|s| !s.2.is_empty()).count();
     assert!(events > 0, "the snap's event was published before the end");
 
-    // The same inputs, with two excursions ahead taken back: one from before the onset that
-    // runs through it (its landing begun off the thread, then taken by the copy), one from
-    // between the onset and the reversal (the landing shared with the copy ahead).
+    // The same inputs, with three excursions ahead taken back: one from before the onset
+    // that runs through it (its landing begun off the thread, then taken by the copy), one
+    // from between the onset and the reversal (the landing shared with the copy ahead), and
+    // one that goes back to a copy three periods before the last published and simulates
+    // those again, as the node does between its copies (one every CHECKPOINT_EVERY).
     let mut live = core();
     let mut seen = vec![step(&mut live, to(PI))];
-    for (at, ahead) in [(onset - 50, 400), (onset + 5, 250)] {
+    for (at, published, ahead) in [(onset - 50, 0, 400), (onset + 5, 0, 250), (onset + 100, 3, 200)] {
         seen.extend(run(&mut live, at - seen.len()));
         let back = live.clone();
+        seen.extend(run(&mut live, published));
         let _ = run(&mut live, ahead);
         live = back;
+        let _ = run(&mut live, published);
     }
     seen.extend(run(&mut live, 900 - seen.len()));
     seen.push(step(&mut live, to(0.0)));

@@ -440,8 +440,10 @@ pub const LEAD: Real = 0.25;
 /// A control period simulated, waiting for its time to be published.
 #[derive(Debug)]
 struct Ahead {
-    /// The core before this period, to go back to if news comes before it is published;
-    /// `None` for a period simulated when due or one that took news (those stay).
+    /// Whether it was simulated ahead of its time (and is taken back if news comes first).
+    ahead: bool,
+    /// The core before this period, kept for every [`CHECKPOINT_EVERY`]-th period ahead
+    /// (and the first after one that stays), to go back to.
     before: Option<Box<Core>>,
     /// Whether it took the landing computed off the thread, to be recorded when it is
     /// published (a period that took news recorded its inputs when it took them).
@@ -470,6 +472,10 @@ struct Pipe {
 #[derive(Debug, Default)]
 struct PipeState {
     queue: std::collections::VecDeque<Ahead>,
+    /// The copy of the core kept by the last period ahead published that had one, and the
+    /// landings taken by it and by the periods ahead published since (to simulate them
+    /// again from the copy, to the last published).
+    base: Option<(Box<Core>, Vec<bool>)>,
     stop: bool,
 }
 
@@ -485,25 +491,63 @@ impl Pipe {
         self.wake.notify_all();
     }
 
-    /// Takes back the periods simulated ahead that are not published yet, and returns the
-    /// core from before the first of them (the state after the last period that stays).
-    /// The periods taken back go to `trash`, to be freed a few at a time.
-    fn take_back(&self, trash: &mut Vec<Ahead>) -> Option<Box<Core>> {
+    /// Takes back the periods simulated ahead that are not published yet (to `trash`, to be
+    /// freed a few at a time), and returns the copy of the core to go back to with the
+    /// landings of the periods to simulate again from it: the copy kept before the first
+    /// of them, or the last published one's.
+    fn take_back(&self, trash: &mut Vec<Ahead>) -> Option<(Box<Core>, Vec<bool>)> {
         let mut s = self.lock();
-        let i = s.queue.iter().position(|a| a.before.is_some())?;
-        let core = s.queue[i].before.take();
+        let i = s.queue.iter().position(|a| a.ahead)?;
+        // The first period ahead has a copy of its own unless the period before it was
+        // ahead too and is published: then the last published copy leads to it.
+        let back = match s.queue[i].before.take() {
+            Some(core) => Some((core, Vec::new())),
+            None => s.base.take(),
+        };
         trash.extend(s.queue.drain(i..));
-        core
+        back
     }
 
-    /// The periods due (their start reached on `clock`), in order.
-    fn take_due(&self, clock: &Mutex<Timekeeper>) -> Vec<Ahead> {
+    /// The periods due (their start reached on `clock`), in order, and the copies of the
+    /// core that they replace as the one to go back to (to be freed outside the lock).
+    fn take_due(&self, clock: &Mutex<Timekeeper>) -> (Vec<Ahead>, Vec<Box<Core>>) {
         let mut s = self.lock();
-        let clock = lock(clock);
-        let n = s.queue.iter().take_while(|a| clock.due(a.start)).count();
-        s.queue.drain(..n).collect()
+        let n = {
+            let clock = lock(clock);
+            s.queue.iter().take_while(|a| clock.due(a.start)).count()
+        };
+        let mut due: Vec<Ahead> = s.queue.drain(..n).collect();
+        let mut old = Vec::new();
+        for a in &mut due {
+            let previous = if !a.ahead {
+                s.base.take()
+            } else if let Some(core) = a.before.take() {
+                s.base.replace((core, vec![a.record_landing]))
+            } else {
+                if let Some(b) = s.base.as_mut() {
+                    b.1.push(a.record_landing);
+                }
+                None
+            };
+            old.extend(previous.map(|b| b.0));
+        }
+        (due, old)
     }
 }
+
+/// Wall time after news (a command, a reset, parameters) before the simulation runs ahead
+/// again: a controller that streams commands would take back every period simulated ahead
+/// before its time came (at 1 kHz, running ahead at once, the node worked 1.4 cores instead
+/// of 0.8-1.0 and its command -> state median rose by 0.2-0.3 ms), so one that commands
+/// every 5 ms or more often is served as by a loop on time. After a lone command, such as
+/// a reversal, the lead starts again 5 ms later (20 ms gave 2-4 times the overruns of
+/// the cyclic bench at N = 50).
+pub const QUIET: Duration = Duration::from_millis(5);
+
+/// Every how many periods ahead the simulation keeps a copy of its core to go back to: a
+/// copy costs some 35 us at N = 50 and 60 us at N = 100 (a third of a quiet period's work),
+/// and going back to one simulates again at most `CHECKPOINT_EVERY - 1` periods.
+pub const CHECKPOINT_EVERY: usize = 4;
 
 /// Periods taken back that the simulation's thread frees after each period: each holds a
 /// copy of the core (some 0.3 MB at N = 50), and freeing the 250 of a whole lead at once
@@ -587,6 +631,9 @@ fn simulate(
     let mut core = Core::new(actuator, params);
     let mut idle = false;
     let mut trash = Vec::new();
+    // Whether the last period was simulated ahead, and the periods since the last copy.
+    let (mut last_ahead, mut since_copy) = (false, 0);
+    let mut last_news = Instant::now();
     loop {
         // At rest the loop sleeps up to IDLE_SLEEP_MS and falls behind the wall clock by
         // design: it catches up (cheaply) before it takes news, so that a command applies
@@ -616,9 +663,16 @@ fn simulate(
         }
         if news {
             let held = trash.len();
-            if let Some(before) = pipe.take_back(&mut trash) {
-                // What was simulated ahead assumed no news: back to the last period that stays.
+            if let Some((before, landings)) = pipe.take_back(&mut trash) {
+                // What was simulated ahead assumed no news: back to the last period that
+                // stays, from the copy before it (the same inputs give the same periods).
                 core = *before;
+                for take_landing in landings {
+                    let _ = core.period(Inputs {
+                        take_landing,
+                        ..Inputs::default()
+                    });
+                }
                 lock(clock).taken_back(trash.len() - held);
             }
         }
@@ -626,10 +680,14 @@ fn simulate(
             let c = lock(clock);
             (c.ahead(core.time()), c.due(core.time()))
         };
-        let speculate = !news && !due && ahead < lead && !idle;
+        if news {
+            last_news = Instant::now();
+        }
+        let speculate = !news && !due && ahead < lead && !idle && last_news.elapsed() >= QUIET;
         if news || due || speculate {
             inputs.take_landing = core.actuator().landing_ready();
-            let before = speculate.then(|| Box::new(core.clone()));
+            let keep = speculate && (!last_ahead || since_copy + 1 >= CHECKPOINT_EVERY);
+            let before = keep.then(|| Box::new(core.clone()));
             let t = core.time();
             if let Some(r) = recorder.as_ref().filter(|_| news) {
                 r.inputs(t, &inputs, core.params());
@@ -662,14 +720,20 @@ fn simulate(
                     core = *b;
                     continue;
                 }
+                // Without a copy of its own, the news it gave way to takes it back with the
+                // periods ahead before it (to the copy before them).
+                (None, Output::Interrupted { .. }) if speculate => continue,
                 (before, _) => before,
             };
+            since_copy = if keep { 0 } else { since_copy + 1 };
+            last_ahead = speculate;
             if period.reset.as_ref().is_some_and(|r| r.is_ok()) {
                 lock(clock).restart(core.time());
             }
             idle = matches!(period.output, Output::Idle { .. });
             let a = core.actuator();
             pipe.push(Ahead {
+                ahead: speculate,
                 before,
                 record_landing,
                 start: t,
@@ -681,25 +745,31 @@ fn simulate(
                 segments: a.segments(),
             });
             if let Some(out) = inline.as_mut() {
-                for a in pipe.take_due(clock) {
+                for a in pipe.take_due(clock).0 {
                     out.publish(a, clock);
                 }
             }
         }
         let next = lock(clock).ahead(core.time());
+        let quiet = last_news.elapsed();
         if fast {
             std::thread::yield_now();
-        } else if next > 0.0 && (idle || next >= lead) {
-            // At rest, wake less often: the simulation catches up (cheaply) afterwards.
-            // Ahead by the whole lead: wait until it has shrunk.
+        } else if next > 0.0 {
+            // Nothing due: at rest, wake less often (the simulation catches up, cheaply,
+            // afterwards); ahead by the whole lead, wait until it has shrunk; soon after
+            // news, until the next period is due or the quiet time is over; else run ahead.
             let wait = if idle {
-                Duration::from_millis(IDLE_SLEEP_MS)
+                Some(Duration::from_millis(IDLE_SLEEP_MS))
+            } else if next >= lead {
+                Some(Duration::from_secs_f64(next - lead).max(Duration::from_micros(100)))
+            } else if quiet < QUIET {
+                Some(Duration::from_secs_f64(next).min(QUIET - quiet))
             } else {
-                Duration::from_secs_f64(next - lead)
-                    .max(Duration::from_micros(100))
-                    .min(Duration::from_millis(IDLE_SLEEP_MS))
+                None
             };
-            link.wait_for_news(wait);
+            if let Some(w) = wait {
+                link.wait_for_news(w.min(Duration::from_millis(IDLE_SLEEP_MS)));
+            }
         }
     }
 }
@@ -714,9 +784,11 @@ fn release(pipe: &Pipe, clock: &Mutex<Timekeeper>, mut out: Outlet) {
         );
     }
     loop {
-        for a in pipe.take_due(clock) {
+        let (due, old) = pipe.take_due(clock);
+        for a in due {
             out.publish(a, clock);
         }
+        drop(old);
         let s = pipe.lock();
         if s.stop {
             return;
