@@ -59,5 +59,5 @@ float64 real_time_factor
 # Commands rejected (non-finite, wrong length, beyond limits) and dynamic steps retried.
 uint64 rejected_commands
 uint64 solver_retries
-# Realtime mode: control periods whose simulation took longer than the period itself.
+# Realtime mode: control periods published after their end (late: docs/node.md).
 uint64 overruns

@@ -415,7 +415,7 @@ pub struct RibbonState {
     pub rejected_commands: u64,
     /// Retried dynamic steps.
     pub solver_retries: u64,
-    /// Control periods whose simulation took longer than the period (realtime mode).
+    /// Control periods published after their end (realtime mode).
     pub overruns: u64,
 }
 impl Message for RibbonState {}

@@ -92,9 +92,9 @@ pub struct Health {
     pub realtime: bool,
     /// Simulated per wall time.
     pub rtf: Real,
-    /// Control periods simulated since the start.
+    /// Control periods published since the start.
     pub periods: u64,
-    /// Control periods whose work took longer than the period since the start (realtime).
+    /// Control periods published after their end since the start (realtime).
     pub overruns: u64,
     /// Control periods in the last second, and those of them that overran.
     pub window_periods: u64,
@@ -508,13 +508,14 @@ impl Pipe {
         back
     }
 
-    /// The periods due (their start reached on `clock`), in order, and the copies of the
-    /// core that they replace as the one to go back to (to be freed outside the lock).
-    fn take_due(&self, clock: &Mutex<Timekeeper>) -> (Vec<Ahead>, Vec<Box<Core>>) {
+    /// The periods due (their start reached on `clock`; with `all`, every one), in order,
+    /// and the copies of the core that they replace as the one to go back to (to be freed
+    /// outside the lock).
+    fn take_due(&self, clock: &Mutex<Timekeeper>, all: bool) -> (Vec<Ahead>, Vec<Box<Core>>) {
         let mut s = self.lock();
         let n = {
             let clock = lock(clock);
-            s.queue.iter().take_while(|a| clock.due(a.start)).count()
+            s.queue.iter().take_while(|a| all || clock.due(a.start)).count()
         };
         let mut due: Vec<Ahead> = s.queue.drain(..n).collect();
         let mut old = Vec::new();
@@ -745,7 +746,8 @@ fn simulate(
                 segments: a.segments(),
             });
             if let Some(out) = inline.as_mut() {
-                for a in pipe.take_due(clock).0 {
+                // Nothing is ahead: each period is published once simulated, as before.
+                for a in pipe.take_due(clock, true).0 {
                     out.publish(a, clock);
                 }
             }
@@ -784,7 +786,7 @@ fn release(pipe: &Pipe, clock: &Mutex<Timekeeper>, mut out: Outlet) {
         );
     }
     loop {
-        let (due, old) = pipe.take_due(clock);
+        let (due, old) = pipe.take_due(clock, false);
         for a in due {
             out.publish(a, clock);
         }
@@ -1015,7 +1017,7 @@ struct Timekeeper {
     window: (Instant, Real),
     rtf: Option<Real>,
     latest: Real,
-    /// Control periods whose simulation took longer than the period (realtime mode).
+    /// Control periods published after their end (realtime mode).
     overruns: u64,
     warner: Warner,
     /// Control periods so far.
