@@ -439,9 +439,8 @@ fn the_inside_out_image_of_an_equilibrium_is_an_equilibrium_at_pi_minus_phi() {
             before.y0
         );
         for k in 0..2 {
-            let t = s.model.c / r;
             assert!(
-                (after.stage_torque[k] + before.stage_torque[k]).abs() < 1e-6 * t,
+                (after.stage_torque[k] + before.stage_torque[k]).abs() < 1e-6 * scale,
                 "torque {k}: {} vs {}",
                 after.stage_torque[k],
                 before.stage_torque[k]

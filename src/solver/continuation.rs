@@ -320,13 +320,14 @@ impl<'a> Continuation<'a> {
     }
 
     /// Whether the lowest eigenvalue `lambda` of a step's end is above the current point's
-    /// after it fell into it: a minimum within the last two steps, or a fold crossed.
-    fn eigenvalue_minimum(&self, lambda: Real) -> bool {
+    /// after it fell into it: a minimum within the last two steps, or a fold crossed. At the
+    /// first step, with no fall to see, it is `unseen`.
+    fn eigenvalue_minimum(&self, lambda: Real, unseen: bool) -> bool {
         let falling = self
             .branch
             .previous
             .as_ref()
-            .is_some_and(|(_, lp, _)| self.branch.lambda < *lp);
+            .map_or(unseen, |(_, lp, _)| self.branch.lambda < *lp);
         falling && lambda > self.branch.lambda
     }
 
@@ -340,12 +341,7 @@ impl<'a> Continuation<'a> {
     /// the default sweep 4 of its 368 steps are tested; the cusp's jumps show the first or the
     /// last sign (`tests/cusp.rs`).
     fn suspicious(&self, lambda: Real, report: &TrackReport, h: Real) -> bool {
-        let falling = self
-            .branch
-            .previous
-            .as_ref()
-            .is_none_or(|(_, lp, _)| self.branch.lambda < *lp);
-        (lambda > self.branch.lambda && falling) || self.moved_apart(report, h)
+        self.eigenvalue_minimum(lambda, true) || self.moved_apart(report, h)
     }
 
     /// Whether a step of `h` moved the state unlike the branch so far: the corrector's
@@ -465,8 +461,9 @@ impl<'a> Continuation<'a> {
                     // fold is then met as one. (The wide ribbon's ray at 102.5 deg stepped over
                     // a fold at 42.5 deg whose jump is 0.005 R. A smooth minimum of the
                     // eigenvalue, where the state moves on as before, goes to the test.)
-                    let minimum =
-                        self.eigenvalue_minimum(lambda) && self.moved_apart(&report, h) && h > tol_dt * (1.0 + 1e-9);
+                    let minimum = self.eigenvalue_minimum(lambda, false)
+                        && self.moved_apart(&report, h)
+                        && h > tol_dt * (1.0 + 1e-9);
                     if minimum
                         || (self.suspicious(lambda, &report, h) && !same_branch(self.solver, state, &next, unit, h))
                     {

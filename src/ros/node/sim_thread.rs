@@ -84,6 +84,14 @@ pub struct Shared {
     pub health: Health,
 }
 
+impl Shared {
+    /// Whether there is news for the simulation: a command, a reset, new parameters or the
+    /// stop.
+    fn has_news(&self) -> bool {
+        !self.commands.is_empty() || !self.reset.is_empty() || self.params.is_some() || self.stop
+    }
+}
+
 /// How the simulation kept time and what it met, for `/diagnostics` (the node's clock, the
 /// last full second of wall time unless said otherwise).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -167,9 +175,7 @@ impl Link {
     /// Waits up to `timeout` for news for the simulation thread.
     fn wait_for_news(&self, timeout: Duration) {
         let guard = self.lock();
-        let _ = self.wake.wait_timeout_while(guard, timeout, |s| {
-            s.commands.is_empty() && s.reset.is_empty() && !s.stop && s.params.is_none()
-        });
+        let _ = self.wake.wait_timeout_while(guard, timeout, |s| !s.has_news());
     }
 
     /// The latest snapshot.
@@ -561,13 +567,6 @@ fn lock(clock: &Mutex<Timekeeper>) -> std::sync::MutexGuard<'_, Timekeeper> {
     clock.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// Whether `link` holds news for the simulation: a command, a reset, new parameters or the
-/// stop.
-fn has_news(link: &Link) -> bool {
-    let s = link.lock();
-    !s.commands.is_empty() || !s.reset.is_empty() || s.params.is_some() || s.stop
-}
-
 /// Steps `actuator` (built from `params` by the shell, before any DDS traffic) at the
 /// control period through a [`Core`], applies each period's commands, resets on request,
 /// and leaves snapshots and snap events in `link`, until told to stop; records each
@@ -611,7 +610,7 @@ pub fn run(
 }
 
 /// The simulation thread's loop ([`run`]): `inline`, if the release thread could not be
-/// started, publishes each period as soon as it is due, without running ahead.
+/// started, publishes each period as soon as it is simulated, without running ahead.
 #[allow(clippy::too_many_arguments)]
 fn simulate(
     link: &Link,
@@ -632,8 +631,9 @@ fn simulate(
     let mut core = Core::new(actuator, params);
     let mut idle = false;
     let mut trash = Vec::new();
-    // Whether the last period was simulated ahead, and the periods since the last copy.
-    let (mut last_ahead, mut since_copy) = (false, 0);
+    // Periods ahead since the last copy of the core; after one that stays, as many as call
+    // for a copy (the first period ahead after it keeps one).
+    let mut since_copy = CHECKPOINT_EVERY;
     let mut last_news = Instant::now();
     loop {
         // At rest the loop sleeps up to IDLE_SLEEP_MS and falls behind the wall clock by
@@ -687,7 +687,7 @@ fn simulate(
         let speculate = !news && !due && ahead < lead && !idle && last_news.elapsed() >= QUIET;
         if news || due || speculate {
             inputs.take_landing = core.actuator().landing_ready();
-            let keep = speculate && (!last_ahead || since_copy + 1 >= CHECKPOINT_EVERY);
+            let keep = speculate && since_copy + 1 >= CHECKPOINT_EVERY;
             let before = keep.then(|| Box::new(core.clone()));
             let t = core.time();
             if let Some(r) = recorder.as_ref().filter(|_| news) {
@@ -711,7 +711,8 @@ fn simulate(
                 },
                 &mut |steps, sim_time| {
                     // A period ahead gives way to any news at once: it would be taken back.
-                    (speculate && has_news(link)) || long_period(link, clock, work, &mut reported, steps, sim_time)
+                    (speculate && link.lock().has_news())
+                        || long_period(link, clock, work, &mut reported, steps, sim_time)
                 },
             );
             lock(clock).work(work.elapsed(), core.time());
@@ -726,8 +727,11 @@ fn simulate(
                 (None, Output::Interrupted { .. }) if speculate => continue,
                 (before, _) => before,
             };
-            since_copy = if keep { 0 } else { since_copy + 1 };
-            last_ahead = speculate;
+            since_copy = match (keep, speculate) {
+                (true, _) => 0,
+                (false, true) => since_copy + 1,
+                (false, false) => CHECKPOINT_EVERY,
+            };
             if period.reset.as_ref().is_some_and(|r| r.is_ok()) {
                 lock(clock).restart(core.time());
             }
