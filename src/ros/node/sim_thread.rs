@@ -552,14 +552,16 @@ impl Pipe {
 pub const QUIET: Duration = Duration::from_millis(5);
 
 /// Every how many periods ahead the simulation keeps a copy of its core to go back to: a
-/// copy costs some 35 us at N = 50 and 60 us at N = 100 (a third of a quiet period's work),
-/// and going back to one simulates again at most `CHECKPOINT_EVERY - 1` periods.
+/// copy costs a median of 34 us at N = 50 and 62 us at N = 100, a mean of 50 and 79 us,
+/// against a period's mean work of 119 and 251 us over a flip (`examples/core_copy.rs`), and
+/// going back to one simulates again at most `CHECKPOINT_EVERY - 1` periods.
 pub const CHECKPOINT_EVERY: usize = 4;
 
-/// Periods taken back that the simulation's thread frees after each period: each holds a
-/// copy of the core (some 0.3 MB at N = 50), and freeing the 250 of a whole lead at once
-/// takes some 4 ms, right after the command that took them back. (Freed on a thread of
-/// their own, they held the allocator's lock against the simulation's copies, for as long.)
+/// Periods taken back that the simulation's thread frees after each period: one in four
+/// holds a copy of the core (0.29 MB at N = 50), and freeing a whole lead's at once took
+/// some 4 ms, right after the command that took them back (measured with a copy in every
+/// period, 250 of them). (Freed on a thread of their own, they held the allocator's lock
+/// against the simulation's copies, for as long.)
 const FREED_PER_PERIOD: usize = 2;
 
 /// Locks the clock (plain data: a panic elsewhere leaves it usable).
