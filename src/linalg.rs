@@ -12,8 +12,8 @@
 
 use crate::Real;
 
-/// A symmetric matrix stored as its lower band of half-bandwidth `bw`.
-#[derive(Debug, Clone, PartialEq)]
+/// A symmetric matrix stored as its lower band of half-bandwidth `bw` (by default, empty).
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct BandMatrix {
     n: usize,
     bw: usize,

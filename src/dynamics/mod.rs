@@ -346,8 +346,10 @@ struct Attempt {
     descend: bool,
 }
 
-/// Buffers of the implicit steps, kept so that a step allocates nothing.
-#[derive(Debug, Clone, Default)]
+/// Buffers of the implicit steps, kept so that a step allocates nothing. Each step fills
+/// them before it reads them, so a copy of the dynamics starts them empty (the realtime
+/// node's copies of its simulation need not carry them).
+#[derive(Debug, Default)]
 struct StepWork {
     qn: Vec<Real>,
     vn: Vec<Real>,
@@ -356,6 +358,12 @@ struct StepWork {
     defect: Vec<Real>,
     trial: Option<RodState>,
     quadratic: Option<Quadratic>,
+}
+
+impl Clone for StepWork {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
 }
 
 /// Energy bookkeeping of the explicit integrator, to detect instability.

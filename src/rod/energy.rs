@@ -145,8 +145,9 @@ fn ribbon_stretch_law(model: &RodModel, s: &[Real; 3], l: Real) -> LawEval {
     }
 }
 
-/// Result of an evaluation, with its buffers kept for reuse.
-#[derive(Debug, Clone)]
+/// Result of an evaluation, with its buffers kept for reuse (by default, empty: sized by
+/// the first evaluation, which fills the gradient and Hessian only if it asks for them).
+#[derive(Debug, Clone, Default)]
 pub struct Evaluation {
     /// Energy by term.
     pub energy: TermEnergies,

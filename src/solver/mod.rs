@@ -266,9 +266,11 @@ pub struct Solver {
     quadratic: Option<Quadratic>,
     /// Value of [`Solver::quadratic`] at the last evaluation.
     quadratic_value: Real,
-    qwork: Vec<Real>,
-    trial: Evaluation,
-    block: BandMatrix,
+    qwork: Scratch<Vec<Real>>,
+    /// The energy at a trial point of a line search (its gradient and Hessian are never
+    /// asked for).
+    trial: Scratch<Evaluation>,
+    block: Scratch<BandMatrix>,
     ldlt: BandLdlt,
     mass: Vec<Real>,
     mass_free: Vec<Real>,
@@ -283,7 +285,7 @@ pub struct Solver {
     seed_norm: Real,
     work: Vec<Real>,
     work2: Vec<Real>,
-    trial_q: Vec<Real>,
+    trial_q: Scratch<Vec<Real>>,
     /// Whether `ldlt` holds the unshifted free-DOF Hessian of the state `factored_q`.
     factor_current: bool,
     factored_q: Vec<Real>,
@@ -305,10 +307,36 @@ pub struct Solver {
     /// Buffers of a continuation step (`track_with_report`), kept so that it allocates
     /// nothing: the predictor's tangent, the predicted DOFs, the descent's start, and a
     /// state to hold the next trial (handed back by [`Solver::recycle`]).
-    tangent_buf: Vec<Real>,
-    predicted_q: Vec<Real>,
-    descend_start: Vec<Real>,
-    spare: Option<RodState>,
+    tangent_buf: Scratch<Vec<Real>>,
+    predicted_q: Scratch<Vec<Real>>,
+    descend_start: Scratch<Vec<Real>>,
+    spare: Scratch<Option<RodState>>,
+}
+
+/// A buffer whose contents never outlive the call that fills it: a copy of its owner
+/// starts it empty (each use sizes it first), so that the copies the realtime node keeps
+/// of its simulation carry only what the simulation goes on from (a third of a solver's
+/// bytes at N = 100 are such buffers).
+#[derive(Debug, Default)]
+struct Scratch<T>(T);
+
+impl<T: Default> Clone for Scratch<T> {
+    fn clone(&self) -> Self {
+        Self(T::default())
+    }
+}
+
+impl<T> std::ops::Deref for Scratch<T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        &self.0
+    }
+}
+
+impl<T> std::ops::DerefMut for Scratch<T> {
+    fn deref_mut(&mut self) -> &mut T {
+        &mut self.0
+    }
 }
 
 /// `sqrt(vᵀ M v)` for the diagonal mass metric `m`.
@@ -334,9 +362,9 @@ impl Solver {
             stats: SolverStats::default(),
             quadratic: None,
             quadratic_value: 0.0,
-            qwork: Vec::new(),
-            trial: Evaluation::new(&model),
-            block: BandMatrix::zeros(nf, crate::rod::BANDWIDTH),
+            qwork: Scratch::default(),
+            trial: Scratch::default(),
+            block: Scratch::default(),
             ldlt: BandLdlt::new(),
             mass_free: mass[free].to_vec(),
             mass,
@@ -347,7 +375,7 @@ impl Solver {
             seed_norm,
             work: vec![0.0; nf],
             work2: vec![0.0; nf],
-            trial_q: Vec::new(),
+            trial_q: Scratch::default(),
             factor_current: false,
             factored_q: Vec::new(),
             clamp_columns: Vec::new(),
@@ -357,10 +385,10 @@ impl Solver {
             implicit_factor: None,
             reuse_skip: 0,
             reuse_backoff: 0,
-            tangent_buf: Vec::new(),
-            predicted_q: Vec::new(),
-            descend_start: Vec::new(),
-            spare: None,
+            tangent_buf: Scratch::default(),
+            predicted_q: Scratch::default(),
+            descend_start: Scratch::default(),
+            spare: Scratch::default(),
             model,
             params,
         }
@@ -430,7 +458,7 @@ impl Solver {
     /// of that point, left in `self.trial_q`).
     fn objective_along(&mut self, state: &RodState, alpha: Real) -> Real {
         let free = self.model.free_range();
-        self.trial_q.clone_from(&state.q);
+        self.trial_q.0.clone_from(&state.q);
         for (q, s) in self.trial_q[free].iter_mut().zip(&self.step) {
             *q += alpha * s;
         }
@@ -507,7 +535,7 @@ impl Solver {
     /// Takes back a state the caller is done with, to hold the next continuation step's
     /// trial without allocating.
     pub fn recycle(&mut self, state: RodState) {
-        self.spare = Some(state);
+        *self.spare = Some(state);
     }
 
     /// Records that the unshifted factorization belongs to `state` (within one converged
@@ -667,10 +695,10 @@ impl Solver {
         max_travel: Real,
         max_iterations: usize,
     ) -> Result<SolveReport, SolveError> {
-        let mut start = std::mem::take(&mut self.descend_start);
+        let mut start = std::mem::take(&mut self.descend_start.0);
         start.clone_from(&state.q);
         let result = self.descend_from(state, max_travel, max_iterations, &start);
-        self.descend_start = start;
+        self.descend_start.0 = start;
         result
     }
 
@@ -1108,7 +1136,7 @@ impl Solver {
         previous: Option<(&[Real], Real)>,
         older: Option<(&[Real], Real)>,
     ) -> Result<(RodState, TrackReport), SolveError> {
-        let mut tangent = std::mem::take(&mut self.tangent_buf);
+        let mut tangent = std::mem::take(&mut self.tangent_buf.0);
         self.predictor_tangent_into(state, dir, &mut tangent);
         let mut trial = match self.spare.take() {
             Some(mut spare) => {
@@ -1154,8 +1182,8 @@ impl Solver {
         // correction converges in a few Newton steps; sliding along a valley for more means
         // the followed equilibrium is gone.
         let max_travel = (4.0 * self.size_of(&tangent) * t).max(1e-2);
-        self.tangent_buf = tangent;
-        let mut predicted = std::mem::take(&mut self.predicted_q);
+        self.tangent_buf.0 = tangent;
+        let mut predicted = std::mem::take(&mut self.predicted_q.0);
         predicted.clone_from(&trial.q);
         let result = self.descend_within(&mut trial, max_travel, continuation::CORRECTOR_ITERATIONS);
         let report = match result {
@@ -1165,12 +1193,12 @@ impl Solver {
                 movement: self.distance(&trial, state),
             },
             Err(e) => {
-                self.predicted_q = predicted;
-                self.spare = Some(trial);
+                self.predicted_q.0 = predicted;
+                *self.spare = Some(trial);
                 return Err(e);
             }
         };
-        self.predicted_q = predicted;
+        self.predicted_q.0 = predicted;
         Ok((trial, report))
     }
 
