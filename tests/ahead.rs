@@ -83,7 +83,8 @@ fn a_core_gone_back_to_goes_on_as_one_that_never_ran_ahead() {
     // that runs through it (its landing begun off the thread, then taken by the copy), one
     // from between the onset and the reversal (the landing shared with the copy ahead), and
     // one that goes back to a copy three periods before the last published and simulates
-    // those again, as the node does between its copies (one every CHECKPOINT_EVERY).
+    // those again, as the node does between its copies (one once the periods since the
+    // last took REPLAY_WORK).
     let mut live = core();
     let mut seen = vec![step(&mut live, to(PI))];
     for (at, published, ahead) in [(onset - 50, 0, 400), (onset + 5, 0, 250), (onset + 100, 3, 200)] {

@@ -71,8 +71,9 @@ fn flush_period(x: f64) -> bool {
     x.is_finite() && (0.01..=60.0).contains(&x)
 }
 
-/// `clock.lead`: from 0 (off) to a second ahead of the wall clock (every fourth period ahead
-/// holds a copy of the simulation, 0.29 MB at N = 50: a second is 72 MB).
+/// `clock.lead`: from 0 (off) to a second ahead of the wall clock (a copy of the simulation,
+/// 0.16 MB at N = 50, is kept before about every second period ahead: a second is some
+/// 80 MB; `REPLAY_WORK` in the node).
 fn lead(x: f64) -> bool {
     x.is_finite() && (0.0..=1.0).contains(&x)
 }

@@ -448,8 +448,8 @@ pub const LEAD: Real = 0.25;
 struct Ahead {
     /// Whether it was simulated ahead of its time (and is taken back if news comes first).
     ahead: bool,
-    /// The core before this period, kept for every [`CHECKPOINT_EVERY`]-th period ahead
-    /// (and the first after one that stays), to go back to.
+    /// The core before this period, kept for a period ahead when those since the last copy
+    /// took [`REPLAY_WORK`] (and for the first after one that stays), to go back to.
     before: Option<Box<Core>>,
     /// Whether it took the landing computed off the thread, to be recorded when it is
     /// published (a period that took news recorded its inputs when it took them).
@@ -542,24 +542,33 @@ impl Pipe {
     }
 }
 
-/// Wall time after news (a command, a reset, parameters) before the simulation runs ahead
-/// again: a controller that streams commands would take back every period simulated ahead
-/// before its time came (at 1 kHz, running ahead at once, the node worked 1.4 cores instead
-/// of 0.8-1.0 and its command -> state median rose by 0.2-0.3 ms), so one that commands
-/// every 5 ms or more often is served as by a loop on time. After a lone command, such as
-/// a reversal, the lead starts again 5 ms later (20 ms gave 2-4 times the overruns of
-/// the cyclic bench at N = 50).
+/// Wall time after news (a command, a reset, parameters) that follows other news within
+/// [`STREAM_GAP`] before the simulation runs ahead again: a controller that streams
+/// commands would take back every period simulated ahead before its time came (at 1 kHz,
+/// running ahead at once, the node worked 1.4 cores instead of 0.8-1.0 and its command ->
+/// state median rose by 0.2-0.3 ms), so one that commands every 5 ms or more often is
+/// served as by a loop on time. After a lone command, such as a reversal, the simulation
+/// runs ahead at once: the periods after it are those of a ribbon still ringing, and a
+/// loop on time, with no lead to absorb them, published them late.
 pub const QUIET: Duration = Duration::from_millis(5);
 
-/// Every how many periods ahead the simulation keeps a copy of its core to go back to: a
-/// copy costs a median of 34 us at N = 50 and 62 us at N = 100, a mean of 50 and 79 us,
-/// against a period's mean work of 119 and 251 us over a flip (`examples/core_copy.rs`), and
-/// going back to one simulates again at most `CHECKPOINT_EVERY - 1` periods.
-pub const CHECKPOINT_EVERY: usize = 4;
+/// News within this wall time of the news before is a stream ([`QUIET`]).
+pub const STREAM_GAP: Duration = Duration::from_millis(20);
 
-/// Periods taken back that the simulation's thread frees after each period: one in four
-/// holds a copy of the core (0.29 MB at N = 50), and freeing a whole lead's at once took
-/// some 4 ms, right after the command that took them back (measured with a copy in every
+/// The most work the simulation does again when news takes back the periods ahead: it keeps
+/// a copy of its core before a period ahead once the periods ahead since the last copy
+/// took this much work, and going back to the last period published simulates again from
+/// that copy the periods after it, which took less. A copy costs a median of 22 us at
+/// N = 50 and 36 us at N = 100, a mean of 43 and 54 us, and is kept before 37 % and 61 % of
+/// the periods through a flip and its ringing, 40 and 88 MB for a full lead of them
+/// (`examples/core_copy.rs`). A copy every fourth period made the news of a reversal
+/// simulate up to three periods again: 1-2 ms of work at N = 50, with no lead left, and the
+/// periods after it late.
+pub const REPLAY_WORK: Duration = Duration::from_micros(200);
+
+/// Periods taken back that the simulation's thread frees after each period: many hold a
+/// copy of the core (0.16 MB at N = 50), and freeing a whole lead's at once took some 4 ms,
+/// right after the command that took them back (measured with a copy of 0.29 MB in every
 /// period, 250 of them). (Freed on a thread of their own, they held the allocator's lock
 /// against the simulation's copies, for as long.)
 const FREED_PER_PERIOD: usize = 2;
@@ -633,10 +642,12 @@ fn simulate(
     let mut core = Core::new(actuator, params);
     let mut idle = false;
     let mut trash = Vec::new();
-    // Periods ahead since the last copy of the core; after one that stays, as many as call
-    // for a copy (the first period ahead after it keeps one).
-    let mut since_copy = CHECKPOINT_EVERY;
-    let mut last_news = Instant::now();
+    // The work of the periods ahead since the last copy of the core (None after a period
+    // that stays: the first period ahead after it keeps one).
+    let mut since_copy: Option<Duration> = None;
+    // When news came last, and whether it came within STREAM_GAP of the news before.
+    let mut last_news: Option<Instant> = None;
+    let mut streaming = false;
     loop {
         // At rest the loop sleeps up to IDLE_SLEEP_MS and falls behind the wall clock by
         // design: it catches up (cheaply) before it takes news, so that a command applies
@@ -684,12 +695,15 @@ fn simulate(
             (c.ahead(core.time()), c.due(core.time()))
         };
         if news {
-            last_news = Instant::now();
+            let now = Instant::now();
+            streaming = last_news.is_some_and(|t| now.duration_since(t) < STREAM_GAP);
+            last_news = Some(now);
         }
-        let speculate = !news && !due && ahead < lead && !idle && last_news.elapsed() >= QUIET;
+        let quiet = streaming && last_news.is_some_and(|t| t.elapsed() < QUIET);
+        let speculate = !news && !due && ahead < lead && !idle && !quiet;
         if news || due || speculate {
             inputs.take_landing = core.actuator().landing_ready();
-            let keep = speculate && since_copy + 1 >= CHECKPOINT_EVERY;
+            let keep = speculate && since_copy.is_none_or(|w| w >= REPLAY_WORK);
             let before = keep.then(|| Box::new(core.clone()));
             let t = core.time();
             if let Some(r) = recorder.as_ref().filter(|_| news) {
@@ -730,9 +744,9 @@ fn simulate(
                 (before, _) => before,
             };
             since_copy = match (keep, speculate) {
-                (true, _) => 0,
-                (false, true) => since_copy + 1,
-                (false, false) => CHECKPOINT_EVERY,
+                (true, _) => Some(work.elapsed()),
+                (false, true) => since_copy.map(|w| w + work.elapsed()),
+                (false, false) => None,
             };
             if period.reset.as_ref().is_some_and(|r| r.is_ok()) {
                 lock(clock).restart(core.time());
@@ -759,7 +773,10 @@ fn simulate(
             }
         }
         let next = lock(clock).ahead(core.time());
-        let quiet = last_news.elapsed();
+        let quiet = match last_news {
+            Some(t) if streaming => t.elapsed(),
+            _ => QUIET,
+        };
         if fast {
             std::thread::yield_now();
         } else if next > 0.0 {
