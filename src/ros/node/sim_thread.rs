@@ -566,6 +566,49 @@ pub const STREAM_GAP: Duration = Duration::from_millis(20);
 /// periods after it late.
 pub const REPLAY_WORK: Duration = Duration::from_micros(200);
 
+/// When the realtime loop may run ahead after news ([`QUIET`], [`STREAM_GAP`]) and before
+/// which periods ahead it keeps a copy of its core to go back to ([`REPLAY_WORK`]).
+#[derive(Debug, Default)]
+struct Pace {
+    /// When news came last, and whether it came within [`STREAM_GAP`] of the news before.
+    last_news: Option<Instant>,
+    streaming: bool,
+    /// The work of the periods ahead since the last copy (`None` after a period that
+    /// stays: the first period ahead after it keeps one).
+    since_copy: Option<Duration>,
+}
+
+impl Pace {
+    /// News came at `now`.
+    fn news(&mut self, now: Instant) {
+        self.streaming = self.last_news.is_some_and(|t| now.duration_since(t) < STREAM_GAP);
+        self.last_news = Some(now);
+    }
+
+    /// How long from `now` the loop does not run ahead (zero: it may).
+    fn quiet_left(&self, now: Instant) -> Duration {
+        match self.last_news {
+            Some(t) if self.streaming => QUIET.saturating_sub(now.duration_since(t)),
+            _ => Duration::ZERO,
+        }
+    }
+
+    /// Whether the next period, ahead of its time if `ahead`, keeps a copy of the core first.
+    fn keeps_copy(&self, ahead: bool) -> bool {
+        ahead && self.since_copy.is_none_or(|w| w >= REPLAY_WORK)
+    }
+
+    /// A period was simulated, ahead of its time if `ahead`, after a copy if `kept`, with
+    /// `work`.
+    fn simulated(&mut self, ahead: bool, kept: bool, work: Duration) {
+        self.since_copy = match (kept, ahead) {
+            (true, _) => Some(work),
+            (false, true) => self.since_copy.map(|w| w + work),
+            (false, false) => None,
+        };
+    }
+}
+
 /// Periods taken back that the simulation's thread frees after each period: many hold a
 /// copy of the core (0.16 MB at N = 50), and freeing a whole lead's at once took some 4 ms,
 /// right after the command that took them back (measured with a copy of 0.29 MB in every
@@ -642,12 +685,7 @@ fn simulate(
     let mut core = Core::new(actuator, params);
     let mut idle = false;
     let mut trash = Vec::new();
-    // The work of the periods ahead since the last copy of the core (None after a period
-    // that stays: the first period ahead after it keeps one).
-    let mut since_copy: Option<Duration> = None;
-    // When news came last, and whether it came within STREAM_GAP of the news before.
-    let mut last_news: Option<Instant> = None;
-    let mut streaming = false;
+    let mut pace = Pace::default();
     loop {
         // At rest the loop sleeps up to IDLE_SLEEP_MS and falls behind the wall clock by
         // design: it catches up (cheaply) before it takes news, so that a command applies
@@ -695,15 +733,13 @@ fn simulate(
             (c.ahead(core.time()), c.due(core.time()))
         };
         if news {
-            let now = Instant::now();
-            streaming = last_news.is_some_and(|t| now.duration_since(t) < STREAM_GAP);
-            last_news = Some(now);
+            pace.news(Instant::now());
         }
-        let quiet = streaming && last_news.is_some_and(|t| t.elapsed() < QUIET);
+        let quiet = !pace.quiet_left(Instant::now()).is_zero();
         let speculate = !news && !due && ahead < lead && !idle && !quiet;
         if news || due || speculate {
             inputs.take_landing = core.actuator().landing_ready();
-            let keep = speculate && since_copy.is_none_or(|w| w >= REPLAY_WORK);
+            let keep = pace.keeps_copy(speculate);
             let before = keep.then(|| Box::new(core.clone()));
             let t = core.time();
             if let Some(r) = recorder.as_ref().filter(|_| news) {
@@ -743,11 +779,7 @@ fn simulate(
                 (None, Output::Interrupted { .. }) if speculate => continue,
                 (before, _) => before,
             };
-            since_copy = match (keep, speculate) {
-                (true, _) => Some(work.elapsed()),
-                (false, true) => since_copy.map(|w| w + work.elapsed()),
-                (false, false) => None,
-            };
+            pace.simulated(speculate, keep, work.elapsed());
             if period.reset.as_ref().is_some_and(|r| r.is_ok()) {
                 lock(clock).restart(core.time());
             }
@@ -773,10 +805,7 @@ fn simulate(
             }
         }
         let next = lock(clock).ahead(core.time());
-        let quiet = match last_news {
-            Some(t) if streaming => t.elapsed(),
-            _ => QUIET,
-        };
+        let quiet = pace.quiet_left(Instant::now());
         if fast {
             std::thread::yield_now();
         } else if next > 0.0 {
@@ -787,8 +816,8 @@ fn simulate(
                 Some(Duration::from_millis(IDLE_SLEEP_MS))
             } else if next >= lead {
                 Some(Duration::from_secs_f64(next - lead).max(Duration::from_micros(100)))
-            } else if quiet < QUIET {
-                Some(Duration::from_secs_f64(next).min(QUIET - quiet))
+            } else if !quiet.is_zero() {
+                Some(Duration::from_secs_f64(next).min(quiet))
             } else {
                 None
             };
@@ -1237,5 +1266,70 @@ impl Timekeeper {
     /// once the wall clock has reached its start, in fast mode at once.
     fn due(&self, sim_time: Real) -> bool {
         self.fast || self.ahead(sim_time) <= 0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: Duration = Duration::from_millis(1);
+
+    #[test]
+    fn a_lone_command_runs_ahead_at_once_and_a_stream_waits_the_quiet_time() {
+        let t0 = Instant::now();
+        let mut pace = Pace::default();
+        // A reversal, the first news: no quiet time.
+        pace.news(t0);
+        assert_eq!(pace.quiet_left(t0), Duration::ZERO);
+        // Another a second later: still lone.
+        pace.news(t0 + 1000 * MS);
+        assert_eq!(pace.quiet_left(t0 + 1000 * MS), Duration::ZERO);
+        // A command every millisecond: quiet for QUIET after each, then free again.
+        pace.news(t0 + 1001 * MS);
+        assert_eq!(pace.quiet_left(t0 + 1001 * MS), QUIET);
+        assert_eq!(pace.quiet_left(t0 + 1003 * MS), QUIET - 2 * MS);
+        assert_eq!(pace.quiet_left(t0 + 1001 * MS + QUIET), Duration::ZERO);
+        // News STREAM_GAP after the last is lone again.
+        pace.news(t0 + 1001 * MS + STREAM_GAP);
+        assert_eq!(pace.quiet_left(t0 + 1001 * MS + STREAM_GAP), Duration::ZERO);
+    }
+
+    #[test]
+    fn a_copy_is_kept_once_the_work_since_the_last_reaches_the_replay_bound() {
+        let mut pace = Pace::default();
+        // A period on time keeps none; the first period ahead after it keeps one.
+        assert!(!pace.keeps_copy(false));
+        pace.simulated(false, false, MS);
+        assert!(pace.keeps_copy(true));
+        pace.simulated(true, true, REPLAY_WORK / 4);
+        // Then none until the periods since have done REPLAY_WORK: going back to it redoes
+        // less than that.
+        let mut kept = Vec::new();
+        for _ in 0..12 {
+            let keep = pace.keeps_copy(true);
+            kept.push(keep);
+            pace.simulated(true, keep, REPLAY_WORK / 4);
+        }
+        assert_eq!(
+            kept,
+            [
+                false, false, false, true, false, false, false, true, false, false, false, true
+            ]
+        );
+        // After a period that takes longer than the bound, the next keeps one.
+        for _ in 0..3 {
+            let keep = pace.keeps_copy(true);
+            assert!(keep || pace.since_copy.is_some_and(|w| w < REPLAY_WORK));
+            pace.simulated(true, keep, 2 * REPLAY_WORK);
+            assert!(
+                pace.keeps_copy(true),
+                "a period of more than the bound calls for a copy after it"
+            );
+        }
+        // A period on time forgets the count: the next ahead keeps one again.
+        pace.simulated(true, false, REPLAY_WORK / 4);
+        pace.simulated(false, false, MS);
+        assert!(pace.keeps_copy(true));
     }
 }
