@@ -583,5 +583,11 @@ def test_an_overrunning_node_says_so_on_diagnostics(start_node, peer):
     status, values = diagnostics_of(peer, diag.last, "control period")
     assert float(values["work max [ms]"]) > 1.0, values
     assert "control periods published after their end" in status.message, status.message
-    # Behind the wall clock, with nothing ahead: the lead says so.
+    # Behind the wall clock, with nothing ahead: the lead says so, and the overruns are the
+    # work's (simulated after their end), not the publishing's.
     assert float(values["least lead in the last second [ms]"]) < 0.0, values
+    overruns = int(values["overruns since the start"])
+    simulated_late = int(values["overruns simulated after their end since the start"])
+    published_late = int(values["overruns simulated in time and published late since the start"])
+    assert simulated_late + published_late == overruns, values
+    assert simulated_late > published_late, values

@@ -108,6 +108,11 @@ pub fn statuses(id: &Identity, h: &Health, record: Option<&RecordStatus>) -> Vec
                 kv("periods in the last second", h.window_periods),
                 kv("overruns in the last second", h.window_overruns),
                 kv("overruns since the start", h.overruns),
+                kv("overruns simulated after their end since the start", h.simulated_late),
+                kv(
+                    "overruns simulated in time and published late since the start",
+                    h.overruns.saturating_sub(h.simulated_late),
+                ),
                 kv("periods since the start", h.periods),
                 kv("work p50 [ms]", ms(h.work[0])),
                 kv("work p99 [ms]", ms(h.work[1])),

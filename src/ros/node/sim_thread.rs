@@ -104,6 +104,10 @@ pub struct Health {
     pub periods: u64,
     /// Control periods published after their end since the start (realtime).
     pub overruns: u64,
+    /// Those of `overruns` whose simulation itself ended after the period's end (the work
+    /// did not fit); the others were simulated in time and published late (the publishing
+    /// thread woke late).
+    pub simulated_late: u64,
     /// Control periods in the last second, and those of them that overran.
     pub window_periods: u64,
     /// See `window_periods`.
@@ -461,6 +465,8 @@ struct Ahead {
     period: Period,
     /// Whether it took commands (its state is published at once).
     took_commands: bool,
+    /// Whether its simulation ended after its end on the wall clock (realtime).
+    simulated_late: bool,
     /// The actuator's event count and lost equilibria after it, and its segments.
     events_so_far: u32,
     tracking_failures: u64,
@@ -785,6 +791,7 @@ fn simulate(
             }
             idle = matches!(period.output, Output::Idle { .. });
             let a = core.actuator();
+            let simulated_late = lock(clock).ahead(core.time()) < 0.0;
             pipe.push(Ahead {
                 ahead: speculate,
                 before,
@@ -793,6 +800,7 @@ fn simulate(
                 end: core.time(),
                 period,
                 took_commands,
+                simulated_late,
                 events_so_far: a.events_so_far(),
                 tracking_failures: a.simulation().counters.tracking_failures as u64,
                 segments: a.segments(),
@@ -896,6 +904,7 @@ impl<'a> Outlet<'a> {
             end,
             period,
             took_commands,
+            simulated_late,
             events_so_far,
             tracking_failures,
             segments,
@@ -914,7 +923,7 @@ impl<'a> Outlet<'a> {
                 rejected,
                 margins,
             } => {
-                clock.tick(time, false);
+                clock.tick(time, false, false);
                 let (rtf, overruns) = (clock.real_time_factor(), clock.overruns);
                 let health = clock.health(rejected, tracking_failures, false);
                 drop(clock);
@@ -941,7 +950,7 @@ impl<'a> Outlet<'a> {
             }
             Output::Snapshot(mut snapshot, began) => {
                 let time = snapshot.view.time;
-                clock.tick(time, late);
+                clock.tick(time, late, simulated_late);
                 snapshot.rtf = clock.real_time_factor();
                 snapshot.overruns = clock.overruns;
                 if began {
@@ -972,7 +981,7 @@ impl<'a> Outlet<'a> {
                 }
             }
             Output::Interrupted { time, steps } => {
-                clock.tick(time, late);
+                clock.tick(time, late, simulated_late);
                 let (rtf, overruns) = (clock.real_time_factor(), clock.overruns);
                 drop(clock);
                 let why = if link.lock().stop { "the stop" } else { "a reset" };
@@ -1157,9 +1166,10 @@ impl Timekeeper {
     }
 
     /// A control period ending at simulated time `sim_time` was published, `late` if after
-    /// its end (a loop on time publishes it before): counts an overrun, says when the
-    /// simulation is behind, and re-anchors the realtime clock past [`MAX_LAG`].
-    fn tick(&mut self, sim_time: Real, late: bool) {
+    /// its end (a loop on time publishes it before), `simulated_late` if its simulation
+    /// ended after it too: counts an overrun, says when the simulation is behind, and
+    /// re-anchors the realtime clock past [`MAX_LAG`].
+    fn tick(&mut self, sim_time: Real, late: bool, simulated_late: bool) {
         self.periods += 1;
         let overran = !self.fast && late;
         self.window_overruns += u64::from(overran);
@@ -1169,6 +1179,7 @@ impl Timekeeper {
         }
         if overran {
             self.overruns += 1;
+            self.health.simulated_late += u64::from(simulated_late);
         }
         let lag = -self.ahead(sim_time);
         // (An idle loop lets the simulation fall up to IDLE_SLEEP_MS behind, by design.)
