@@ -5,7 +5,7 @@
 //! dynamics, the followed equilibrium's update, the observables) between snaps.
 
 use ribbon_actuator::config::SimConfig;
-use ribbon_actuator::dynamics::hybrid::Simulation;
+use ribbon_actuator::dynamics::hybrid::{BesideMode, Simulation};
 use ribbon_actuator::dynamics::{DynState, Dynamics, Integrator, StagePath, StepControl};
 use ribbon_actuator::rod::RodModel;
 use ribbon_actuator::solver::Solver;
@@ -116,39 +116,55 @@ fn implicit_steps_allocate_nothing_once_warm() {
 }
 
 #[test]
-fn the_nodes_loop_allocates_nothing_between_snaps() {
-    // The node's period (a command, `advance` of 1 ms, the catch-up of the followed
-    // equilibrium, the observables) with both stages turning at their speed limit, so the
-    // dynamics run throughout and the equilibrium follows them every period: from 0.1 to
-    // 0.4 s, 18 to 72 deg, well before the fold (a snap's onset, its landing's descent and
-    // its event allocate, once a snap).
+fn the_nodes_loop_allocates_nothing_between_snaps_but_the_trackers_copy_for_its_update_beside() {
+    // The node's period (a command, `advance_and_catch_up_with` of 1 ms: the dynamics and the
+    // catch-up of the followed equilibrium, the observables) with both stages turning at
+    // their speed limit, so the dynamics run throughout and the equilibrium follows them
+    // every period: from 0.1 to 0.4 s, 18 to 72 deg, well before the fold (a snap's onset,
+    // its landing's descent and its event allocate, once a snap). In place, nothing; with
+    // the update computed beside the period (the node's default), a copy of the tracker and
+    // its hand-over to the other thread, once a period at most.
     for n in [24, 50] {
         let mut cfg = SimConfig::default_config();
         cfg.segments = n;
-        let mut sim = Simulation::new(&cfg).unwrap();
-        let rate = cfg.stage.max_speed;
-        let mut k = 0;
-        let mut period = |sim: &mut Simulation| {
-            k += 1;
-            let phi = rate * 1e-3 * k as f64;
-            sim.command([phi, phi]).unwrap();
-            sim.advance(1e-3).unwrap();
-            sim.catch_up();
-            let _ = sim.observe();
-        };
-        for _ in 0..100 {
-            period(&mut sim);
-        }
-        let count = allocations_in(|| {
-            for _ in 0..300 {
+        for mode in [BesideMode::Off, BesideMode::Always] {
+            let mut sim = Simulation::new(&cfg).unwrap();
+            sim.follow_beside(mode);
+            let rate = cfg.stage.max_speed;
+            let mut k = 0;
+            let mut period = |sim: &mut Simulation| {
+                k += 1;
+                let phi = rate * 1e-3 * k as f64;
+                sim.command([phi, phi]).unwrap();
+                sim.advance_and_catch_up_with(1e-3, &mut |_, _| false).unwrap();
+                let _ = sim.observe();
+            };
+            for _ in 0..100 {
                 period(&mut sim);
             }
-        });
-        assert!(sim.events.is_empty() && sim.snap_in_progress().is_none());
-        assert!(sim.counters.dynamic_steps > 300, "{:?}", sim.counters);
-        assert_eq!(
-            count, 0,
-            "N = {n}: 300 periods of the node's loop allocated {count} times"
-        );
+            let copy = allocations_in(|| drop(sim.tracker().clone()));
+            let served = sim.counters.tracking_beside;
+            let count = allocations_in(|| {
+                for _ in 0..300 {
+                    period(&mut sim);
+                }
+            });
+            let served = sim.counters.tracking_beside - served;
+            assert!(sim.events.is_empty() && sim.snap_in_progress().is_none());
+            assert!(sim.counters.dynamic_steps > 300, "{:?}", sim.counters);
+            // The hand-over: the job, the flag shared with it, the channel of its result.
+            const HAND_OVER: usize = 8;
+            let bound = match mode {
+                BesideMode::Off => 0,
+                _ => {
+                    assert!(served >= 290, "N = {n}: {served} of 300 updates beside");
+                    300 * (copy + HAND_OVER)
+                }
+            };
+            assert!(
+                count <= bound,
+                "N = {n}, {mode:?}: 300 periods of the node's loop allocated {count} times (a tracker's copy {copy})"
+            );
+        }
     }
 }

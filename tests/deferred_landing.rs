@@ -8,7 +8,7 @@ mod common;
 
 use common::solver;
 use ribbon_actuator::config::SimConfig;
-use ribbon_actuator::dynamics::hybrid::{FOLD_STEP, LANDING_DEADLINE, Simulation, SnapEvent};
+use ribbon_actuator::dynamics::hybrid::{BesideMode, FOLD_STEP, LANDING_DEADLINE, Simulation, SnapEvent};
 use ribbon_actuator::params::ParamMap;
 use ribbon_actuator::rod::RodState;
 use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
@@ -225,4 +225,54 @@ fn reversals_one_stage_alone_and_a_return_report_the_same_events_whenever_the_la
         }
     }
     assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
+
+/// Drives the stages from `start` through `legs` (deg) in 1 ms periods as the realtime node
+/// does (`advance_and_catch_up_with`), each landing taken at its deadline (so at the same
+/// step in every run), with the tracker's end-of-period update computed as `mode` says;
+/// returns the simulation after the last snap has settled.
+fn drive_beside(cfg: &SimConfig, start: [f64; 2], legs: &[[f64; 2]], mode: BesideMode) -> Simulation {
+    let t_b = cfg.ribbon.bending_time();
+    let mut sim = Simulation::from_equilibrium(cfg, equilibrium_at(cfg, start)).unwrap();
+    sim.defer_landings(true);
+    sim.follow_beside(mode);
+    let period = |sim: &mut Simulation| sim.advance_and_catch_up_with(1e-3, &mut |_, _| false).unwrap();
+    for leg in legs {
+        sim.command(leg.map(f64::to_radians)).unwrap();
+        while !sim.drive.settled() {
+            period(&mut sim);
+        }
+    }
+    let t = sim.time();
+    while sim.time() < t + 20.0 * t_b || (sim.snap_in_progress().is_some() && sim.time() < t + 300.0 * t_b) {
+        period(&mut sim);
+    }
+    sim.finish();
+    sim
+}
+
+#[test]
+fn the_trackers_update_computed_beside_the_period_is_the_update_in_place_to_the_bit() {
+    let cfg = config(&[]);
+    // (name, start, legs), in degrees.
+    let scenes = [
+        ("full cycle", [0.0; 2], [[180.0; 2], [0.0; 2]]),
+        ("left alone", [0.0, 0.0], [[240.0, 0.0], [0.0, 0.0]]),
+    ];
+    for (name, start, legs) in &scenes {
+        let here = drive_beside(&cfg, *start, legs, BesideMode::Off);
+        let beside = drive_beside(&cfg, *start, legs, BesideMode::Always);
+        assert_eq!(here.counters.tracking_beside, 0, "{name}");
+        // Most periods of the motion end in an update that can run beside (not those that
+        // catch up on the path held for a landing): else this test would hold nothing.
+        let (served, updates) = (beside.counters.tracking_beside, beside.counters.tracking_updates);
+        assert!(2 * served > updates, "{name}: {served} of {updates} updates beside");
+        assert!(!here.events.is_empty(), "{name}: no snap");
+        assert_eq!(beside.events, here.events, "{name}");
+        assert_eq!(beside.state.rod.q, here.state.rod.q, "{name}: the state");
+        assert_eq!(beside.tracker().state.q, here.tracker().state.q, "{name}: the tracker");
+        let mut counters = beside.counters;
+        counters.tracking_beside = 0;
+        assert_eq!(counters, here.counters, "{name}");
+    }
 }

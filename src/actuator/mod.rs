@@ -8,7 +8,7 @@ pub mod foresight;
 
 use crate::Real;
 use crate::config::SimConfig;
-use crate::dynamics::hybrid::{Mode, SimError, Simulation, SnapEvent};
+use crate::dynamics::hybrid::{BesideMode, Mode, SimError, Simulation, SnapEvent};
 use crate::observe::{Pose, Shape, Wrench};
 use crate::rod::energy::TermEnergies;
 use foresight::Foresight;
@@ -112,6 +112,14 @@ pub struct Actuator {
     defer_landings: bool,
 }
 
+/// A simulation that serves a loop paced to the wall clock, or not: its landings off the
+/// thread, and the followed equilibrium's update at the end of each period beside the period's
+/// dynamics ([`Simulation::follow_beside`]).
+fn serve_realtime(sim: &mut Simulation, on: bool) {
+    sim.defer_landings(on);
+    sim.follow_beside(if on { BesideMode::WhenFree } else { BesideMode::Off });
+}
+
 impl Actuator {
     /// Builds the actuator of `cfg`, its setpoints limited to `±max_angle` (rad).
     pub fn new(cfg: &SimConfig, max_angle: Real) -> Result<Self, SimError> {
@@ -137,11 +145,12 @@ impl Actuator {
     /// every reset: the landing past each fold is then computed off the control thread
     /// ([`Simulation::defer_landings`]), so that a control period in which a snap begins is
     /// no longer than another (the landing is taken by [`Actuator::take_landing`], or when
-    /// the simulation needs it), and the scout runs below the loop's priority
-    /// ([`crate::background`]).
+    /// the simulation needs it), the followed equilibrium's update that ends each period
+    /// runs beside the period's dynamics when a core is free ([`Simulation::follow_beside`]),
+    /// and the scout runs below the loop's priority ([`crate::background`]).
     pub fn defer_landings(&mut self, on: bool) {
         self.defer_landings = on;
-        self.sim.defer_landings(on);
+        serve_realtime(&mut self.sim, on);
         if on {
             self.foresight.beside_realtime_loop();
         }
@@ -240,11 +249,7 @@ impl Actuator {
     /// and says after how many steps ([`Notice::Interrupted`]); the next period goes on from
     /// there.
     pub fn period_with(&mut self, period: Real, interrupt: &mut dyn FnMut(usize, Real) -> bool) -> Option<Notice> {
-        let e = self
-            .sim
-            .advance_with(period, interrupt)
-            .map(|()| self.sim.catch_up())
-            .err()?;
+        let e = self.sim.advance_and_catch_up_with(period, interrupt).err()?;
         if let SimError::Interrupted { steps, .. } = e {
             return Some(Notice::Interrupted { steps });
         }
@@ -252,7 +257,7 @@ impl Actuator {
         let time = self.sim.time();
         if let Ok(mut s) = Simulation::new(&self.cfg) {
             s.shift_clock(time);
-            s.defer_landings(self.defer_landings);
+            serve_realtime(&mut s, self.defer_landings);
             let _ = s.command(stage);
             self.sim = s;
         }

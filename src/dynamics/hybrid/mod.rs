@@ -31,8 +31,11 @@ use crate::solver::continuation::{ContinuationOptions, Tracker};
 use crate::solver::{SolveError, Solver};
 use thiserror::Error;
 
+mod beside;
 pub mod snap;
 
+use beside::Beside;
+pub use beside::BesideMode;
 use snap::{Deferred, Pending, Piece};
 pub use snap::{SnapEnd, SnapEvent};
 
@@ -136,6 +139,9 @@ pub struct SimCounters {
     /// Times the followed equilibrium was lost without a fold and found again by descent
     /// from the dynamic state.
     pub tracking_failures: usize,
+    /// Updates of the followed equilibrium during dynamics computed beside the dynamic
+    /// steps, on another thread ([`Simulation::follow_beside`]).
+    pub tracking_beside: usize,
 }
 
 /// Why the simulation stopped.
@@ -235,6 +241,16 @@ pub struct Simulation {
     /// The stages' path that the tracker has still to follow (held while a landing was
     /// computed off this thread), in straight pieces.
     held: Vec<Piece>,
+    /// Whether the tracker's update at the end of a dynamic step is computed beside it
+    /// ([`Simulation::follow_beside`]).
+    follow_beside: BesideMode,
+    /// That update, under way.
+    beside: Beside,
+    /// Whether a catch-up follows the advance under way.
+    catching_up: bool,
+    /// The wall time the last update of the tracker took: how long a step waits for the
+    /// update beside it once begun before it computes it in place.
+    update_cost: std::time::Duration,
     requested_time: Real,
     /// The clock's origin: [`Simulation::time`] is `epoch + state.time`. The simulation runs
     /// on the time since its last rest ([`Simulation::rebase`]), so that its arithmetic
@@ -322,6 +338,10 @@ impl Simulation {
             defer_landings: false,
             deferred: None,
             held: Vec::new(),
+            follow_beside: BesideMode::Off,
+            beside: Beside::default(),
+            catching_up: false,
+            update_cost: std::time::Duration::ZERO,
             requested_time: 0.0,
             epoch: 0.0,
             advance_steps: 0,
@@ -351,6 +371,19 @@ impl Simulation {
     /// a fold of the landed branch crossed before the landing is taken is met when it is.
     pub fn defer_landings(&mut self, on: bool) {
         self.defer_landings = on;
+    }
+
+    /// Whether the update of the followed equilibrium that ends a dynamic step runs on
+    /// another thread during the step ([`BesideMode::Off`] by default: a caller that times
+    /// its runs by its thread's CPU time, as `ribbon-sim pareto` does, counts the whole of
+    /// the work; the realtime node's actuator turns it on): the stage
+    /// angles at the step's end are known before it begins, so a copy of the tracker is
+    /// brought there on rayon's pool while the step runs, and the step takes its result if
+    /// the update it makes is that one. The same results to the bit whatever the mode, and a
+    /// step shorter by the update's work (a fifth to a third of a period's at the stages'
+    /// speed limit) when a core is free.
+    pub fn follow_beside(&mut self, mode: BesideMode) {
+        self.follow_beside = mode;
     }
 
     /// Moves the clock to `time` (s), keeping the state: for a simulation that continues
@@ -466,9 +499,28 @@ impl Simulation {
 
     /// Brings the followed equilibrium to the stages now, so that a fold crossed since its
     /// last update begins its snap at once: a caller that must learn of a snap within its own
-    /// control period calls this after each [`Simulation::advance`] (the node does).
+    /// control period calls this after each [`Simulation::advance`] (the node does, through
+    /// [`Simulation::advance_and_catch_up_with`]).
     pub fn catch_up(&mut self) {
         self.update_tracker();
+    }
+
+    /// [`Simulation::advance_with`], then [`Simulation::catch_up`]: the same, with the
+    /// catch-up's update computed beside the advance's last dynamic step
+    /// ([`Simulation::follow_beside`]).
+    pub fn advance_and_catch_up_with(
+        &mut self,
+        duration: Real,
+        interrupt: &mut dyn FnMut(usize, Real) -> bool,
+    ) -> Result<(), SimError> {
+        self.catching_up = true;
+        let advanced = self.advance_with(duration, interrupt);
+        self.catching_up = false;
+        if advanced.is_ok() {
+            self.catch_up();
+        }
+        self.beside.clear();
+        advanced
     }
 
     /// Reports a snap still under way as unfinished (at the end of a run).
@@ -536,16 +588,35 @@ impl Simulation {
                 }
             };
         }
-        self.dynamic_steps(start, end, h, interrupt)?;
         // A stage that reversed or stopped: bring the followed equilibrium to the turning
         // point, so that it follows the stages' path, not its chord.
         let v = self.drive.speed;
         let reversed = (0..2).any(|i| speed_before[i] * v[i] < 0.0 || (speed_before[i] != 0.0 && v[i] == 0.0));
-        let period = self.track_period();
-        if reversed || self.state.time - self.trace[0].0 >= period * (1.0 - CLOCK_SLACK) {
+        let due = |sim: &Self, time: Real| time - sim.trace[0].0 >= sim.track_period() * (1.0 - CLOCK_SLACK);
+        // (The caller's catch-up follows the advance's last step.)
+        let last = self.catching_up && self.requested_time - (t0 + h) <= CLOCK_SLACK * self.dt;
+        if reversed || last || due(self, t0 + h) {
+            self.start_beside(end);
+        }
+        let stepped = self.dynamic_steps(start, end, h, interrupt);
+        if stepped.is_ok() && (reversed || due(self, self.state.time)) {
             self.update_tracker();
         }
-        Ok(())
+        if stepped.is_err() || !last {
+            self.beside.clear();
+        }
+        stepped
+    }
+
+    /// Starts the tracker's update to the stage angles `end` beside the dynamic step that
+    /// ends there, if it will be the step's plain update: nothing held for a landing, and a
+    /// tracker not already there.
+    fn start_beside(&mut self, end: [Real; 2]) {
+        let wanted = self.follow_beside != BesideMode::Off;
+        if wanted && self.deferred.is_none() && self.held.is_empty() && self.tracker.state.stage != end {
+            let wait = self.follow_beside == BesideMode::Always;
+            self.beside = Beside::start(&self.tracker, end, self.defers_next_fold(), wait);
+        }
     }
 
     /// A snap that began during quasi-static tracking: the motion starts from the last

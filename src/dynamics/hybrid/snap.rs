@@ -48,6 +48,7 @@
 //! beyond), was provisional: the snap stays under way, and the fold met next on the branch
 //! takes the onset's place, with the motion recorded since.
 
+use super::beside::{self, Beside};
 use super::{
     CATCH_UP_TRAVEL, LANDED_FRACTION, LANDING_DEADLINE, Mode, RETURN_BAND, RETURN_DWELL, Simulation, SnapKind,
 };
@@ -348,8 +349,11 @@ impl Simulation {
     /// one that begins in this update) is waited for and taken, and the whole path held for
     /// it followed.
     pub(super) fn update_tracker_with(&mut self, force: bool) -> Option<(Real, [Real; 2])> {
+        // An update under way beside the step serves the first update after it started, if
+        // it is that one; none after (the tracker has moved).
+        let mut beside = std::mem::take(&mut self.beside);
         if self.deferred.is_none() && self.held.is_empty() {
-            return self.follow_trace();
+            return self.follow_trace(&mut beside);
         }
         self.hold_trace();
         let mut onset = None;
@@ -411,7 +415,7 @@ impl Simulation {
                 [from[0] + f * d[0], from[1] + f * d[1]]
             };
             left -= length.min(left);
-            onset = self.follow_to(to, &piece.trace).or(onset);
+            onset = self.follow_to(to, &piece.trace, &mut Beside::default()).or(onset);
             // The rest of a piece cut by the budget or by a fold waits.
             if !whole || self.deferred.is_some() {
                 self.held.insert(0, piece);
@@ -467,10 +471,10 @@ impl Simulation {
 
     /// Follows the trace to its last point (the body of [`Simulation::update_tracker`] when
     /// nothing is held); the trace then starts anew there.
-    fn follow_trace(&mut self) -> Option<(Real, [Real; 2])> {
+    fn follow_trace(&mut self, beside: &mut Beside) -> Option<(Real, [Real; 2])> {
         let &(_, to) = self.trace.last().expect("the trace holds the tracker's point");
         let trace = std::mem::take(&mut self.trace);
-        let onset = self.follow_to(to, &trace);
+        let onset = self.follow_to(to, &trace, beside);
         self.trace = trace;
         if self.deferred.is_some() {
             // A fold began a landing off the thread: the rest of the path waits for it.
@@ -486,22 +490,42 @@ impl Simulation {
         onset
     }
 
+    /// Whether the tracker's next update lands past a saddle-node fold off this thread. (A
+    /// fold met while a snap is under way that the ribbon has not committed to may be of a
+    /// branch it never reached, which the landing decides at once.)
+    pub(super) fn defers_next_fold(&self) -> bool {
+        self.defer_landings && self.pending.as_ref().is_none_or(|p| p.committed || p.provisional)
+    }
+
     /// Brings the tracker to `to` along the straight line from where it is, the stages'
     /// times along it in `trace`; begins a snap at each fold crossed. Returns the last onset.
-    fn follow_to(&mut self, to: [Real; 2], trace: &[(Real, [Real; 2])]) -> Option<(Real, [Real; 2])> {
+    /// The update is taken from `beside` if that one is under way there.
+    fn follow_to(
+        &mut self,
+        to: [Real; 2],
+        trace: &[(Real, [Real; 2])],
+        beside: &mut Beside,
+    ) -> Option<(Real, [Real; 2])> {
         let from = self.tracker.state.stage;
         let mut onset = None;
         if to != from {
             if self.mode == Mode::Dynamic {
                 self.counters.tracking_updates += 1;
             }
-            // A fold met while a snap is under way that the ribbon has not committed to may
-            // be of a branch it never reached, which the landing decides at once.
-            let defer = self.defer_landings && self.pending.as_ref().is_none_or(|p| p.committed || p.provisional);
-            let followed = if defer {
-                self.tracker.follow_deferring(to)
-            } else {
-                self.tracker.follow(to).map(|jumps| (jumps, None))
+            let defer = self.defers_next_fold();
+            let followed = match beside.take(to, defer, self.update_cost) {
+                Some((tracker, followed, took)) => {
+                    self.counters.tracking_beside += 1;
+                    self.tracker = tracker;
+                    self.update_cost = took;
+                    followed
+                }
+                None => {
+                    let begun = std::time::Instant::now();
+                    let followed = beside::follow(&mut self.tracker, to, defer);
+                    self.update_cost = begun.elapsed();
+                    followed
+                }
             };
             match followed {
                 Ok((jumps, fold)) => {
