@@ -6,8 +6,9 @@ For each N: the onsets (a `state` with `snapping` and new `snap_onset_*` angles)
 each reached the subscriber: its receipt time minus its simulated time, less the smallest such
 difference over all `state` messages of the run (the offset of the clocks and the fastest
 delivery); the node's overrun control periods and its worst real-time factor over any second
-(both from `state`), the node's own onset lateness from `/diagnostics`, and the node's peak
-resident memory (VmHWM). One row per N.
+(both from `state`), the node's own onset lateness from `/diagnostics`, the node's peak
+resident memory (VmHWM), and how many of the overruns `/diagnostics` counts as simulated
+after their end (the rest were published late). One row per N.
 
 Run with the interop suite's environment (tests/run-all sets it; a timing, not a test, so it
 is not in the suite):
@@ -104,6 +105,7 @@ def run(segments, cycles, verbose, extra):
         "periods": periods,
         "rtf_min": min(rtfs) if rtfs else float("nan"),
         "late_node": work.get("late onsets (over 5.000 ms)", "-"),
+        "simulated_late": work.get("overruns simulated after their end since the start", "-"),
         "peak_mb": peak_mb,
     }
 
@@ -115,13 +117,13 @@ def main():
     cycles = int(args[0]) if args else 20
     sizes = [int(a) for a in args[1:]] or [50, 100]
     print(f"{cycles} cycles 0 <-> pi at the speed limit, no dwell; onset lateness at an rclpy subscriber {' '.join(extra)}")
-    print(f"{'N':>4} {'onsets':>6} {'median ms':>9} {'max ms':>8} {'>5 ms':>6} {'overruns':>9} {'periods':>8} {'share':>7} {'min rtf':>8} {'late (node)':>11} {'peak MB':>8}")
+    print(f"{'N':>4} {'onsets':>6} {'median ms':>9} {'max ms':>8} {'>5 ms':>6} {'overruns':>9} {'periods':>8} {'share':>7} {'min rtf':>8} {'late (node)':>11} {'peak MB':>8} {'sim. late':>9}")
     for n in sizes:
         r = run(n, cycles, verbose, extra)
         share = r["overruns"] / max(r["periods"], 1)
         print(
             f"{r['N']:>4} {r['onsets']:>6} {r['median']:>9.2f} {r['max']:>8.2f} {r['over5']:>6} "
-            f"{r['overruns']:>9} {r['periods']:>8} {share:>7.2%} {r['rtf_min']:>8.3f} {r['late_node']:>11} {r['peak_mb']:>8.0f}"
+            f"{r['overruns']:>9} {r['periods']:>8} {share:>7.2%} {r['rtf_min']:>8.3f} {r['late_node']:>11} {r['peak_mb']:>8.0f} {r['simulated_late']:>9}"
         )
 
 
