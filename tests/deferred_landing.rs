@@ -100,17 +100,7 @@ fn drive(cfg: &SimConfig, integrator: &str, start: [f64; 2], legs: &[[f64; 2]], 
         }
         shown = now;
     };
-    for leg in legs {
-        sim.command(leg.map(f64::to_radians)).unwrap();
-        while !sim.drive.settled() {
-            step(&mut sim);
-        }
-    }
-    let t = sim.time();
-    while sim.time() < t + 20.0 * t_b || (sim.snap_in_progress().is_some() && sim.time() < t + 300.0 * t_b) {
-        step(&mut sim);
-    }
-    sim.finish();
+    run_legs(&mut sim, legs, t_b, &mut step);
     Run {
         events: sim.events.clone(),
         onsets,
@@ -236,19 +226,26 @@ fn drive_beside(cfg: &SimConfig, start: [f64; 2], legs: &[[f64; 2]], mode: Besid
     let mut sim = Simulation::from_equilibrium(cfg, equilibrium_at(cfg, start)).unwrap();
     sim.defer_landings(true);
     sim.follow_beside(mode);
-    let period = |sim: &mut Simulation| sim.advance_and_catch_up_with(1e-3, &mut |_, _| false).unwrap();
+    let mut period = |sim: &mut Simulation| sim.advance_and_catch_up_with(1e-3, &mut |_, _| false).unwrap();
+    run_legs(&mut sim, legs, t_b, &mut period);
+    sim
+}
+
+/// Commands `legs` (setpoints, deg) in turn, each as soon as the stages arrive, running
+/// `period` until they do; then holds until the last snap has settled (at least 20 `t_b`, at
+/// most 300), and finishes the run.
+fn run_legs(sim: &mut Simulation, legs: &[[f64; 2]], t_b: f64, period: &mut dyn FnMut(&mut Simulation)) {
     for leg in legs {
         sim.command(leg.map(f64::to_radians)).unwrap();
         while !sim.drive.settled() {
-            period(&mut sim);
+            period(sim);
         }
     }
     let t = sim.time();
     while sim.time() < t + 20.0 * t_b || (sim.snap_in_progress().is_some() && sim.time() < t + 300.0 * t_b) {
-        period(&mut sim);
+        period(sim);
     }
     sim.finish();
-    sim
 }
 
 #[test]
