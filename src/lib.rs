@@ -54,6 +54,7 @@ pub mod rod;
 #[cfg(feature = "middleware")]
 pub mod ros;
 pub mod scene;
+mod scratch;
 pub mod solver;
 #[cfg(feature = "middleware")]
 pub mod stream;

@@ -66,6 +66,7 @@ use crate::config::DampingParams;
 use crate::linalg::BandMatrix;
 use crate::rod::energy::{Level, viscous_matrix};
 use crate::rod::{RodModel, RodState};
+use crate::scratch::Scratch;
 use crate::solver::{Quadratic, SolveError, Solver};
 use thiserror::Error;
 
@@ -347,8 +348,8 @@ struct Attempt {
 }
 
 /// Buffers of the implicit steps, kept so that a step allocates nothing. Each step fills
-/// them before it reads them, so a copy of the dynamics starts them empty (the realtime
-/// node's copies of its simulation need not carry them).
+/// them before it reads them, so a copy of the dynamics starts them empty
+/// ([`Scratch`]: the realtime node's copies of its simulation need not carry them).
 #[derive(Debug, Default)]
 struct StepWork {
     qn: Vec<Real>,
@@ -358,12 +359,6 @@ struct StepWork {
     defect: Vec<Real>,
     trial: Option<RodState>,
     quadratic: Option<Quadratic>,
-}
-
-impl Clone for StepWork {
-    fn clone(&self) -> Self {
-        Self::default()
-    }
 }
 
 /// Energy bookkeeping of the explicit integrator, to detect instability.
@@ -393,7 +388,7 @@ pub struct Dynamics {
     damping_matrix: BandMatrix,
     damping_free: BandMatrix,
     drag_free: Vec<Real>,
-    work: StepWork,
+    work: Scratch<StepWork>,
 }
 
 impl Dynamics {
@@ -413,7 +408,7 @@ impl Dynamics {
             damping_matrix: BandMatrix::zeros(0, 0),
             damping_free: BandMatrix::zeros(0, 0),
             drag_free: Vec::new(),
-            work: StepWork::default(),
+            work: Scratch::default(),
         }
     }
 
@@ -573,7 +568,7 @@ impl Dynamics {
         let free = solver.model.free_range();
         let viscous = self.assemble_damping(solver, &state.rod);
         solver.evaluate(&mut state.rod, Level::Gradient);
-        let mut w = std::mem::take(&mut self.work);
+        let mut w = std::mem::take(&mut *self.work);
         w.vn.clear();
         w.vn.extend_from_slice(&state.v[free.clone()]);
         w.an.clear();
@@ -586,7 +581,7 @@ impl Dynamics {
             let force = -solver.eval.grad[f] - w.an[k] - self.drag_free[k] * w.vn[k];
             state.a[f] = force / mass[k];
         }
-        self.work = w;
+        *self.work = w;
     }
 
     fn implicit_with_retries(
@@ -704,7 +699,7 @@ impl Dynamics {
         let free = solver.model.free_range();
         let viscous = self.assemble_damping(solver, &state.rod);
         let rule = self.rule(state, dt);
-        let mut w = std::mem::take(&mut self.work);
+        let mut w = std::mem::take(&mut *self.work);
         w.qn.clear();
         w.qn.extend_from_slice(&state.rod.q[free.clone()]);
         w.vn.clear();
@@ -834,7 +829,7 @@ impl Dynamics {
         };
         w.quadratic = solver.take_quadratic();
         w.trial = Some(trial);
-        self.work = w;
+        *self.work = w;
         let (iterations, factorizations) = result?;
         if !error.is_finite() {
             return Err(SolveError::NonFinite { what: "implicit step" });
@@ -846,7 +841,7 @@ impl Dynamics {
     /// accelerations by `rule`, the history for BDF2, time.
     fn commit(&mut self, solver: &Solver, state: &mut DynState, stage_end: [Real; 2], dt: Real, rule: Rule) {
         let free = solver.model.free_range();
-        let w = &mut self.work;
+        let w = &mut *self.work;
         let trial = w.trial.as_mut().expect("an attempt was solved");
         let (qn, vn, an) = (&w.qn, &w.vn, &w.an);
         let (a0, a1, a2) = rule.alphas();

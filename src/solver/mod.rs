@@ -30,6 +30,7 @@ use crate::linalg::{BandLdlt, BandMatrix};
 use crate::observe::{Observables, observe};
 use crate::rod::energy::{Evaluation, Level, evaluate};
 use crate::rod::{RodModel, RodState};
+use crate::scratch::Scratch;
 use thiserror::Error;
 
 /// Why an equilibrium solve stopped without an equilibrium.
@@ -313,32 +314,6 @@ pub struct Solver {
     spare: Scratch<Option<RodState>>,
 }
 
-/// A buffer whose contents never outlive the call that fills it: a copy of its owner
-/// starts it empty (each use sizes it first), so that the copies the realtime node keeps
-/// of its simulation carry only what the simulation goes on from (a third of a solver's
-/// bytes at N = 100 are such buffers).
-#[derive(Debug, Default)]
-struct Scratch<T>(T);
-
-impl<T: Default> Clone for Scratch<T> {
-    fn clone(&self) -> Self {
-        Self(T::default())
-    }
-}
-
-impl<T> std::ops::Deref for Scratch<T> {
-    type Target = T;
-    fn deref(&self) -> &T {
-        &self.0
-    }
-}
-
-impl<T> std::ops::DerefMut for Scratch<T> {
-    fn deref_mut(&mut self) -> &mut T {
-        &mut self.0
-    }
-}
-
 /// `sqrt(vᵀ M v)` for the diagonal mass metric `m`.
 fn mass_norm(v: &[Real], m: &[Real]) -> Real {
     v.iter().zip(m).map(|(x, m)| x * x * m).sum::<Real>().sqrt()
@@ -458,7 +433,7 @@ impl Solver {
     /// of that point, left in `self.trial_q`).
     fn objective_along(&mut self, state: &RodState, alpha: Real) -> Real {
         let free = self.model.free_range();
-        self.trial_q.0.clone_from(&state.q);
+        (*self.trial_q).clone_from(&state.q);
         for (q, s) in self.trial_q[free].iter_mut().zip(&self.step) {
             *q += alpha * s;
         }
@@ -695,10 +670,10 @@ impl Solver {
         max_travel: Real,
         max_iterations: usize,
     ) -> Result<SolveReport, SolveError> {
-        let mut start = std::mem::take(&mut self.descend_start.0);
+        let mut start = std::mem::take(&mut *self.descend_start);
         start.clone_from(&state.q);
         let result = self.descend_from(state, max_travel, max_iterations, &start);
-        self.descend_start.0 = start;
+        *self.descend_start = start;
         result
     }
 
@@ -1136,7 +1111,7 @@ impl Solver {
         previous: Option<(&[Real], Real)>,
         older: Option<(&[Real], Real)>,
     ) -> Result<(RodState, TrackReport), SolveError> {
-        let mut tangent = std::mem::take(&mut self.tangent_buf.0);
+        let mut tangent = std::mem::take(&mut *self.tangent_buf);
         self.predictor_tangent_into(state, dir, &mut tangent);
         let mut trial = match self.spare.take() {
             Some(mut spare) => {
@@ -1182,8 +1157,8 @@ impl Solver {
         // correction converges in a few Newton steps; sliding along a valley for more means
         // the followed equilibrium is gone.
         let max_travel = (4.0 * self.size_of(&tangent) * t).max(1e-2);
-        self.tangent_buf.0 = tangent;
-        let mut predicted = std::mem::take(&mut self.predicted_q.0);
+        *self.tangent_buf = tangent;
+        let mut predicted = std::mem::take(&mut *self.predicted_q);
         predicted.clone_from(&trial.q);
         let result = self.descend_within(&mut trial, max_travel, continuation::CORRECTOR_ITERATIONS);
         let report = match result {
@@ -1193,12 +1168,12 @@ impl Solver {
                 movement: self.distance(&trial, state),
             },
             Err(e) => {
-                self.predicted_q.0 = predicted;
+                *self.predicted_q = predicted;
                 *self.spare = Some(trial);
                 return Err(e);
             }
         };
-        self.predicted_q.0 = predicted;
+        *self.predicted_q = predicted;
         Ok((trial, report))
     }
 
