@@ -87,17 +87,17 @@ impl Beside {
         let (send, result) = sync_channel(1);
         let mine = Arc::clone(&claimed);
         rayon::spawn(move || {
+            let begun = since_epoch();
             if mine
-                .compare_exchange(0, since_epoch(), Ordering::AcqRel, Ordering::Acquire)
+                .compare_exchange(0, begun, Ordering::AcqRel, Ordering::Acquire)
                 .is_err()
             {
                 return;
             }
             // A panic here is the update's own: the step computes it in place and meets it.
             let done = catch_unwind(AssertUnwindSafe(|| {
-                let begun = Instant::now();
                 let followed = follow(&mut copy, to, defer);
-                (copy, followed, begun.elapsed())
+                (copy, followed, Duration::from_nanos(since_epoch() - begun))
             }));
             let _ = send.send(done.ok());
         });
