@@ -303,6 +303,17 @@ impl<'a> Continuation<'a> {
         self.branch
     }
 
+    /// What the continuation knows of its branch now.
+    pub fn branch(&self) -> &Branch {
+        &self.branch
+    }
+
+    /// Goes back to a branch's memory taken by [`Continuation::branch`] (with the state it
+    /// had then; the solver's factorization must be made of that state again).
+    pub fn set_branch(&mut self, branch: &Branch) {
+        self.branch.clone_from(branch);
+    }
+
     /// Lowest eigenvalue (1/s²) at the current state.
     pub fn lowest_eigenvalue(&self) -> Real {
         self.branch.lambda

@@ -312,6 +312,28 @@ pub struct Solver {
     predicted_q: Scratch<Vec<Real>>,
     descend_start: Scratch<Vec<Real>>,
     spare: Scratch<Option<RodState>>,
+    /// The factorization set aside by [`Solver::probe`], with what the solver knows of it.
+    kept: Scratch<Option<Kept>>,
+}
+
+/// A factorization set aside ([`Solver::probe`]).
+#[derive(Debug, Default)]
+struct Kept {
+    ldlt: BandLdlt,
+    factored_q: Vec<Real>,
+    approx_q: Vec<Real>,
+    clamp_columns: Vec<[Real; 2]>,
+}
+
+/// What [`Solver::probe`] found of a state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Probe {
+    /// The Newton step's size (positions relative to R, twists in rad).
+    pub distance: Real,
+    /// Negative eigenvalues of the free-DOF Hessian.
+    pub negative: usize,
+    /// The lowest eigenvalue of `H v = lambda M v` (1/s²), where none is negative.
+    pub lowest: Option<Real>,
 }
 
 /// `sqrt(vᵀ M v)` for the diagonal mass metric `m`.
@@ -364,6 +386,7 @@ impl Solver {
             predicted_q: Scratch::default(),
             descend_start: Scratch::default(),
             spare: Scratch::default(),
+            kept: Scratch::default(),
             model,
             params,
         }
@@ -559,6 +582,69 @@ impl Solver {
         }
         self.ldlt.solve_in_place(&mut self.step);
         self.stats.solves += 1;
+    }
+
+    /// Factorizes the Hessian at `state` itself, and returns its negative eigenvalues. A
+    /// converged Newton step keeps the factorization of a point up to
+    /// [`FACTOR_REUSE_DISTANCE`] away, close enough for a predictor and the inertia, not for
+    /// a tangent whose stiff components (the stretching's) must be right to 1e-9: the stage
+    /// forces' rates along the branch, from it, were off by 3 % with the reused one.
+    pub fn factor_at(&mut self, state: &mut RodState) -> usize {
+        self.evaluate(state, Level::Hessian);
+        let negative = self.factor(0.0);
+        self.mark_factored(state);
+        negative
+    }
+
+    /// How far `state` lies from an equilibrium, and how stable it is there, from a Hessian
+    /// and a factorization of its own: the size of the Newton step (positions relative to R,
+    /// twists in rad; the distance to second order), the negative eigenvalues of the Hessian,
+    /// and, where there are none, its lowest eigenvalue ([`Solver::lowest_eigenvalue`]).
+    /// `state` is not moved, and the solver's factorization, with what it knows of it, is
+    /// kept as it was (set aside meanwhile).
+    pub fn probe(&mut self, state: &mut RodState) -> Probe {
+        let mut kept = self.kept.take().unwrap_or_default();
+        std::mem::swap(&mut kept.ldlt, &mut self.ldlt);
+        kept.factored_q.clone_from(&self.factored_q);
+        kept.approx_q.clone_from(&self.approx_q);
+        kept.clamp_columns.clone_from(&self.clamp_columns);
+        let flags = (
+            self.factor_current,
+            self.approx_valid,
+            self.implicit_factor,
+            self.clamp_diagonal,
+        );
+        self.evaluate(state, Level::Hessian);
+        let negative = self.factor(0.0);
+        self.newton_step();
+        let distance = self.step_size(&self.step);
+        // The lowest eigenvalue one Newton step on: the soft modes' stiffness moves with the
+        // tension, which a distance far below the tolerance moves (the axial stiffness is
+        // some 1e6 times the bending's).
+        let lowest = (negative == 0 && distance.is_finite()).then(|| {
+            let mut on = state.clone();
+            self.advance(&mut on, &self.step.clone(), 1.0);
+            self.evaluate(&mut on, Level::Hessian);
+            self.factor(0.0);
+            self.mark_factored(&on);
+            self.lowest_eigenvalue(&mut on)
+        });
+        std::mem::swap(&mut kept.ldlt, &mut self.ldlt);
+        std::mem::swap(&mut kept.factored_q, &mut self.factored_q);
+        std::mem::swap(&mut kept.approx_q, &mut self.approx_q);
+        std::mem::swap(&mut kept.clamp_columns, &mut self.clamp_columns);
+        (
+            self.factor_current,
+            self.approx_valid,
+            self.implicit_factor,
+            self.clamp_diagonal,
+        ) = flags;
+        *self.kept = Some(kept);
+        Probe {
+            distance,
+            negative,
+            lowest,
+        }
     }
 
     /// Newton to a stable equilibrium from `state` ([`Solver::descend_within`] without a
@@ -906,6 +992,11 @@ impl Solver {
         (lambda, self.eigvec.clone())
     }
 
+    /// The mode of the last [`Solver::lowest_eigenvalue`] (M-normalised, free DOFs).
+    pub fn last_lowest_mode(&self) -> &[Real] {
+        &self.eigvec
+    }
+
     /// The lowest eigenvalue of [`Solver::lowest_mode`] alone (its mode stays with the
     /// solver as the next call's start): without allocating.
     pub fn lowest_eigenvalue(&mut self, state: &mut RodState) -> Real {
@@ -1036,10 +1127,15 @@ impl Solver {
     /// The tangent `dq_free / dt` of the equilibrium branch when the stage angles move by
     /// `dphi` per unit of `t`, from the current factorization (`state` must be solved).
     pub fn tangent(&mut self, state: &mut RodState, dphi: [Real; 2]) -> Vec<Real> {
-        self.stability(state);
         let mut dq = Vec::new();
-        self.tangent_from_factorization(dphi, &mut dq);
+        self.tangent_into(state, dphi, &mut dq);
         dq
+    }
+
+    /// [`Solver::tangent`] into `out` (without allocating once it has the size).
+    pub fn tangent_into(&mut self, state: &mut RodState, dphi: [Real; 2], out: &mut Vec<Real>) {
+        self.stability(state);
+        self.tangent_from_factorization(dphi, out);
     }
 
     /// The tangent for a predictor, into `out`: from the factorization at hand when it is of
