@@ -37,6 +37,7 @@ fn invalid_input_exits_2_naming_key_and_range() {
         ),
         (vec!["--to-deg", "NaN"], vec!["--to-deg", "finite"]),
         (vec!["--step-deg", "0"], vec!["--step-deg", "(0, 10]"]),
+        (vec!["--max-step-deg", "inf"], vec!["--max-step-deg", "(0, 10]"]),
         (
             vec!["--config", "no/such/file.yaml"],
             vec!["no/such/file.yaml", "cannot read"],
@@ -120,6 +121,11 @@ fn json_sweep_follows_the_contract() {
         assert_eq!(s["negative_eigenvalues"].as_u64(), Some(0));
     }
     assert_eq!(samples[130]["phi_deg"].as_f64(), Some(130.0));
+    // Every sample counted once: the base state solved, the rest either solved or from the
+    // branch's cubic inside a long step (at 1 deg samples and steps of at most 4, 52 are).
+    let count = |k: &str| v["sampling"][k].as_u64().unwrap();
+    assert_eq!(count("interpolated") + count("stepped") + 1, 131);
+    assert!(count("interpolated") >= 40, "{}", v["sampling"]);
 }
 
 #[test]

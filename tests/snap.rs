@@ -8,7 +8,7 @@ use common::{kirchhoff, run_sweep, solver};
 use ribbon_actuator::observe::observe;
 use ribbon_actuator::rod::energy::Level;
 use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
-use ribbon_actuator::solver::sweep::{Transition, is_flip};
+use ribbon_actuator::solver::sweep::{SweepOptions, Transition, is_flip, sweep};
 
 /// phi* (deg) of a thin (w/h = 40) Kirchhoff ribbon, swept to 125 deg (past the snap).
 fn thin_phi_star(f: impl FnOnce(&mut ribbon_actuator::config::SimConfig)) -> f64 {
@@ -150,7 +150,13 @@ fn past_the_flip_the_branch_is_the_base_branch_mirrored() {
         } else {
             kirchhoff(|c| c.segments = segments)
         };
-        let res = run_sweep(&cfg, 180.0);
+        // Every sample solved (none from the branch's cubic, which is within 1e-7 of it):
+        // the identity holds to the solver's tolerance.
+        let options = SweepOptions {
+            max_step: SweepOptions::default().step,
+            ..SweepOptions::default()
+        };
+        let res = sweep(&mut solver(&cfg), options, |_| {}).unwrap();
         let (r, c) = (cfg.ribbon.arch_radius, cfg.ribbon.twist_stiffness());
         let phi_star = res.phi_star.unwrap().to_degrees();
         let at = |deg: f64| {

@@ -15,7 +15,10 @@ use ribbon_actuator::solver::sweep::{SweepOptions, sweep};
 
 /// The one landing descent of the sweep, from the fold to the flipped equilibrium, started
 /// as the continuation starts it: 373 shifted Newton iterations and Hessians, 386
-/// factorizations and 560 energies. Its line search extrapolates accepted full steps (the
+/// factorizations and 560 energies, from the fold of the sweep that solves every sample (the
+/// fold of the default sweep, whose samples inside long steps come from the branch's cubic,
+/// lies within round-off of it, and its descent took 376-383 iterations as the steps before
+/// the fold changed: the count follows the fold's state at round-off). Its line search extrapolates accepted full steps (the
 /// quadratic model reaches about 1e-2 along this valley): taking the parabola's trial only
 /// where it is higher instead of lower takes 395, 430 and 619; doubling alone took 856 energies
 /// (docs/BENCHMARKS.md, "The line search's extrapolation"), and without any extrapolation
@@ -25,7 +28,11 @@ use ribbon_actuator::solver::sweep::{SweepOptions, sweep};
 #[test]
 fn the_landing_descent_takes_its_measured_work() {
     let cfg = SimConfig::default_config();
-    let res = sweep(&mut work::solver(&cfg), SweepOptions::default(), |_| {}).unwrap();
+    let solved = SweepOptions {
+        max_step: SweepOptions::default().step,
+        ..SweepOptions::default()
+    };
+    let res = sweep(&mut work::solver(&cfg), solved, |_| {}).unwrap();
     let (report, landing, mut st) = work::landing_descent(&cfg, &res.snaps[0].jump);
     let [hessians, _, energies, factorizations, _] = work::per(landing, 1);
     // The flipped equilibrium, where the sweep lands (y0/R = 0.4035).

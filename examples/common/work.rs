@@ -7,6 +7,19 @@ use ribbon_actuator::rod::{RodModel, RodState};
 use ribbon_actuator::solver::continuation::{Continuation, Jump, LANDING_NUDGE, Tracker};
 use ribbon_actuator::solver::{SolveReport, Solver, SolverStats};
 
+/// The configuration of the parameter file `config/<name>` of the repository.
+#[allow(dead_code)]
+pub fn config_file(name: &str) -> SimConfig {
+    let mut p = ribbon_actuator::params::ParamMap::defaults();
+    p.load_file(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("config")
+            .join(name),
+    )
+    .expect("a config of the repository");
+    SimConfig::from_params(&p).expect("a valid config")
+}
+
 /// A solver of `cfg`.
 pub fn solver(cfg: &SimConfig) -> Solver {
     Solver::new(RodModel::new(cfg).expect("a valid configuration"), cfg.solver)

@@ -13,7 +13,7 @@
 //!   (the linear response has 0.54 there, a flipped ribbon at 180 deg 0.46).
 //! - `none`: none of these by the end of the path.
 
-use super::continuation::{Continuation, ContinuationError, ContinuationOptions, Jump};
+use super::continuation::{Branch, Continuation, ContinuationError, ContinuationOptions, Jump};
 use super::{SolveError, Solver};
 use crate::Real;
 use crate::observe::{Observables, Shape};
@@ -110,8 +110,12 @@ pub struct Sample {
 pub struct SweepOptions {
     /// Final angle (rad).
     pub to: Real,
-    /// Sampling step (rad); also the largest continuation step.
+    /// Sampling step (rad).
     pub step: Real,
+    /// Largest continuation step (rad; default 4 deg): the samples inside a step longer than
+    /// `step` come from the branch's cubic between the step's ends, checked against an
+    /// equilibrium at its midpoint; at most `step`, every sample is solved, a step's end.
+    pub max_step: Real,
     /// Fold location interval (rad; default 0.01 deg).
     pub locate_tol: Real,
     /// The stage path's direction `(d_left, d_right)`: `phi = s d / max|d|` for `s` from 0
@@ -124,6 +128,7 @@ impl Default for SweepOptions {
         Self {
             to: std::f64::consts::PI,
             step: 0.5_f64.to_radians(),
+            max_step: 4.0_f64.to_radians(),
             locate_tol: 0.01_f64.to_radians(),
             direction: [1.0, 1.0],
         }
@@ -164,6 +169,20 @@ pub struct SweepResult {
     pub torque_slope: Real,
     /// The state at the end of the path.
     pub final_state: RodState,
+    /// How the samples were found.
+    pub work: SweepWork,
+}
+
+/// How a sweep's samples were found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub struct SweepWork {
+    /// Samples from the branch's cubic inside a long continuation step.
+    pub interpolated: usize,
+    /// Samples at a continuation step's end.
+    pub stepped: usize,
+    /// Long steps followed again sample by sample (a jump in them, or a cubic too far from
+    /// the branch).
+    pub redone: usize,
 }
 
 /// Why a sweep failed.
@@ -213,36 +232,130 @@ pub fn sweep_with_states(
     let (dy0, dtau) = solver.linear_response(&mut state, dir);
     let r = model.ribbon.arch_radius;
     let cont_opts = ContinuationOptions {
-        max_step: options.step,
+        max_step: options.max_step.max(options.step),
         locate_tol: options.locate_tol,
     };
     let mut cont = Continuation::new(solver, &mut state, cont_opts);
     let mut samples = Vec::new();
     let mut jumps = Vec::new();
-    let mut sample_here = |cont: &mut Continuation<'_>, state: &mut RodState, phi: Real| {
-        let (obs, shape) = cont.solver.observe_with_shape(state);
-        let neg = cont.solver.stability(state);
-        let s = Sample {
-            phi,
-            obs,
-            shape,
-            negative_eigenvalues: neg,
-            lowest_eigenvalue: cont.lowest_eigenvalue(),
+    let mut sample_here =
+        |cont: &mut Continuation<'_>, state: &mut RodState, phi: Real, between: Option<(&Observables, usize, Real)>| {
+            let (mut obs, shape) = cont.solver.observe_with_shape(state);
+            let (negative_eigenvalues, lowest_eigenvalue) = match between {
+                // Inside a long step: the observables that a state off the branch by the cubic's
+                // error would get wrong (the stiff stretching's forces) from the branch's cubic;
+                // the inertia of the step's end, and the lowest eigenvalue interpolated.
+                Some((precise, neg, lambda)) => {
+                    obs.y0 = precise.y0;
+                    obs.stage_torque = precise.stage_torque;
+                    obs.wrench = precise.wrench;
+                    obs.energy = precise.energy;
+                    (neg, lambda)
+                }
+                None => (cont.solver.stability(state), cont.lowest_eigenvalue()),
+            };
+            let s = Sample {
+                phi,
+                obs,
+                shape,
+                negative_eigenvalues,
+                lowest_eigenvalue,
+            };
+            progress(&s, state);
+            s
         };
-        progress(&s, state);
-        s
-    };
-    samples.push(sample_here(&mut cont, &mut state, 0.0));
+    samples.push(sample_here(&mut cont, &mut state, 0.0, None));
     let n_steps = (options.to / options.step - 1e-9).ceil().max(0.0) as usize;
-    // Keep the state before each sample, to refine a torque zero from it.
+    // Keep the state of each sample, to refine a torque zero from it.
     let mut states = vec![state.clone()];
     let mut at = 0.0;
-    for k in 1..=n_steps {
-        let target = (k as Real * options.step).min(options.to);
-        jumps.extend(cont.advance(&mut state, dir, target - at)?);
-        at = target;
-        samples.push(sample_here(&mut cont, &mut state, target));
+    let mut k = 0;
+    let longest = ((options.max_step / options.step) * (1.0 + 1e-9)).floor().max(1.0) as usize;
+    let mut between = Between::new(&state, samples[0].obs.clone());
+    let mut work = SweepWork::default();
+    // After a long step refused, the path is followed sample by sample up to here.
+    let mut short_until = 0;
+    // The samples a long step spans, set by the cubic's error on the last one.
+    let mut span = longest;
+    while k < n_steps {
+        let mut m = if k < short_until { 1 } else { span.min(n_steps - k) };
+        // A fold ahead is met in steps of one sample: a long step with a jump in it is
+        // followed again sample by sample.
+        if let Some(d) = cont.branch().predicted_fold_distance() {
+            m = m.min(((0.5 * d / options.step) as usize).max(1));
+        }
+        let target = ((k + m) as Real * options.step).min(options.to);
+        if m == 1 {
+            let found = cont.advance(&mut state, dir, target - at)?;
+            if !found.is_empty() {
+                // Past a jump the branch's memory starts again: the long steps grow back
+                // from one sample (a cascade of snaps, as on a wide ribbon turned at one
+                // stage, has one every few degrees).
+                short_until = k + 1;
+                span = 1;
+            }
+            jumps.extend(found);
+            at = target;
+            k += 1;
+            samples.push(sample_here(&mut cont, &mut state, target, None));
+            states.push(state.clone());
+            work.stepped += 1;
+            between.start_known = false;
+            if k >= short_until {
+                span = (2 * span).min(longest);
+            }
+            continue;
+        }
+        between.begin(&mut cont, &mut state, dir);
+        // A fold met in a long step is not landed past (the step is taken again sample by
+        // sample, which lands once).
+        let (found, fold) = cont.advance_deferring(&mut state, dir, target - at)?;
+        let interior: Vec<Real> = (k + 1..k + m).map(|j| j as Real * options.step).collect();
+        let fit = if found.is_empty() && fold.is_none() {
+            between.interpolate(&mut cont, &mut state, dir, at, target, &interior)
+        } else {
+            Fit::Jump
+        };
+        let error = match fit {
+            Fit::Within { error } => error,
+            refused => {
+                // From the step's start again: after a jump (or a midpoint off every
+                // branch) sample by sample to the step's end, else with a step the cubic's
+                // error allows.
+                state.clone_from(&between.start);
+                cont.set_branch(&between.branch);
+                cont.solver.stability(&mut state);
+                between.start_known = true;
+                match refused {
+                    Fit::Beyond { error } if next_span(m, error) > 1 => span = next_span(m, error).min(m - 1),
+                    // Where even two samples are too far apart for the cubic, a fold is
+                    // likely near (the branch's derivatives grow without bound toward one):
+                    // the samples are stepped up to the next jump, or for a while.
+                    Fit::Beyond { .. } => short_until = (k + SHORT_SPANS * longest).min(n_steps),
+                    // A jump, or a fold crossed: sample by sample to the step's end.
+                    Fit::Jump | Fit::Off | Fit::Within { .. } => short_until = k + m,
+                }
+                work.redone += 1;
+                continue;
+            }
+        };
+        let neg = cont.solver.stability(&mut state);
+        between.to.lambda = cont.lowest_eigenvalue();
+        for (j, &phi) in interior.iter().enumerate() {
+            let precise = between.observables_at(phi);
+            let lambda = between.lowest_at(j, phi);
+            let s = sample_here(&mut cont, &mut between.states[j], phi, Some((&precise, neg, lambda)));
+            samples.push(s);
+            states.push(between.states[j].clone());
+        }
+        work.interpolated += m - 1;
+        work.stepped += 1;
+        samples.push(sample_here(&mut cont, &mut state, target, None));
         states.push(state.clone());
+        between.end_is_start();
+        at = target;
+        k += m;
+        span = next_span(m, error).min(longest);
     }
 
     let snaps: Vec<Snap> = jumps
@@ -312,7 +425,417 @@ pub fn sweep_with_states(
         y0_slope: dy0 / r,
         torque_slope: dtau * r / c,
         final_state: state,
+        work,
     })
+}
+
+/// A Newton step at a long step's cubic midpoint (with a Hessian of its own, relative to R and
+/// in rad) larger than this says that the cubic between the step's ends does not lie on one
+/// branch: a fold crossed unseen, whose jump is at least
+/// [`super::continuation::SAME_BRANCH_DISTANCE`] away from the cusp, and half of it lies
+/// between the cubic and either branch. The step is then followed again sample by sample.
+/// On one branch the cubic's error peaked at 1e-5 on 2 deg steps 2 deg before the default
+/// ribbon's fold (such steps are refused for their error first, [`INTERPOLATION_TOLERANCE`]).
+pub const INTERPOLATION_REJECT: Real = 1e-5;
+
+/// The path parameter's offset (rad) of the central differences that give the observables'
+/// rates along the branch at a long step's ends: their error, `O(EPS²)` relative, is below
+/// 1e-8, and the round-off `O(1e-16 / EPS)`.
+const RATE_EPS: Real = 1e-4;
+
+/// The observables a sample inside a long step takes from the branch's cubic (the others
+/// come from its state): `y0`, the stage torques, the wrenches, the energies.
+const PRECISE: usize = 1 + 2 + 12 + 5;
+
+fn precise_fields(o: &Observables) -> [Real; PRECISE] {
+    let w = &o.wrench;
+    let e = &o.energy;
+    [
+        o.y0,
+        o.stage_torque[0],
+        o.stage_torque[1],
+        w[0].force[0],
+        w[0].force[1],
+        w[0].force[2],
+        w[0].torque[0],
+        w[0].torque[1],
+        w[0].torque[2],
+        w[1].force[0],
+        w[1].force[1],
+        w[1].force[2],
+        w[1].torque[0],
+        w[1].torque[1],
+        w[1].torque[2],
+        e.stretch,
+        e.bend,
+        e.twist,
+        e.ribbon_stretch,
+        e.gravity,
+    ]
+}
+
+fn set_precise_fields(o: &mut Observables, f: &[Real; PRECISE]) {
+    o.y0 = f[0];
+    o.stage_torque = [f[1], f[2]];
+    for (end, w) in o.wrench.iter_mut().enumerate() {
+        let b = 3 + 6 * end;
+        w.force = [f[b], f[b + 1], f[b + 2]];
+        w.torque = [f[b + 3], f[b + 4], f[b + 5]];
+    }
+    o.energy.stretch = f[15];
+    o.energy.bend = f[16];
+    o.energy.twist = f[17];
+    o.energy.ribbon_stretch = f[18];
+    o.energy.gravity = f[19];
+}
+
+/// A long step's samples: the cubic's midpoint within this of the equilibrium there (its
+/// Newton step, relative to R and in rad). The cubic's error peaks near the middle; the
+/// samples' observables, from cubics of their own, were within 1e-6 of solved equilibria
+/// wherever the midpoint was within 1e-7 (`tests/sampling.rs`).
+pub const INTERPOLATION_TOLERANCE: Real = 1e-7;
+
+/// The samples of the next long step after one of `m` samples whose midpoint was `error` from
+/// the branch: the cubic's error goes like the step's fourth power; at most twice as many,
+/// with a margin of 0.8 on the step.
+fn next_span(m: usize, error: Real) -> usize {
+    let ratio = if error > 0.0 {
+        0.8 * (INTERPOLATION_TOLERANCE / error).powf(0.25)
+    } else {
+        2.0
+    };
+    ((m as Real * ratio.min(2.0)) as usize).max(1)
+}
+
+/// The overlap `|v_a · M v_b|` of two M-normalised lowest modes above which they are one
+/// mode followed along the branch (a step of a few degrees turns it by a few per cent; two
+/// modes are M-orthogonal).
+const SAME_MODE_OVERLAP: Real = 0.9;
+
+/// After a long step of two samples refused for the cubic's error, the samples are stepped
+/// one by one for this many of the longest steps, or up to the next jump.
+const SHORT_SPANS: usize = 8;
+
+/// How a long step's cubic fits its branch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Fit {
+    /// Its midpoint within [`INTERPOLATION_TOLERANCE`] of the branch (`error`).
+    Within { error: Real },
+    /// Its midpoint `error` from an equilibrium, above the tolerance but below
+    /// [`INTERPOLATION_REJECT`].
+    Beyond { error: Real },
+    /// Its midpoint off every branch (farther than [`INTERPOLATION_REJECT`], or where the
+    /// energy is not convex): a fold crossed unseen.
+    Off,
+    /// A jump in the step.
+    Jump,
+}
+
+/// A long step's ends: an equilibrium, its tangent `dq/dt`, its observables and their rates
+/// along the branch.
+#[derive(Debug, Clone)]
+struct End {
+    phi: Real,
+    tangent: Vec<Real>,
+    fields: [Real; PRECISE],
+    rates: [Real; PRECISE],
+    /// The observables, whose other fields the samples take from their states.
+    obs: Observables,
+    /// The lowest eigenvalue (1/s²) and its mode (M-normalised).
+    lambda: Real,
+    mode: Vec<Real>,
+}
+
+impl End {
+    fn new(obs: Observables) -> Self {
+        Self {
+            phi: 0.0,
+            tangent: Vec::new(),
+            fields: [0.0; PRECISE],
+            rates: [0.0; PRECISE],
+            obs,
+            lambda: 0.0,
+            mode: Vec::new(),
+        }
+    }
+
+    /// Fills the end from `state` (solved, at path parameter `phi`, its lowest eigenvalue the
+    /// solver's last), factorizing its Hessian afresh ([`Solver::factor_at`]): the tangent's
+    /// stiff components, and through them the forces' rates, need the Hessian of the point
+    /// itself.
+    fn fill(&mut self, solver: &mut Solver, state: &mut RodState, dir: [Real; 2], phi: Real, probe: &mut RodState) {
+        self.phi = phi;
+        self.mode.clear();
+        self.mode.extend_from_slice(solver.last_lowest_mode());
+        solver.factor_at(state);
+        solver.tangent_into(state, dir, &mut self.tangent);
+        self.obs = solver.observe(state);
+        self.fields = precise_fields(&self.obs);
+        let mut at = |sign: Real, probe: &mut RodState| {
+            probe.clone_from(state);
+            solver.advance(probe, &self.tangent, sign * RATE_EPS);
+            let stage = [
+                probe.stage[0] + sign * RATE_EPS * dir[0],
+                probe.stage[1] + sign * RATE_EPS * dir[1],
+            ];
+            probe.set_stage(&solver.model, stage);
+            precise_fields(&solver.observe(probe))
+        };
+        let plus = at(1.0, probe);
+        let minus = at(-1.0, probe);
+        for ((r, p), m) in self.rates.iter_mut().zip(plus).zip(minus) {
+            *r = (p - m) / (2.0 * RATE_EPS);
+        }
+    }
+}
+
+/// The samples inside a long continuation step, from the cubic Hermite of its two ends: the
+/// states for the shapes, the pictures and the torque zero's search, and the observables,
+/// each from its own cubic with the rates at the ends.
+#[derive(Debug)]
+struct Between {
+    /// The step's start.
+    start: RodState,
+    /// The branch's memory there.
+    branch: Branch,
+    /// Whether `from` holds the start already (the end of the long step before).
+    start_known: bool,
+    from: End,
+    to: End,
+    /// The interior samples' states.
+    states: Vec<RodState>,
+    probe: RodState,
+    /// The end's free DOFs and tangent with its twists in the start's frames
+    /// ([`twists_in_frames_of`]).
+    end_q: Vec<Real>,
+    end_rate: Vec<Real>,
+    /// The cubic's midpoint and the lowest eigenvalue there (path parameter, 1/s²).
+    mid: (Real, Real),
+    /// Whether the lowest mode changes inside the step, and then the samples' lowest
+    /// eigenvalues, solved.
+    crossing: bool,
+    lambdas: Vec<Real>,
+}
+
+impl Between {
+    fn new(state: &RodState, obs: Observables) -> Self {
+        Self {
+            start: state.clone(),
+            branch: Branch::default(),
+            start_known: false,
+            from: End::new(obs.clone()),
+            to: End::new(obs),
+            states: Vec::new(),
+            probe: state.clone(),
+            end_q: Vec::new(),
+            end_rate: Vec::new(),
+            mid: (0.0, 0.0),
+            crossing: false,
+            lambdas: Vec::new(),
+        }
+    }
+
+    /// Takes `state` (solved, the solver's factorization of it at hand) as a long step's
+    /// start.
+    fn begin(&mut self, cont: &mut Continuation<'_>, state: &mut RodState, dir: [Real; 2]) {
+        self.start.clone_from(state);
+        self.branch.clone_from(cont.branch());
+        if !self.start_known {
+            let phi = path_at(state.stage, dir);
+            self.from.fill(cont.solver, state, dir, phi, &mut self.probe);
+            self.from.lambda = cont.lowest_eigenvalue();
+        }
+    }
+
+    /// The end of the step just taken starts the next.
+    fn end_is_start(&mut self) {
+        std::mem::swap(&mut self.from, &mut self.to);
+        self.start_known = true;
+    }
+
+    /// Fills `states` with the cubic's states at the path parameters `interior` between the
+    /// start (at `from`) and `end` (solved, at `to`, with the solver's factorization of it),
+    /// and the end's rates; false when the cubic's midpoint is not on one branch with the
+    /// ends ([`INTERPOLATION_REJECT`]).
+    fn interpolate(
+        &mut self,
+        cont: &mut Continuation<'_>,
+        end: &mut RodState,
+        dir: [Real; 2],
+        from: Real,
+        to: Real,
+        interior: &[Real],
+    ) -> Fit {
+        let solver = &mut *cont.solver;
+        self.to.fill(solver, end, dir, to, &mut self.probe);
+        twists_in_frames_of(
+            &solver.model,
+            &self.start,
+            end,
+            &self.to.tangent,
+            &mut self.end_q,
+            &mut self.end_rate,
+        );
+        let h = to - from;
+        let cubic = |state: &mut RodState, this: &Self, phi: Real, solver: &Solver| {
+            let free = solver.model.free_range();
+            state.clone_from(&this.start);
+            let [h00, h10, h01, h11] = hermite((phi - from) / h);
+            for (((q, qa), (ta, qb)), tb) in state.q[free.clone()]
+                .iter_mut()
+                .zip(&this.start.q[free.clone()])
+                .zip(this.from.tangent.iter().zip(&this.end_q))
+                .zip(&this.end_rate)
+            {
+                *q = h00 * qa + h10 * h * ta + h01 * qb + h11 * h * tb;
+            }
+            state.set_stage(&solver.model, [phi * dir[0], phi * dir[1]]);
+        };
+        // The check: the midpoint one chord step from the branch.
+        let mut probe = std::mem::replace(&mut self.probe, self.start.clone());
+        cubic(&mut probe, self, 0.5 * (from + to), solver);
+        let found = solver.probe(&mut probe);
+        self.probe = probe;
+        let error = found.distance;
+        // (NaN is off too.)
+        // Where the two lowest modes cross, the lowest eigenvalue has a kink that no
+        // polynomial follows: the samples then have theirs solved one by one.
+        let same_mode = |a: &[Real], b: &[Real]| {
+            let m = solver.mass_free();
+            let dot: Real = a.iter().zip(b).zip(m).map(|((x, y), m)| x * m * y).sum();
+            a.len() == b.len() && dot.abs() >= SAME_MODE_OVERLAP
+        };
+        self.crossing = !(same_mode(&self.from.mode, solver.last_lowest_mode())
+            && same_mode(solver.last_lowest_mode(), &self.to.mode));
+        let fit = match found.lowest {
+            Some(lambda) if error <= INTERPOLATION_TOLERANCE => {
+                self.mid = (0.5 * (from + to), lambda);
+                Fit::Within { error }
+            }
+            Some(_) if error <= INTERPOLATION_REJECT => Fit::Beyond { error },
+            _ => Fit::Off,
+        };
+        if !matches!(fit, Fit::Within { .. }) {
+            return fit;
+        }
+        while self.states.len() < interior.len() {
+            self.states.push(self.start.clone());
+        }
+        let mut states = std::mem::take(&mut self.states);
+        for (state, &phi) in states.iter_mut().zip(interior) {
+            cubic(state, self, phi, solver);
+        }
+        self.states = states;
+        if self.crossing {
+            self.lambdas.clear();
+            for state in self.states.iter_mut().take(interior.len()) {
+                let mut at = state.clone();
+                let lambda = solver.probe(&mut at).lowest;
+                self.lambdas.push(lambda.unwrap_or(Real::NAN));
+            }
+            if self.lambdas.iter().any(|l| l.is_nan()) {
+                return Fit::Off;
+            }
+        }
+        fit
+    }
+
+    /// The lowest eigenvalue at `phi` inside the step: the quadratic through its values at
+    /// the ends and at the midpoint.
+    fn lowest_at(&self, j: usize, phi: Real) -> Real {
+        if self.crossing {
+            return self.lambdas[j];
+        }
+        let (x0, y0) = (self.from.phi, self.from.lambda);
+        let (x1, y1) = self.mid;
+        let (x2, y2) = (self.to.phi, self.to.lambda);
+        let d01 = (y1 - y0) / (x1 - x0);
+        let d12 = (y2 - y1) / (x2 - x1);
+        y0 + d01 * (phi - x0) + (d12 - d01) / (x2 - x0) * (phi - x0) * (phi - x1)
+    }
+
+    /// The observables of `precise_fields` at `phi` inside the step, from their cubics.
+    fn observables_at(&self, phi: Real) -> Observables {
+        let h = self.to.phi - self.from.phi;
+        let [h00, h10, h01, h11] = hermite((phi - self.from.phi) / h);
+        let mut f = [0.0; PRECISE];
+        for (i, x) in f.iter_mut().enumerate() {
+            *x = h00 * self.from.fields[i]
+                + h10 * h * self.from.rates[i]
+                + h01 * self.to.fields[i]
+                + h11 * h * self.to.rates[i];
+        }
+        let mut o = self.to.obs.clone();
+        set_precise_fields(&mut o, &f);
+        o
+    }
+}
+
+/// The free DOFs of `end` and its tangent `rate` (`dq/dt`, free DOFs) with the twists measured
+/// in the reference frames of `start` carried straight to `end`'s tangents, into `q` and
+/// `q_rate`: the frames in which a state cloned from `start` measures its twists when it is
+/// evaluated. `end`'s own frames were carried along the corrector's path; the two differ by
+/// an angle `delta` about each tangent (the holonomy of the paths), and so do the twists
+/// (`theta_start = theta_end + delta`). Their rates differ by `d delta / dt` along the branch,
+/// here by a central difference of the tangents moved along `rate`.
+fn twists_in_frames_of(
+    model: &crate::rod::RodModel,
+    start: &RodState,
+    end: &RodState,
+    rate: &[Real],
+    q: &mut Vec<Real>,
+    q_rate: &mut Vec<Real>,
+) {
+    use crate::rod::frames::{signed_angle, transport};
+    let free = model.free_range();
+    q.clear();
+    q.extend_from_slice(&end.q[free.clone()]);
+    q_rate.clear();
+    q_rate.extend_from_slice(rate);
+    let carried = |from_t: &nalgebra::Vector3<Real>, from_d1: &nalgebra::Vector3<Real>, t: &nalgebra::Vector3<Real>| {
+        let a = transport(from_t, t, from_d1);
+        (a - t * t.dot(&a)).normalize()
+    };
+    // Node `i` of `end` moved by `eps` along the rate (clamped nodes do not move).
+    let node_at = |i: usize, eps: Real| {
+        let k = crate::rod::position_index(i, 0);
+        nalgebra::Vector3::from_fn(|c, _| {
+            let d = if free.contains(&(k + c)) {
+                rate[k + c - free.start]
+            } else {
+                0.0
+            };
+            end.q[k + c] + eps * d
+        })
+    };
+    let delta = |j: usize, t: &nalgebra::Vector3<Real>| {
+        let a = carried(&start.ref_tangent[j], &start.ref_d1[j], t);
+        let b = carried(&end.ref_tangent[j], &end.ref_d1[j], t);
+        signed_angle(&a, &b, t)
+    };
+    for j in 0..model.edges() {
+        let k = crate::rod::twist_index(j);
+        if !free.contains(&k) {
+            continue;
+        }
+        let t = end.ref_tangent[j];
+        q[k - free.start] += delta(j, &t);
+        let moved = |eps: Real| (node_at(j + 1, eps) - node_at(j, eps)).normalize();
+        let (tp, tm) = (moved(RATE_EPS), moved(-RATE_EPS));
+        q_rate[k - free.start] += (delta(j, &tp) - delta(j, &tm)) / (2.0 * RATE_EPS);
+    }
+}
+
+/// The cubic Hermite basis at `s` in [0, 1]: the weights of the start's value and slope, the
+/// end's value and slope.
+fn hermite(s: Real) -> [Real; 4] {
+    let (s2, s3) = (s * s, s * s * s);
+    [
+        2.0 * s3 - 3.0 * s2 + 1.0,
+        s3 - 2.0 * s2 + s,
+        3.0 * s2 - 2.0 * s3,
+        s3 - s2,
+    ]
 }
 
 /// What a jump did, from the shapes before and after it: a flip turns the middle over

@@ -53,6 +53,11 @@ enum Command {
         /// Sampling step (deg).
         #[arg(long, default_value = "0.5", value_parser = input::step_deg)]
         step_deg: f64,
+        /// Largest continuation step (deg): the samples inside a longer step come from the
+        /// branch's cubic between its ends (docs/cli.md); at most --step-deg, every sample is
+        /// solved.
+        #[arg(long, default_value = "4", value_parser = input::step_deg)]
+        max_step_deg: f64,
         /// The stage path's direction DL,DR: phi_left = DL s, phi_right = DR s for s from 0
         /// to --to-deg, scaled so that the faster stage turns by s (1,0: the left stage alone).
         #[arg(long, default_value = "1,1", value_name = "DL,DR", value_parser = input::direction)]
@@ -217,6 +222,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             set,
             to_deg,
             step_deg,
+            max_step_deg,
             direction,
             json,
             pictures,
@@ -231,7 +237,15 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
                     views,
                     layout,
                 };
-                sweep::run(&cfg, to_deg, step_deg, direction.0, json, &pics, &at_deg)
+                sweep::run(
+                    &cfg,
+                    to_deg,
+                    [step_deg, max_step_deg],
+                    direction.0,
+                    json,
+                    &pics,
+                    &at_deg,
+                )
             }
             None => invalid(),
         },

@@ -16,7 +16,7 @@ use std::process::ExitCode;
 pub fn run(
     cfg: &SimConfig,
     to_deg: f64,
-    step_deg: f64,
+    [step_deg, max_step_deg]: [f64; 2],
     dir: [f64; 2],
     json: bool,
     pics: &pictures::Options,
@@ -35,6 +35,7 @@ pub fn run(
     let options = SweepOptions {
         to: to_deg.to_radians(),
         step: step_deg.to_radians(),
+        max_step: max_step_deg.to_radians(),
         direction: dir,
         ..SweepOptions::default()
     };
@@ -139,6 +140,7 @@ fn sweep_json(
         "ribbon_stretch": cfg.ribbon_stretch.name(),
         "bending_stiffness": cfg.bending_stiffness.name(),
         "wall_ms": wall_ms,
+        "sampling": res.work,
         "snaps": snaps,
         "min_distance_over_w": res.min_distance_over_w,
         "end_twist_fraction": last.obs.end_twist_fraction,
@@ -239,5 +241,10 @@ fn print_table(res: &SweepResult, cfg: &SimConfig, r: f64, c: f64, th: theory::L
         "linear response: (dy0/dphi)/R = {:.5} (theory {:.5}), (dtau/dphi) R/C = {:.5} (theory {:.5}); C = {c:.4e} N m^2",
         res.y0_slope, th.y0_slope, res.torque_slope, th.torque_slope
     );
-    println!("wall time: {wall_ms:.1} ms");
+    println!(
+        "wall time: {wall_ms:.1} ms ({} samples solved, {} from the branch's cubic, {} long steps followed again)",
+        res.work.stepped + 1,
+        res.work.interpolated,
+        res.work.redone
+    );
 }
