@@ -1,7 +1,10 @@
-//! The arch's vibration spectrum against the continuum: the in-plane, inextensional
-//! vibration of a clamped circular arch of opening angle pi, solved here from its
-//! differential equation, against the rod's generalized eigenvalues (its Hessian against its
-//! mass matrix) at phi = 0.
+//! The arch's vibration spectrum against the continuum, solved here, against the rod's
+//! generalized eigenvalues (its Hessian against its mass matrix) at phi = 0: the in-plane,
+//! inextensional vibration of a clamped circular arch of opening angle pi (by shooting, and by
+//! a Rayleigh–Ritz method as a check), and the out-of-plane (lateral and twist) vibration about
+//! the untwisted arch from the linearized Kirchhoff energy with the arch's prestress and the
+//! section's rotary inertia (by Rayleigh–Ritz, `out_of_plane_ritz`). A stiffness (A2, C), the
+//! mass or the rotary inertia 1 % off in the rod fails them.
 //!
 //! ## The continuum
 //! An inextensible Euler–Bernoulli arch of radius `R`, bending stiffness `A2` in its plane and
@@ -20,7 +23,8 @@
 //!
 //! ## The rod
 //! The model's in-plane modes at phi = 0 (the arch's plane is `x`-`z`; their `y` motion and
-//! twists vanish there by symmetry) come from the dense generalized eigenproblem. The model
+//! twists vanish there by symmetry) and its out-of-plane ones (only `y` motion and twists)
+//! come from the dense generalized eigenproblem. The model
 //! stretches (`E w h`), which the continuum does not: a relative shift of order
 //! `A2 / (E w h R²) = h² / (12 R²)` = 3e-7 here, below the tolerances. Its discretization
 //! (lumped masses, discrete curvatures) converges like `N⁻²`.
@@ -100,8 +104,8 @@ fn continuum(count: usize, steps: usize) -> Vec<f64> {
     roots
 }
 
-/// The lowest `count` in-plane `Omega` of the rod of `n` segments at phi = 0.
-fn rod(n: usize, count: usize) -> Vec<f64> {
+/// The lowest `count` in-plane (or out-of-plane) `Omega` of the rod of `n` segments at phi = 0.
+fn rod_modes(n: usize, count: usize, in_plane: bool) -> Vec<f64> {
     let cfg = common::kirchhoff(|c| c.segments = n);
     let mut s = common::solver(&cfg);
     let mut st = s.model.base_state();
@@ -114,9 +118,11 @@ fn rod(n: usize, count: usize) -> Vec<f64> {
         s.eval.hess.get(free.start + i, free.start + j) / (m[i] * m[j]).sqrt()
     });
     let eig = h.symmetric_eigen();
-    let model = &s.model;
-    let rho_a = model.ribbon.density * model.ribbon.area();
-    let scale = rho_a * model.ribbon.arch_radius.powi(4) / model.a2;
+    // Omega from the ribbon's parameters (not the model's stiffnesses, whose error the
+    // comparison is to catch): A2 = E w h³ / 12, the rod's.
+    let r = &cfg.ribbon;
+    let a2 = r.young_modulus * r.width * r.thickness.powi(3) / 12.0;
+    let scale = r.density * r.width * r.thickness * r.arch_radius.powi(4) / a2;
     let mut omegas: Vec<f64> = (0..nf)
         .filter(|&k| {
             // In the arch's plane: no kinetic energy in `y` or in the twists.
@@ -129,13 +135,170 @@ fn rod(n: usize, count: usize) -> Vec<f64> {
                     out += e;
                 }
             }
-            out < 1e-12 * all
+            if in_plane {
+                out < 1e-12 * all
+            } else {
+                out > (1.0 - 1e-12) * all
+            }
         })
         .map(|k| (eig.eigenvalues[k] * scale).sqrt())
         .collect();
     omegas.sort_by(f64::total_cmp);
     omegas.truncate(count);
     omegas
+}
+
+/// Gauss–Legendre nodes and weights on [-1, 1] (`n` points, Newton on `P_n`).
+fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
+    (0..n)
+        .map(|i| {
+            let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+            let mut dp = 0.0;
+            for _ in 0..100 {
+                let (mut p0, mut p1) = (1.0, x);
+                for k in 1..n {
+                    let p2 = ((2 * k + 1) as f64 * x * p1 - k as f64 * p0) / (k + 1) as f64;
+                    (p0, p1) = (p1, p2);
+                }
+                dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
+                let dx = p1 / dp;
+                x -= dx;
+                if dx.abs() < 1e-16 {
+                    break;
+                }
+            }
+            (x, 2.0 / ((1.0 - x * x) * dp * dp))
+        })
+        .collect()
+}
+
+/// `P_k(x)` and its first three derivatives for `k < count`.
+fn legendre(count: usize, x: f64) -> Vec<[f64; 4]> {
+    let mut p = vec![[1.0, 0.0, 0.0, 0.0], [x, 1.0, 0.0, 0.0]];
+    for k in 1..count.max(2) - 1 {
+        let (a, b) = (p[k], p[k - 1]);
+        let (kf, c) = (k as f64, (2 * k + 1) as f64);
+        let next = [
+            (c * x * a[0] - kf * b[0]) / (kf + 1.0),
+            (c * (a[0] + x * a[1]) - kf * b[1]) / (kf + 1.0),
+            (c * (2.0 * a[1] + x * a[2]) - kf * b[2]) / (kf + 1.0),
+            (c * (3.0 * a[2] + x * a[3]) - kf * b[3]) / (kf + 1.0),
+        ];
+        p.push(next);
+    }
+    p.truncate(count);
+    p
+}
+
+/// The basis `(1 - x²)^power P_k(x)`, `k < count`, and its first three derivatives in `x`.
+fn basis(power: i32, count: usize, x: f64) -> Vec<[f64; 4]> {
+    // (1 - x²)^power as a polynomial, and its derivatives at x.
+    let mut coef = vec![1.0];
+    for _ in 0..power {
+        let mut next = vec![0.0; coef.len() + 2];
+        for (i, c) in coef.iter().enumerate() {
+            next[i] += c;
+            next[i + 2] -= c;
+        }
+        coef = next;
+    }
+    let g: [f64; 4] = std::array::from_fn(|d| {
+        coef.iter()
+            .enumerate()
+            .filter(|(i, _)| *i >= d)
+            .map(|(i, c)| c * (0..d).map(|j| (i - j) as f64).product::<f64>() * x.powi((i - d) as i32))
+            .sum()
+    });
+    let binom = [
+        [1.0, 0.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0, 0.0],
+        [1.0, 2.0, 1.0, 0.0],
+        [1.0, 3.0, 3.0, 1.0],
+    ];
+    legendre(count, x)
+        .iter()
+        .map(|p| std::array::from_fn(|n| (0..=n).map(|i| binom[n][i] * g[i] * p[n - i]).sum()))
+        .collect()
+}
+
+/// The lowest `count` square roots of the generalized eigenvalues of `k q = mu m q`.
+fn generalized(k: &DMatrix<f64>, m: &DMatrix<f64>, count: usize) -> Vec<f64> {
+    let l = m.clone().cholesky().expect("a positive definite mass").l();
+    let li = l.try_inverse().expect("an invertible factor");
+    let s = &li * k * li.transpose();
+    let s = (&s + s.transpose()) * 0.5;
+    let mut mu: Vec<f64> = s.symmetric_eigen().eigenvalues.iter().map(|x| x.sqrt()).collect();
+    mu.sort_by(f64::total_cmp);
+    mu.truncate(count);
+    mu
+}
+
+/// The in-plane problem by Rayleigh–Ritz, an independent check of the shooting: `u` in the
+/// basis `(1 - x²)³ P_k` (which holds `u = u' = u'' = 0` at the clamps), `theta = pi x / 2`;
+/// the energy `∫ (u''' + u')² dtheta` against `∫ (u² + u'²) dtheta` (the bending of
+/// `w = -u'`, the kinetic energy of `u` and `w`), whose stationarity is the equation above.
+fn in_plane_ritz(degree: usize, count: usize) -> Vec<f64> {
+    let d = 2.0 / std::f64::consts::PI;
+    let (mut k, mut m) = (DMatrix::zeros(degree, degree), DMatrix::zeros(degree, degree));
+    for (x, wq) in gauss_legendre(degree + 20) {
+        let b = basis(3, degree, x);
+        let w = wq / d;
+        for i in 0..degree {
+            let (ci, ui, u1i) = (b[i][3] * d * d * d + b[i][1] * d, b[i][0], b[i][1] * d);
+            for j in 0..degree {
+                let (cj, uj, u1j) = (b[j][3] * d * d * d + b[j][1] * d, b[j][0], b[j][1] * d);
+                k[(i, j)] += w * ci * cj;
+                m[(i, j)] += w * (ui * uj + u1i * u1j);
+            }
+        }
+    }
+    generalized(&k, &m, count)
+}
+
+/// The out-of-plane modes by Rayleigh–Ritz: the lateral displacement `v = R vt` along the
+/// binormal and the section's rotation `beta` about the tangent, linearized about the
+/// untwisted arch (curvature `1/R`, no warping, no shear). The curvature about the normal is
+/// `(vt'' + beta) / R`, the twist `(beta' - vt') / R` (both vanish for a rigid rotation about a
+/// diameter, `vt = beta = sin(theta)`); the energy `∫ a (vt'' + beta)² + c (beta' - vt')²` with
+/// `a = A1 / A2`, `c = C / A2` against `∫ vt² + j beta²` with the section's rotary inertia
+/// `j = I_p / (A R²)`. Clamped: `vt = vt' = beta = 0`, held by the bases `(1 - x²)² P_k` and
+/// `(1 - x²) P_k`. `Omega² = rho A R⁴ omega² / A2` as in the plane. The ribbon is straight
+/// at rest and bent into the arch, so the arch carries the moment `A2 / R`, whose product with
+/// the second-order part of the in-plane curvature adds `-(vt'² + beta²) - 2 vt'' beta` to the
+/// energy (src/theory.rs expands the same energy for the statics; without these terms the
+/// lowest mode comes out 3.6 % below the rod's, with them within 1e-7 of its extrapolation).
+fn out_of_plane_ritz(a: f64, c: f64, j: f64, degree: usize, count: usize) -> Vec<f64> {
+    let d = 2.0 / std::f64::consts::PI;
+    let n = 2 * degree;
+    let (mut k, mut m) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+    for (x, wq) in gauss_legendre(degree + 20) {
+        let bv = basis(2, degree, x);
+        let bb = basis(1, degree, x);
+        let w = wq / d;
+        // Per basis function: (curvature, twist, displacement or rotation, inertia weight,
+        // vt', vt'', beta).
+        let rows: Vec<[f64; 7]> = (0..n)
+            .map(|i| {
+                if i < degree {
+                    let f = bv[i];
+                    [f[2] * d * d, -f[1] * d, f[0], 1.0, f[1] * d, f[2] * d * d, 0.0]
+                } else {
+                    let f = bb[i - degree];
+                    [f[0], f[1] * d, f[0], j, 0.0, 0.0, f[0]]
+                }
+            })
+            .collect();
+        for (p, rp) in rows.iter().enumerate() {
+            for (q, rq) in rows.iter().enumerate() {
+                let prestress = -rp[4] * rq[4] - rp[6] * rq[6] - rp[5] * rq[6] - rp[6] * rq[5];
+                k[(p, q)] += w * (a * rp[0] * rq[0] + c * rp[1] * rq[1] + prestress);
+                if (p < degree) == (q < degree) {
+                    m[(p, q)] += w * rp[3] * rp[2] * rq[2];
+                }
+            }
+        }
+    }
+    generalized(&k, &m, count)
 }
 
 #[test]
@@ -160,34 +323,61 @@ fn the_shooting_gives_the_rings_inextensional_frequencies() {
     }
 }
 
-/// The lowest four in-plane modes at N = 50, 100 and 200 against the continuum's:
-/// - the continuum's own error: 2000 against 4000 Runge–Kutta steps agree within 1e-10
-///   (the scheme's error goes like the fourth power of the step);
-/// - the rod's error falls like `N⁻²` (measured ratios 3.88-4.34 from one N to the next;
-///   held within 3.5-4.5, which neither a first- nor a higher-order scheme would give);
-/// - Richardson's extrapolation from N = 100 and 200 is within 2e-5 of the continuum
-///   (measured 1.2e-6, 4.9e-6, 3.1e-6 and 9.9e-6: what remains is the next order and the
-///   rod's stretching, 3e-7), and N = 200 itself within 3e-4 (measured 2.5e-4 at most).
-///
-/// A mass or an in-plane bending stiffness 1 % off moves the frequencies by 0.5 % and fails it.
+/// The lowest four in-plane modes against the rod's: the shooting's own error first (2000
+/// against 4000 Runge–Kutta steps agree within 1e-10; the scheme's error goes like the fourth
+/// power of the step). A mass or an in-plane bending stiffness 1 % off moves the frequencies
+/// by 0.5 % and fails it.
 #[test]
 fn in_plane_modes_converge_to_the_continuum() {
     let exact = continuum(4, 4000);
-    let coarse = continuum(4, 2000);
-    for (a, b) in exact.iter().zip(&coarse) {
+    for (a, b) in exact.iter().zip(continuum(4, 2000)) {
         assert!((a / b - 1.0).abs() < 1e-10, "the continuum's own error: {a} vs {b}");
     }
-    // The classical values of the clamped semicircle (to the digits printed).
-    eprintln!("continuum Omega: {exact:?}");
+    converges("in plane", &exact, true);
+}
+
+/// The two continuum solutions of the plane agree: the shooting and the Rayleigh–Ritz method
+/// with 20 Legendre polynomials (measured within 1e-13; held to 1e-9). And the out-of-plane
+/// Ritz values with 16 and 24 polynomials agree within 1e-8 (measured 4e-10): the method's own
+/// error, far below the comparisons' 2e-5. (Past 30 polynomials the basis's conditioning
+/// shows: 1e-8 at 40.)
+#[test]
+fn the_continuum_solutions_agree() {
+    for (a, b) in continuum(4, 4000).iter().zip(in_plane_ritz(20, 4)) {
+        assert!((a / b - 1.0).abs() < 1e-9, "shooting {a}, Ritz {b}");
+    }
+    let (a, c, j) = out_of_plane_coefficients();
+    for (x, y) in out_of_plane_ritz(a, c, j, 16, 4)
+        .iter()
+        .zip(out_of_plane_ritz(a, c, j, 24, 4))
+    {
+        assert!((x / y - 1.0).abs() < 1e-8, "Ritz 16 {x}, 24 {y}");
+    }
+}
+
+/// `A1 / A2`, `C / A2` and `I_p / (A R²)` of the default ribbon as a Kirchhoff rod, from its
+/// parameters: `A1 = E h w³ / 12`, `A2 = E w h³ / 12`, `C = E w h³ / (6 (1 + nu))` (the
+/// thin strip's) and the section's polar moment `A (w² + h²) / 12`.
+fn out_of_plane_coefficients() -> (f64, f64, f64) {
+    let r = common::kirchhoff(|_| {}).ribbon;
+    let j = (r.width.powi(2) + r.thickness.powi(2)) / (12.0 * r.arch_radius.powi(2));
+    ((r.width / r.thickness).powi(2), 2.0 / (1.0 + r.poisson_ratio), j)
+}
+
+/// Both spectra against the rod at N = 50, 100 and 200: second-order convergence (error
+/// ratios within 3.5-4.5; measured 3.88-4.34 in the plane, 4.00-4.01 out of it for the
+/// lowest), Richardson's extrapolation from N = 100 and 200 within 2e-5 (measured at most
+/// 9.9e-6 in the plane, 1e-7 for the lowest out of it), N = 200 within 3e-4.
+fn converges(name: &str, exact: &[f64], in_plane: bool) {
     let ns = [50usize, 100, 200];
-    let runs: Vec<Vec<f64>> = ns.iter().map(|&n| rod(n, 4)).collect();
+    let runs: Vec<Vec<f64>> = ns.iter().map(|&n| rod_modes(n, exact.len(), in_plane)).collect();
     let error = |r: &[f64], k: usize| r[k] / exact[k] - 1.0;
-    for k in 0..4 {
+    for k in 0..exact.len() {
         for w in [0, 1] {
             let ratio = error(&runs[w], k) / error(&runs[w + 1], k);
             assert!(
                 (3.5..4.5).contains(&ratio),
-                "mode {k}: error ratio {ratio} from N = {} to {}",
+                "{name} mode {k}: error ratio {ratio} from N = {} to {}",
                 ns[w],
                 ns[w + 1]
             );
@@ -196,19 +386,33 @@ fn in_plane_modes_converge_to_the_continuum() {
         let e = richardson / exact[k] - 1.0;
         assert!(
             e.abs() < 2e-5,
-            "mode {k}: extrapolated {richardson} vs {} ({e:e})",
+            "{name} mode {k}: extrapolated {richardson} vs {} ({e:e})",
             exact[k]
         );
-        assert!(error(&runs[2], k).abs() < 3e-4, "mode {k} at N = 200: {}", runs[2][k]);
+        assert!(
+            error(&runs[2], k).abs() < 3e-4,
+            "{name} mode {k} at N = 200: {}",
+            runs[2][k]
+        );
         // The period in units of the paper's t_b = R² / (h v_s): with A2 = E w h³ / 12,
         // omega = Omega / (sqrt(12) t_b).
         let period = 2.0 * std::f64::consts::PI * 12f64.sqrt() / exact[k];
         eprintln!(
-            "mode {k}: Omega {:.6} (N = 50, 100, 200: {:.3e}, {:.3e}, {:.3e}; extrapolated {e:.1e}), period {period:.4} t_b",
+            "{name} mode {}: Omega {:.6} (N = 50, 100, 200: {:.3e}, {:.3e}, {:.3e}; extrapolated {e:.1e}), period {period:.4} t_b",
+            k + 1,
             exact[k],
             error(&runs[0], k),
             error(&runs[1], k),
             error(&runs[2], k)
         );
     }
+}
+
+/// The out-of-plane (lateral and twist) modes about the untwisted arch, with the arch's
+/// prestress and the section's rotary inertia, against the rod's; a twist stiffness or a
+/// rotary inertia 1 % off moves them by 0.1-0.5 % and fails it.
+#[test]
+fn out_of_plane_modes_converge_to_the_continuum() {
+    let (a, c, j) = out_of_plane_coefficients();
+    converges("out of plane", &out_of_plane_ritz(a, c, j, 20, 4), false);
 }
