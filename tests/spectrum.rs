@@ -266,7 +266,7 @@ fn in_plane_ritz(degree: usize, count: usize) -> Vec<f64> {
 /// at rest and bent into the arch, so the arch carries the moment `A2 / R`, whose product with
 /// the second-order part of the in-plane curvature adds `-(vt'² + beta²) - 2 vt'' beta` to the
 /// energy (src/theory.rs expands the same energy for the statics; without these terms the
-/// lowest mode comes out 3.6 % below the rod's, with them within 1e-7 of its extrapolation).
+/// lowest mode comes out 3.5 % below the rod's, with them within 1e-7 of its extrapolation).
 fn out_of_plane_ritz(a: f64, c: f64, j: f64, degree: usize, count: usize) -> Vec<f64> {
     let d = 2.0 / std::f64::consts::PI;
     let n = 2 * degree;
