@@ -416,3 +416,145 @@ fn out_of_plane_modes_converge_to_the_continuum() {
     let (a, c, j) = out_of_plane_coefficients();
     converges("out of plane", &out_of_plane_ritz(a, c, j, 20, 4), false);
 }
+
+/// The lowest mode (the in-plane sway, held against the continuum above) of the rod at N = 50
+/// and phi = 0, from the dense eigenproblem: its `omega²` and its shape.
+fn sway_mode() -> (
+    ribbon_actuator::solver::Solver,
+    ribbon_actuator::rod::RodState,
+    f64,
+    Vec<f64>,
+) {
+    let cfg = common::kirchhoff(|c| {
+        c.segments = 50;
+        c.damping.drag = 0.0;
+    });
+    let mut s = common::solver(&cfg);
+    let mut st = s.model.base_state();
+    s.newton(&mut st).unwrap();
+    s.evaluate(&mut st, Level::Hessian);
+    let free = s.model.free_range();
+    let m = s.mass_free().to_vec();
+    let nf = free.len();
+    let h = DMatrix::from_fn(nf, nf, |i, j| {
+        s.eval.hess.get(free.start + i, free.start + j) / (m[i] * m[j]).sqrt()
+    });
+    let eig = h.symmetric_eigen();
+    let k = (0..nf)
+        .min_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]))
+        .unwrap();
+    let mode = (0..nf).map(|i| eig.eigenvectors[(i, k)] / m[i].sqrt()).collect();
+    (s, st, eig.eigenvalues[k], mode)
+}
+
+/// The period a scheme gives a linear oscillator of angular frequency `omega` at step `h`,
+/// from the phase `theta` of its amplification per step (the principal root): the schemes'
+/// theory, not a run. On the first-order form `y' = i omega y`, `z = h i omega`:
+/// - implicit Euler (BDF1): `1 / (1 - z)`;
+/// - BDF2: the root near 1 of `(3 - 2z) x² - 4x + 1 = 0`, `(2 + sqrt(1 + 2z)) / (3 - 2z)`;
+/// - Newmark's average acceleration (the trapezoidal rule): `(1 + z/2) / (1 - z/2)`;
+/// - symplectic Euler: `cos theta = 1 - (omega h)² / 2`.
+fn scheme_period(integrator: ribbon_actuator::config::Integrator, omega: f64, h: f64) -> f64 {
+    use nalgebra::Complex;
+    use ribbon_actuator::config::Integrator;
+    let z = Complex::new(0.0, omega * h);
+    let one = Complex::new(1.0, 0.0);
+    let theta = match integrator {
+        Integrator::ImplicitEuler => (one / (one - z)).arg(),
+        Integrator::Bdf2 => ((2.0 * one + (one + 2.0 * z).sqrt()) / (3.0 * one - 2.0 * z)).arg(),
+        Integrator::Newmark => ((one + z / 2.0) / (one - z / 2.0)).arg(),
+        Integrator::Symplectic => (1.0 - (omega * h).powi(2) / 2.0).acos(),
+    };
+    2.0 * std::f64::consts::PI * h / theta
+}
+
+/// Each integrator's period of a small free vibration in the sway mode against what its
+/// scheme gives that mode's frequency (`scheme_period`), at `omega h` = 2 pi / 40 for the
+/// implicit ones (their period errors there, the scheme's against the exact mode's: implicit
+/// Euler 0.82 %, BDF2 0.80 %, Newmark 0.21 %, all far above the tolerance) and below the
+/// explicit one's stability limit for symplectic Euler (1.4e-9 there). Measured from the
+/// upward zero crossings of the mode's coordinate (20 periods, 4 for the explicit scheme's
+/// short steps; the zero of the cubic through four steps): within 1e-5 of the scheme's period
+/// (measured 4.8e-7 for implicit Euler, whose damping flattens the last crossings, and below
+/// 2e-8 for the others; the amplitude's nonlinearity, 1e-5 of R, is far below). A measured
+/// period off the scheme's says the integrator is not the scheme it claims; with the sway
+/// mode's frequency held against the continuum above, it is the integrators' absolute test.
+#[test]
+fn integrators_give_their_schemes_period_of_the_sway_mode() {
+    use ribbon_actuator::config::{Integrator, SimConfig};
+    use ribbon_actuator::dynamics::{DynState, Dynamics};
+    let (mut s, st, lambda, mode) = sway_mode();
+    let omega = lambda.sqrt();
+    let period = 2.0 * std::f64::consts::PI / omega;
+    let free = s.model.free_range();
+    let mass = s.mass_free().to_vec();
+    let proj = |q: &[f64]| -> f64 {
+        (0..mode.len())
+            .map(|k| (q[free.start + k] - st.q[free.start + k]) * mass[k] * mode[k])
+            .sum()
+    };
+    let l_over_vs = s.model.rest_length / s.model.ribbon.sound_speed();
+    for integrator in [
+        Integrator::ImplicitEuler,
+        Integrator::Bdf2,
+        Integrator::Newmark,
+        Integrator::Symplectic,
+    ] {
+        let h = match integrator {
+            Integrator::Symplectic => 0.9 * l_over_vs,
+            _ => period / 40.0,
+        };
+        let mut d = DynState::at_rest(st.clone(), 0.0);
+        s.advance(&mut d.rod, &mode, 1e-5 / s.size_of(&mode));
+        let mut dy = Dynamics::new(integrator, SimConfig::default_config().damping);
+        dy.damping.drag = 0.0;
+        let periods = if integrator == Integrator::Symplectic {
+            4.5
+        } else {
+            20.5
+        };
+        let steps = (periods * period / h) as usize;
+        let mut history: Vec<f64> = vec![proj(&d.rod.q)];
+        let mut crossings = Vec::new();
+        for n in 1..=steps {
+            dy.step(&mut s, &mut d, st.stage, h).unwrap();
+            history.push(proj(&d.rod.q));
+            let k = history.len();
+            if k >= 4 && history[k - 3] < 0.0 && history[k - 2] >= 0.0 {
+                // The zero of the cubic through the last four values, by Newton from the
+                // linear interpolation (between the second and third of them).
+                let y = [history[k - 4], history[k - 3], history[k - 2], history[k - 1]];
+                let cubic = |t: f64| {
+                    // Lagrange on the nodes -1, 0, 1, 2 (t in steps from the second).
+                    let l = [
+                        -t * (t - 1.0) * (t - 2.0) / 6.0,
+                        (t + 1.0) * (t - 1.0) * (t - 2.0) / 2.0,
+                        -(t + 1.0) * t * (t - 2.0) / 2.0,
+                        (t + 1.0) * t * (t - 1.0) / 6.0,
+                    ];
+                    l.iter().zip(&y).map(|(l, y)| l * y).sum::<f64>()
+                };
+                let mut t = -y[1] / (y[2] - y[1]);
+                for _ in 0..20 {
+                    let d = (cubic(t + 1e-7) - cubic(t - 1e-7)) / 2e-7;
+                    t -= cubic(t) / d;
+                }
+                crossings.push((n as f64 - 2.0 + t) * h);
+            }
+        }
+        let n = crossings.len();
+        assert!(n >= 4, "{integrator:?}: {n} crossings");
+        let measured = (crossings[n - 1] - crossings[1]) / (n - 2) as f64;
+        let expected = scheme_period(integrator, omega, h);
+        eprintln!(
+            "{integrator:?}: omega h {:.4}, period {measured:.9e} against the scheme's {expected:.9e} ({:.1e}; the exact mode's {period:.9e}, {:.1e})",
+            omega * h,
+            measured / expected - 1.0,
+            measured / period - 1.0
+        );
+        assert!(
+            (measured / expected - 1.0).abs() < 1e-5,
+            "{integrator:?}: period {measured} against the scheme's {expected}"
+        );
+    }
+}
