@@ -569,12 +569,23 @@ fn the_realtime_clock_is_paced_and_says_when_it_falls_behind() {
                 last.real_time_factor
             );
         }
-        // N = 800 with the stages driven at their limit: a dynamic step and the tracker's
-        // update cost about 16 times those at N = 50, far more than a 1 ms control period
-        // (docs/BENCHMARKS.md), so the node falls behind. It must count the overruns, report
-        // a real-time factor below 1, and say so in at most one line a second.
+        // Work no machine does in a 1 ms control period: the explicit integrator at fixed
+        // steps of 1e-8 s, 1e5 steps a period (each a gradient at N = 50: about 1 s of work a
+        // period here, a real-time factor of 9e-4; a machine a hundred times faster is still
+        // ten times too slow), so the node falls behind whatever it runs on. (The test used N = 800 under the default
+        // integrator, which only a slow enough machine could not keep up with.) It must count
+        // the overruns, report a real-time factor below 1, and say so in at most one line a
+        // second.
         let domain = 97;
-        let node = NodeProcess::start_logged(domain, &["model.segments:=800"], &log);
+        let node = NodeProcess::start_logged(
+            domain,
+            &[
+                "dynamics.integrator:=symplectic",
+                "dynamics.adaptive:=false",
+                "dynamics.dt:=1e-8",
+            ],
+            &log,
+        );
         let mut c = controller(domain);
         let t_state = topic(&c, "/", "state", "ribbon_actuator", "RibbonState", &qos());
         let t_cmd = topic(&c, "/", "commands", "std_msgs", "Float64MultiArray", &qos());
@@ -599,10 +610,11 @@ fn the_realtime_clock_is_paced_and_says_when_it_falls_behind() {
         }
         let seconds = wall.elapsed().as_secs_f64();
         drop(node);
-        assert!(last.overruns > 0, "no overruns counted at N = 800: {last:?}");
+        eprintln!("real-time factor {} overruns {}", last.real_time_factor, last.overruns);
+        assert!(last.overruns > 0, "no overruns counted: {last:?}");
         assert!(
             last.real_time_factor < 0.9,
-            "real-time factor {} at N = 800",
+            "real-time factor {} with 1e5 steps a period",
             last.real_time_factor
         );
         assert!(last.real_time_factor.is_finite() && last.real_time_factor > 0.0);
