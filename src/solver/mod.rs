@@ -623,7 +623,7 @@ impl Solver {
         // some 1e6 times the bending's).
         let lowest = (negative == 0 && distance.is_finite()).then(|| {
             let mut on = state.clone();
-            self.advance(&mut on, &self.step.clone(), 1.0);
+            self.advance(&mut on, &self.step, 1.0);
             self.evaluate(&mut on, Level::Hessian);
             self.factor(0.0);
             self.mark_factored(&on);

@@ -300,13 +300,12 @@ pub fn sweep_with_states(
             samples.push(sample_here(&mut cont, &mut state, target, None));
             states.push(state.clone());
             work.stepped += 1;
-            between.start_known = false;
             if k >= short_until {
                 span = (2 * span).min(longest);
             }
             continue;
         }
-        between.begin(&mut cont, &mut state, dir);
+        between.begin(&mut cont, &mut state, dir, at);
         // A fold met in a long step is not landed past (the step is taken again sample by
         // sample, which lands once).
         let (found, fold) = cont.advance_deferring(&mut state, dir, target - at)?;
@@ -325,7 +324,6 @@ pub fn sweep_with_states(
                 state.clone_from(&between.start);
                 cont.set_branch(&between.branch);
                 cont.solver.stability(&mut state);
-                between.start_known = true;
                 match refused {
                     Fit::Beyond { error } if next_span(m, error) > 1 => span = next_span(m, error).min(m - 1),
                     // Where even two samples are too far apart for the cubic, a fold is
@@ -448,30 +446,17 @@ const RATE_EPS: Real = 1e-4;
 const PRECISE: usize = 1 + 2 + 12 + 5;
 
 fn precise_fields(o: &Observables) -> [Real; PRECISE] {
-    let w = &o.wrench;
+    let mut f = [0.0; PRECISE];
+    f[0] = o.y0;
+    f[1..3].copy_from_slice(&o.stage_torque);
+    for (end, w) in o.wrench.iter().enumerate() {
+        let b = 3 + 6 * end;
+        f[b..b + 3].copy_from_slice(&w.force);
+        f[b + 3..b + 6].copy_from_slice(&w.torque);
+    }
     let e = &o.energy;
-    [
-        o.y0,
-        o.stage_torque[0],
-        o.stage_torque[1],
-        w[0].force[0],
-        w[0].force[1],
-        w[0].force[2],
-        w[0].torque[0],
-        w[0].torque[1],
-        w[0].torque[2],
-        w[1].force[0],
-        w[1].force[1],
-        w[1].force[2],
-        w[1].torque[0],
-        w[1].torque[1],
-        w[1].torque[2],
-        e.stretch,
-        e.bend,
-        e.twist,
-        e.ribbon_stretch,
-        e.gravity,
-    ]
+    f[15..].copy_from_slice(&[e.stretch, e.bend, e.twist, e.ribbon_stretch, e.gravity]);
+    f
 }
 
 fn set_precise_fields(o: &mut Observables, f: &[Real; PRECISE]) {
@@ -482,11 +467,8 @@ fn set_precise_fields(o: &mut Observables, f: &[Real; PRECISE]) {
         w.force = [f[b], f[b + 1], f[b + 2]];
         w.torque = [f[b + 3], f[b + 4], f[b + 5]];
     }
-    o.energy.stretch = f[15];
-    o.energy.bend = f[16];
-    o.energy.twist = f[17];
-    o.energy.ribbon_stretch = f[18];
-    o.energy.gravity = f[19];
+    let e = &mut o.energy;
+    [e.stretch, e.bend, e.twist, e.ribbon_stretch, e.gravity] = [f[15], f[16], f[17], f[18], f[19]];
 }
 
 /// A long step's samples: the cubic's midpoint within this of the equilibrium there (its
@@ -547,9 +529,10 @@ struct End {
 }
 
 impl End {
+    /// An end not yet filled (its path parameter NaN, which no start has).
     fn new(obs: Observables) -> Self {
         Self {
-            phi: 0.0,
+            phi: Real::NAN,
             tangent: Vec::new(),
             fields: [0.0; PRECISE],
             rates: [0.0; PRECISE],
@@ -598,8 +581,8 @@ struct Between {
     start: RodState,
     /// The branch's memory there.
     branch: Branch,
-    /// Whether `from` holds the start already (the end of the long step before).
-    start_known: bool,
+    /// The start's end (filled when its path parameter is the start's: the end of the long
+    /// step before, or a step taken again from there).
     from: End,
     to: End,
     /// The interior samples' states.
@@ -622,7 +605,6 @@ impl Between {
         Self {
             start: state.clone(),
             branch: Branch::default(),
-            start_known: false,
             from: End::new(obs.clone()),
             to: End::new(obs),
             states: Vec::new(),
@@ -635,14 +617,13 @@ impl Between {
         }
     }
 
-    /// Takes `state` (solved, the solver's factorization of it at hand) as a long step's
-    /// start.
-    fn begin(&mut self, cont: &mut Continuation<'_>, state: &mut RodState, dir: [Real; 2]) {
+    /// Takes `state` (solved at path parameter `at`, the solver's factorization of it at
+    /// hand) as a long step's start.
+    fn begin(&mut self, cont: &mut Continuation<'_>, state: &mut RodState, dir: [Real; 2], at: Real) {
         self.start.clone_from(state);
         self.branch.clone_from(cont.branch());
-        if !self.start_known {
-            let phi = path_at(state.stage, dir);
-            self.from.fill(cont.solver, state, dir, phi, &mut self.probe);
+        if self.from.phi != at {
+            self.from.fill(cont.solver, state, dir, at, &mut self.probe);
             self.from.lambda = cont.lowest_eigenvalue();
         }
     }
@@ -650,7 +631,6 @@ impl Between {
     /// The end of the step just taken starts the next.
     fn end_is_start(&mut self) {
         std::mem::swap(&mut self.from, &mut self.to);
-        self.start_known = true;
     }
 
     /// Fills `states` with the cubic's states at the path parameters `interior` between the
