@@ -5,7 +5,6 @@
 mod common;
 
 use common::{kirchhoff, run_sweep, solver};
-use nalgebra::DMatrix;
 use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::dynamics::{DynState, Dynamics, DynamicsError, Integrator};
 use ribbon_actuator::rod::RodState;
@@ -27,23 +26,9 @@ fn twisted(n: usize) -> (SimConfig, Solver, RodState) {
 
 /// The two lowest generalized eigenpairs `H v = lambda M v` of the free DOFs (dense).
 fn dense_modes(s: &mut Solver, st: &mut RodState) -> Vec<(f64, Vec<f64>)> {
-    s.evaluate(st, Level::Hessian);
-    let free = s.model.free_range();
-    let m = s.mass_free().to_vec();
-    let nf = free.len();
-    let h = DMatrix::from_fn(nf, nf, |i, j| {
-        s.eval.hess.get(free.start + i, free.start + j) / (m[i] * m[j]).sqrt()
-    });
-    let eig = h.symmetric_eigen();
-    let mut idx: Vec<usize> = (0..nf).collect();
-    idx.sort_by(|&a, &b| eig.eigenvalues[a].partial_cmp(&eig.eigenvalues[b]).unwrap());
-    idx.iter()
-        .take(2)
-        .map(|&k| {
-            let v: Vec<f64> = (0..nf).map(|i| eig.eigenvectors[(i, k)] / m[i].sqrt()).collect();
-            (eig.eigenvalues[k], v)
-        })
-        .collect()
+    let mut modes = common::generalized_modes(s, st);
+    modes.truncate(2);
+    modes
 }
 
 /// Total energy (elastic + kinetic) of a dynamic state (J).

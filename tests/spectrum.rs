@@ -32,7 +32,6 @@
 mod common;
 
 use nalgebra::DMatrix;
-use ribbon_actuator::rod::energy::Level;
 
 const HALF: f64 = std::f64::consts::FRAC_PI_2;
 
@@ -110,26 +109,22 @@ fn rod_modes(n: usize, count: usize, in_plane: bool) -> Vec<f64> {
     let mut s = common::solver(&cfg);
     let mut st = s.model.base_state();
     s.newton(&mut st).unwrap();
-    s.evaluate(&mut st, Level::Hessian);
+    let modes = common::generalized_modes(&mut s, &mut st);
     let free = s.model.free_range();
-    let m = s.mass_free().to_vec();
-    let nf = free.len();
-    let h = DMatrix::from_fn(nf, nf, |i, j| {
-        s.eval.hess.get(free.start + i, free.start + j) / (m[i] * m[j]).sqrt()
-    });
-    let eig = h.symmetric_eigen();
+    let m = s.mass_free();
     // Omega from the ribbon's parameters (not the model's stiffnesses, whose error the
     // comparison is to catch): A2 = E w h³ / 12, the rod's.
     let r = &cfg.ribbon;
     let a2 = r.young_modulus * r.width * r.thickness.powi(3) / 12.0;
     let scale = r.density * r.width * r.thickness * r.arch_radius.powi(4) / a2;
-    let mut omegas: Vec<f64> = (0..nf)
-        .filter(|&k| {
+    modes
+        .iter()
+        .filter(|(_, v)| {
             // In the arch's plane: no kinetic energy in `y` or in the twists.
             let (mut out, mut all) = (0.0, 0.0);
-            for i in 0..nf {
+            for (i, (x, m)) in v.iter().zip(m).enumerate() {
                 let dof = free.start + i;
-                let e = eig.eigenvectors[(i, k)].powi(2);
+                let e = m * x * x;
                 all += e;
                 if ribbon_actuator::rod::is_twist(dof) || dof % ribbon_actuator::rod::DOF_BLOCK == 1 {
                     out += e;
@@ -141,11 +136,9 @@ fn rod_modes(n: usize, count: usize, in_plane: bool) -> Vec<f64> {
                 out > (1.0 - 1e-12) * all
             }
         })
-        .map(|k| (eig.eigenvalues[k] * scale).sqrt())
-        .collect();
-    omegas.sort_by(f64::total_cmp);
-    omegas.truncate(count);
-    omegas
+        .map(|(lambda, _)| (lambda * scale).sqrt())
+        .take(count)
+        .collect()
 }
 
 /// Gauss–Legendre nodes and weights on [-1, 1] (`n` points, Newton on `P_n`).
@@ -432,19 +425,8 @@ fn sway_mode() -> (
     let mut s = common::solver(&cfg);
     let mut st = s.model.base_state();
     s.newton(&mut st).unwrap();
-    s.evaluate(&mut st, Level::Hessian);
-    let free = s.model.free_range();
-    let m = s.mass_free().to_vec();
-    let nf = free.len();
-    let h = DMatrix::from_fn(nf, nf, |i, j| {
-        s.eval.hess.get(free.start + i, free.start + j) / (m[i] * m[j]).sqrt()
-    });
-    let eig = h.symmetric_eigen();
-    let k = (0..nf)
-        .min_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]))
-        .unwrap();
-    let mode = (0..nf).map(|i| eig.eigenvectors[(i, k)] / m[i].sqrt()).collect();
-    (s, st, eig.eigenvalues[k], mode)
+    let (lambda, mode) = common::generalized_modes(&mut s, &mut st).swap_remove(0);
+    (s, st, lambda, mode)
 }
 
 /// The period a scheme gives a linear oscillator of angular frequency `omega` at step `h`,

@@ -7,7 +7,8 @@ use ribbon_actuator::rod::{RodModel, RodState};
 use ribbon_actuator::solver::continuation::{Continuation, Jump, LANDING_NUDGE, Tracker};
 use ribbon_actuator::solver::{SolveReport, Solver, SolverStats};
 
-/// The configuration of the parameter file `config/<name>` of the repository.
+/// The configuration of the parameter file `config/<name>` of the repository (also the
+/// integration tests', tests/common).
 #[allow(dead_code)]
 pub fn config_file(name: &str) -> SimConfig {
     let mut p = ribbon_actuator::params::ParamMap::defaults();

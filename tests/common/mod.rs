@@ -2,21 +2,17 @@
 #![allow(dead_code)]
 
 use ribbon_actuator::config::{RibbonStretchForm, SimConfig};
-use ribbon_actuator::rod::RodModel;
+use ribbon_actuator::rod::energy::Level;
+use ribbon_actuator::rod::{RodModel, RodState};
 use ribbon_actuator::solver::Solver;
 use ribbon_actuator::solver::sweep::{SweepOptions, SweepResult, sweep};
 
-/// The configuration of the parameter file `config/<name>` of the repository.
-pub fn config_file(name: &str) -> SimConfig {
-    let mut p = ribbon_actuator::params::ParamMap::defaults();
-    p.load_file(
-        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("config")
-            .join(name),
-    )
-    .expect("a config of the repository");
-    SimConfig::from_params(&p).expect("a valid config")
-}
+// The helpers the examples share with tests/work.rs; `config_file` from there.
+#[path = "../../examples/common/work.rs"]
+mod work;
+// (Unused by some tests, like the rest of this module: `dead_code` above.)
+#[allow(unused_imports)]
+pub use work::config_file;
 
 /// The default (narrow steel) configuration without the in-plane stretching term.
 pub fn kirchhoff(f: impl FnOnce(&mut SimConfig)) -> SimConfig {
@@ -24,6 +20,27 @@ pub fn kirchhoff(f: impl FnOnce(&mut SimConfig)) -> SimConfig {
     cfg.ribbon_stretch = RibbonStretchForm::Off;
     f(&mut cfg);
     cfg
+}
+
+/// Every generalized eigenpair `H v = lambda M v` of the free DOFs at `st` (dense), the lowest
+/// first, each `v` M-normalised.
+pub fn generalized_modes(s: &mut Solver, st: &mut RodState) -> Vec<(f64, Vec<f64>)> {
+    s.evaluate(st, Level::Hessian);
+    let free = s.model.free_range();
+    let m = s.mass_free().to_vec();
+    let nf = free.len();
+    let h = nalgebra::DMatrix::from_fn(nf, nf, |i, j| {
+        s.eval.hess.get(free.start + i, free.start + j) / (m[i] * m[j]).sqrt()
+    });
+    let eig = h.symmetric_eigen();
+    let mut modes: Vec<(f64, Vec<f64>)> = (0..nf)
+        .map(|k| {
+            let v = (0..nf).map(|i| eig.eigenvectors[(i, k)] / m[i].sqrt()).collect();
+            (eig.eigenvalues[k], v)
+        })
+        .collect();
+    modes.sort_by(|a, b| a.0.total_cmp(&b.0));
+    modes
 }
 
 /// A solver for a configuration.
