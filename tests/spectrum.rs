@@ -540,3 +540,103 @@ fn integrators_give_their_schemes_period_of_the_sway_mode() {
         );
     }
 }
+
+/// The adaptive BDF2 on a small free vibration in the sway mode, against the scheme it claims
+/// to be: the variable-step BDF2 of the textbook (Hairer and Wanner, III.5) on the mode's
+/// oscillator `y'' = -omega² y`, each step by the rule docs/dynamics.md states (implicit
+/// Euler at the start and after a step more than 2.4 times the one before, else BDF2 with the
+/// step ratio), taken from the rod's own mode coordinate and velocity before it with the
+/// rod's accepted step. The rod's step ends where the scheme's does within 1e-4 of the
+/// amplitude (measured 4.3e-5): its Newton iteration stops when its estimated remaining
+/// correction, the largest over the DOFs, is a tenth of the local-error tolerance (here 1e-5
+/// of the amplitude), and the mode's coordinate sums such errors over the nodes. The step
+/// ratio 1 % off in the rod's weights moves a step by 9e-4 of the amplitude; `alpha0` 0.1 %
+/// off or `alpha2` 1 % off and the steps fail outright. The period is the exact
+/// mode's within what the tolerance allows: a step's phase error is at most its local
+/// error over the amplitude, at most twice the tolerance (tests/dynamics.rs holds that), so
+/// the period is off by at most the steps in a period times that over 2 pi.
+#[test]
+fn the_adaptive_bdf2_is_the_variable_step_scheme_on_the_sway_mode() {
+    use ribbon_actuator::config::{Integrator, SimConfig};
+    use ribbon_actuator::dynamics::{DynState, Dynamics, StagePath, StepControl};
+    let (mut s, st, lambda, mode) = sway_mode();
+    let omega = lambda.sqrt();
+    let period = 2.0 * std::f64::consts::PI / omega;
+    let free = s.model.free_range();
+    let mass = s.mass_free().to_vec();
+    let proj = |q: &[f64], base: Option<&[f64]>| -> f64 {
+        (0..mode.len())
+            .map(|k| (q[free.start + k] - base.map_or(0.0, |b| b[free.start + k])) * mass[k] * mode[k])
+            .sum()
+    };
+    // The largest node displacement, relative to R, and the tolerance a ten-thousandth of it
+    // (the default's share for a motion of the size of R).
+    let amplitude = 1e-5;
+    let tolerance = 1e-4 * amplitude;
+    let mut d = DynState::at_rest(st.clone(), 0.0);
+    s.advance(&mut d.rod, &mode, amplitude / s.size_of(&mode));
+    let control = StepControl {
+        adaptive: true,
+        tolerance,
+        max_dt: period / 4.0,
+    };
+    let mut dy = Dynamics::with_control(Integrator::Bdf2, SimConfig::default_config().damping, control);
+    dy.damping.drag = 0.0;
+    let path = StagePath {
+        t0: 0.0,
+        t1: 0.0,
+        from: st.stage,
+        to: st.stage,
+    };
+    let end = 10.0 * period;
+    let y0 = proj(&d.rod.q, Some(&st.q));
+    let (mut times, mut y, mut v, mut steps) = (vec![0.0], vec![y0], vec![0.0], Vec::new());
+    while d.time < end * (1.0 - 1e-12) {
+        let stats = dy.advance_adaptive(&mut s, &mut d, &path, end).unwrap();
+        steps.push(stats.dt);
+        times.push(d.time);
+        y.push(proj(&d.rod.q, Some(&st.q)));
+        v.push(proj(&d.v, None));
+    }
+    // Each step of the scheme from the rod's history: (y, v) on y' = v, v' = -omega² y.
+    let mut worst: f64 = 0.0;
+    for (n, &h) in steps.iter().enumerate() {
+        let (a0, a1, a2) = match n.checked_sub(1).map(|m| h / steps[m]) {
+            Some(w) if w <= 2.4 => ((1.0 + 2.0 * w) / (1.0 + w), -(1.0 + w), w * w / (1.0 + w)),
+            _ => (1.0, -1.0, 0.0),
+        };
+        // h y' = a0 y_{n+1} + a1 y_n + a2 y_{n-1}, likewise v: a 2x2 linear solve of
+        // a0 y1 - h v1 = ry, h omega² y1 + a0 v1 = rv.
+        let (ym, vm) = if a2 == 0.0 { (0.0, 0.0) } else { (y[n - 1], v[n - 1]) };
+        let ry = -(a1 * y[n] + a2 * ym);
+        let rv = -(a1 * v[n] + a2 * vm);
+        let det = a0 * a0 + h * h * omega * omega;
+        let y1 = (a0 * ry + h * rv) / det;
+        let v1 = (a0 * rv - h * omega * omega * ry) / det;
+        worst = worst
+            .max((y[n + 1] - y1).abs() / y0.abs())
+            .max((v[n + 1] - v1).abs() / (omega * y0.abs()));
+    }
+    // The period from the upward zero crossings (linear interpolation: at some 90 steps a
+    // period, its error is below 1e-6 of the period).
+    let crossings: Vec<f64> = (1..y.len())
+        .filter(|&k| y[k - 1] < 0.0 && y[k] >= 0.0)
+        .map(|k| times[k - 1] + (times[k] - times[k - 1]) * y[k - 1] / (y[k - 1] - y[k]))
+        .collect();
+    let n = crossings.len();
+    let measured = (crossings[n - 1] - crossings[0]) / (n - 1) as f64;
+    let per_period = steps.len() as f64 * period / end;
+    let allowed = per_period * 2.0 * tolerance / amplitude / (2.0 * std::f64::consts::PI);
+    eprintln!(
+        "adaptive BDF2: {} steps ({per_period:.1} a period, omega h {:.4} to {:.4}); each off the scheme by at most {worst:.2e} of the amplitude; period {measured:.9e} against the mode's {period:.9e} ({:.2e}, at most {allowed:.2e})",
+        steps.len(),
+        omega * steps.iter().copied().fold(f64::INFINITY, f64::min),
+        omega * steps.iter().copied().fold(0.0, f64::max),
+        measured / period - 1.0,
+    );
+    assert!(worst < 1e-4, "a step off the scheme's by {worst:.2e} of the amplitude");
+    assert!(
+        (measured / period - 1.0).abs() < allowed,
+        "period {measured} against the mode's {period}"
+    );
+}
