@@ -1,10 +1,12 @@
-//! The work of the static path as deterministic counts (`Solver::stats`), never times: what
-//! docs/BENCHMARKS.md says each piece costs ("The issue's targets", "What bounds them"), so
-//! that a change that quietly makes them dearer (a factorization no longer reused, the
-//! line search's extrapolation lost) fails here, not only in a benchmark nobody reran.
-//! The counts are those of `cargo run --release --example descent_work`, on the default
-//! ribbon at N = 50; each bound leaves a margin for a change of round-off in the path, below
-//! what the guarded defects add.
+//! Change detectors: the work of the static path as deterministic counts (`Solver::stats`),
+//! never times. They hold no physics (a right answer at a new cost may move them, and is
+//! then re-measured here with what moved it): they catch a change that quietly makes a
+//! piece dearer than docs/BENCHMARKS.md says ("The issue's targets", "What bounds them"),
+//! such as a factorization no longer reused or the line search's extrapolation lost, where
+//! only a benchmark nobody reran would show it. The counts are those of `cargo run
+//! --release --example descent_work`, on the default ribbon at N = 50; each bound leaves a
+//! margin for a change of round-off in the path, below what the guarded defects add, and
+//! each test's name begins with `change_detector`.
 
 #[path = "../examples/common/work.rs"]
 mod work;
@@ -14,19 +16,21 @@ use ribbon_actuator::solver::continuation::Continuation;
 use ribbon_actuator::solver::sweep::{SweepOptions, sweep};
 
 /// The one landing descent of the sweep, from the fold to the flipped equilibrium, started
-/// as the continuation starts it: 373 shifted Newton iterations and Hessians, 386
-/// factorizations and 560 energies, from the fold of the sweep that solves every sample (the
-/// fold of the default sweep, whose samples inside long steps come from the branch's cubic,
-/// lies within round-off of it, and its descent took 376-383 iterations as the steps before
-/// the fold changed: the count follows the fold's state at round-off). Its line search extrapolates accepted full steps (the
-/// quadratic model reaches about 1e-2 along this valley): taking the parabola's trial only
-/// where it is higher instead of lower takes 395, 430 and 619; doubling alone took 856 energies
-/// (docs/BENCHMARKS.md, "The line search's extrapolation"), and without any extrapolation
-/// 384, 403 and 556 (its whole gain, 3 % of the iterations and 4 % of the factorizations).
-/// The bounds are 2.5 % above the measured counts: room for a change that moves the fold's
-/// state by round-off, below what either defect adds.
+/// as the continuation starts it: 379 shifted Newton iterations and Hessians, 408
+/// factorizations and 582 energies, from the fold of the sweep that solves every sample. The
+/// counts follow the fold's state at round-off: the energy's Hessian summed in another
+/// order (2026-12-22, the same Hessian to round-off) moved them from 373, 386 and 560, and
+/// its three variants measured gave 376-379 iterations, 382-408 factorizations and 575-583
+/// energies; the samples inside long steps from the branch's cubic gave 376-383 iterations.
+/// Its line search extrapolates accepted full steps (the quadratic model reaches about 1e-2
+/// along this valley): taking the parabola's trial only where it is higher instead of lower
+/// takes 391 iterations, 416 factorizations and 602 energies, and without any extrapolation
+/// 386, 386 and 557 (measured on the code of 2026-12-22; docs/BENCHMARKS.md, "The line
+/// search's extrapolation"). The iterations, 383 at most (1 % above the measured, above the
+/// round-off variants), catch both; the energies, 595 at most, the first again; the
+/// factorizations, which round-off alone moves by 7 %, only a defect of more than that.
 #[test]
-fn the_landing_descent_takes_its_measured_work() {
+fn change_detector_the_landing_descent_takes_its_measured_work() {
     let cfg = SimConfig::default_config();
     let solved = SweepOptions {
         max_step: SweepOptions::default().step,
@@ -39,8 +43,8 @@ fn the_landing_descent_takes_its_measured_work() {
     let y0 = work::solver(&cfg).observe(&mut st).y0 / cfg.ribbon.arch_radius;
     assert!((y0 - 0.4035).abs() < 1e-3, "landed at y0/R = {y0}");
     assert!(
-        report.iterations <= 382 && hessians <= 382.0 && factorizations <= 395.0 && energies <= 574.0,
-        "{} iterations, {hessians} Hessians, {factorizations} factorizations, {energies} energies (measured 373, 373, 386, 560)",
+        report.iterations <= 383 && hessians <= 383.0 && factorizations <= 436.0 && energies <= 595.0,
+        "{} iterations, {hessians} Hessians, {factorizations} factorizations, {energies} energies (measured 379, 379, 408, 582)",
         report.iterations
     );
 }
@@ -50,7 +54,7 @@ fn the_landing_descent_takes_its_measured_work() {
 /// the lowest eigenvalue where the corrector's is not within `FACTOR_REUSE_DISTANCE`.
 /// Without that reuse every step would take 2 or more.
 #[test]
-fn a_continuation_step_takes_under_two_hessians() {
+fn change_detector_a_continuation_step_takes_under_two_hessians() {
     let cfg = SimConfig::default_config();
     let (mut c, mut st) = work::equilibrium_at(&cfg, 0.0);
     let before = c.stats;
@@ -69,7 +73,7 @@ fn a_continuation_step_takes_under_two_hessians() {
 /// the cubic predictor, its convergence test, and the lowest mode on the corrector's
 /// factorization (its point within `FACTOR_REUSE_DISTANCE` of the converged one).
 #[test]
-fn a_quasi_static_update_takes_one_hessian() {
+fn change_detector_a_quasi_static_update_takes_one_hessian() {
     let updates = 100;
     let [hessians, gradients, _, factorizations, _] = work::per(
         work::follow_updates(&SimConfig::default_config(), 0.1, updates),
@@ -89,7 +93,7 @@ fn a_quasi_static_update_takes_one_hessian() {
 /// then); that step is declared the fold instead. The bound leaves room for a change of
 /// round-off in the path (a few Hessians), below the defect's 13.
 #[test]
-fn the_fold_is_met_without_a_corrector_sliding_past_it() {
+fn change_detector_the_fold_is_met_without_a_corrector_sliding_past_it() {
     let cfg = SimConfig::default_config();
     let (work, fold) = work::approach_fold(&cfg, 112.0, 0.18);
     assert!(

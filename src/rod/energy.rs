@@ -329,20 +329,26 @@ pub fn evaluate_terms(
             out.grad[base + p] += map[0].1 * g8[map[0].0] + map[1].1 * g8[map[1].0];
         }
         if want_hess {
+            // h8 = the strains' weighted Hessians + Gᵀ D G, with G the strains' gradients (its
+            // rows) and D = d2f (symmetric): T = D G first, then the lower triangle of Gᵀ T,
+            // mirrored.
             let mut h8 = strains.hess;
-            for a in 0..3 {
-                for b in 0..3 {
+            let g = &strains.grad;
+            let mut t = [Vec8::zeros(); 3];
+            for (a, ta) in t.iter_mut().enumerate() {
+                for (b, gb) in g.iter().enumerate() {
                     let c = total.d2f[a][b];
                     if c != 0.0 {
-                        // h8 += (grad_a grad_bᵀ) c, entry by entry in the same order, without
-                        // the two 8x8 temporaries.
-                        let (ga, gb) = (&strains.grad[a], &strains.grad[b]);
-                        for j in 0..8 {
-                            let gbj = gb[j];
-                            for i in 0..8 {
-                                h8[(i, j)] += ga[i] * gbj * c;
-                            }
-                        }
+                        *ta += gb * c;
+                    }
+                }
+            }
+            for j in 0..8 {
+                for i in j..8 {
+                    let v = g[0][i] * t[0][j] + g[1][i] * t[1][j] + g[2][i] * t[2][j];
+                    h8[(i, j)] += v;
+                    if i != j {
+                        h8[(j, i)] += v;
                     }
                 }
             }

@@ -44,6 +44,14 @@ pub fn signed_angle(u: &Vector3<Real>, v: &Vector3<Real>, axis: &Vector3<Real>) 
     u.cross(v).dot(axis).atan2(u.dot(v))
 }
 
+/// `a` wrapped into (-pi, pi].
+#[inline]
+fn wrap_angle(a: Real) -> Real {
+    use std::f64::consts::{PI, TAU};
+    let w = a - TAU * (a / TAU).round();
+    if w <= -PI { w + TAU } else { w }
+}
+
 /// The kinematic quantities of one configuration, kept as reusable buffers.
 #[derive(Debug, Clone, Default)]
 pub struct Kinematics {
@@ -101,9 +109,12 @@ impl Kinematics {
         for v in 0..nv {
             let (te, tf) = (&self.tangent[v], &self.tangent[v + 1]);
             self.kb[v] = te.cross(tf) * (2.0 / (1.0 + te.dot(tf)));
+            // The stored twist plus the change of angle, about tf, from the transported a1 of
+            // edge v to the a1 of edge v + 1, taken in (-pi, pi]: the angle from the
+            // transported a1 turned by the stored twist, without turning it.
             let ut = transport(te, tf, &self.ref_d1[v]);
-            let ut = rotate(&ut, tf, state.ref_twist[v]);
-            self.ref_twist[v] = state.ref_twist[v] + signed_angle(&ut, &self.ref_d1[v + 1], tf);
+            let rt = state.ref_twist[v];
+            self.ref_twist[v] = rt + wrap_angle(signed_angle(&ut, &self.ref_d1[v + 1], tf) - rt);
         }
     }
 }
@@ -113,4 +124,41 @@ impl Kinematics {
 pub fn node(q: &[Real], i: usize) -> Vector3<Real> {
     let k = super::position_index(i, 0);
     Vector3::new(q[k], q[k + 1], q[k + 2])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_angle_lands_in_the_half_open_turn() {
+        use std::f64::consts::{PI, TAU};
+        for (a, w) in [
+            (0.0, 0.0),
+            (PI, PI),
+            (-PI, PI),
+            (3.0 * PI, PI),
+            (TAU + 0.5, 0.5),
+            (-TAU - 0.5, -0.5),
+        ] {
+            let got = wrap_angle(a);
+            assert!((got - w).abs() < 1e-12 && got > -PI && got <= PI, "{a}: {got}");
+        }
+    }
+
+    /// The reference twist's update without the rotation is the one with it: over stored
+    /// twists of up to three turns and directors all round the tangent, within 1e-13 rad
+    /// (round-off of angles of that size; the update's own tolerance is far above).
+    #[test]
+    fn the_reference_twist_without_the_rotation_is_the_rotated_ones() {
+        let tf = Vector3::new(0.3, -0.4, 0.866).normalize();
+        let u = (Vector3::new(1.0, 0.2, 0.0) - tf * tf.dot(&Vector3::new(1.0, 0.2, 0.0))).normalize();
+        for i in 0..200 {
+            let rt = -20.0 + 0.2 * i as Real;
+            let v = rotate(&u, &tf, 0.37 * i as Real);
+            let rotated = rt + signed_angle(&rotate(&u, &tf, rt), &v, &tf);
+            let direct = rt + wrap_angle(signed_angle(&u, &v, &tf) - rt);
+            assert!((rotated - direct).abs() < 1e-13, "rt {rt}: {rotated} against {direct}");
+        }
+    }
 }
