@@ -17,7 +17,8 @@ is not in the suite):
         target/venv/bin/python tests/ros2/bench_onsets.py [CYCLES] [N ...] [NAME:=VALUE ...] [-v]
 
 `NAME:=VALUE` sets a node parameter (`clock.lead:=0`, for example); `-v` prints every onset's
-lateness in order.
+lateness in order; `-t` prints where the overruns came (per 50 ms of simulated time: how
+many, the stages, and the time since the setpoint last changed).
 """
 
 import math
@@ -48,7 +49,7 @@ def peak_rss_mb(pid):
     return float("nan")
 
 
-def run(segments, cycles, verbose, extra):
+def run(segments, cycles, verbose, extra, trace=False):
     node = NodeProcess(DOMAIN, [f"model.segments:={segments}", "iceoryx2.enabled:=false", *extra])
     peer = Peer(DOMAIN, name="onset_bench")
     try:
@@ -95,6 +96,20 @@ def run(segments, cycles, verbose, extra):
     periods = round(final.sim_time / 1e-3)
     if verbose:
         print(f"N = {segments}: onset lateness [ms] " + " ".join(f"{x * 1e3:.1f}" for x in onsets))
+    if trace:
+        # Where the overruns came: per 50 ms of simulated time with any, the new overruns,
+        # the stages and the setpoint, and the time since the last command changed it.
+        last_over, last_set, since, row = 0, None, 0.0, {}
+        for _, m in received:
+            if m.setpoint_left != last_set:
+                last_set, since = m.setpoint_left, m.sim_time
+            b = int(m.sim_time / 0.05)
+            if m.overruns > last_over:
+                r = row.setdefault(b, [0, m.phi_left, m.snapping, m.sim_time - since, m.kinetic_energy])
+                r[0] += m.overruns - last_over
+            last_over = max(last_over, m.overruns)
+        for b, (n, phi, snapping, dt, ke) in sorted(row.items()):
+            print(f"  t {b * 0.05:7.2f} s: {n:4} overruns, phi {math.degrees(phi):6.1f} deg, snapping {snapping}, {dt:5.2f} s after the setpoint changed")
     return {
         "N": segments,
         "onsets": len(onsets),
@@ -119,7 +134,7 @@ def main():
     print(f"{cycles} cycles 0 <-> pi at the speed limit, no dwell; onset lateness at an rclpy subscriber {' '.join(extra)}")
     print(f"{'N':>4} {'onsets':>6} {'median ms':>9} {'max ms':>8} {'>5 ms':>6} {'overruns':>9} {'periods':>8} {'share':>7} {'min rtf':>8} {'late (node)':>11} {'peak MB':>8} {'sim. late':>9}")
     for n in sizes:
-        r = run(n, cycles, verbose, extra)
+        r = run(n, cycles, verbose, extra, "-t" in sys.argv)
         share = r["overruns"] / max(r["periods"], 1)
         print(
             f"{r['N']:>4} {r['onsets']:>6} {r['median']:>9.2f} {r['max']:>8.2f} {r['over5']:>6} "
