@@ -560,11 +560,22 @@ def test_diagnostics_report_every_part_ok_at_rest(start_node, peer):
 
 
 def test_an_overrunning_node_says_so_on_diagnostics(start_node, peer):
-    # A local-error tolerance far below the default's makes every period of motion take
-    # longer than 1 ms, so that the node falls behind whatever it simulated ahead: the
-    # control period's status must say WARN or ERROR with the figure,
-    # and the real time's fall below OK once the simulation falls behind.
-    start_node(["model.segments:=50", "dynamics.tolerance:=1e-10", "stage.max_speed:=3.14"])
+    # Work no machine does in a 1 ms control period, on any machine: the explicit integrator
+    # at fixed steps of 1e-7 s, 1e4 steps a period (each a gradient at N = 50: about 0.1 s
+    # of work a period here, so a machine a hundred times faster is still too slow), yet
+    # short enough for the once-a-second diagnostics to come. (The test used a local-error
+    # tolerance of 1e-10, which only a slow enough machine could not keep up with.) The
+    # node falls behind whatever it simulated ahead: the control period's status must say
+    # WARN or ERROR with the figure, and the real time's fall below OK.
+    start_node(
+        [
+            "model.segments:=50",
+            "dynamics.integrator:=symplectic",
+            "dynamics.adaptive:=false",
+            "dynamics.dt:=1e-7",
+            "stage.max_speed:=3.14",
+        ]
+    )
     diag = Latest(peer, DiagnosticArray, "/diagnostics")
     commands = peer.node.create_publisher(Float64MultiArray, "commands", DEFAULT)
     peer.spin_until(lambda: diag.last is not None, 30, "/diagnostics")
