@@ -411,24 +411,19 @@ fn add_vertex_block(hess: &mut BandMatrix, base: usize, h8: &Mat8) {
     // Node position blocks of the local Hessian (lower part, by node pairs):
     // (0,0) = Hee, (1,0) = Hfe - Hee, (1,1) = Hee - Hef - Hfe + Hff, (2,0) = -Hfe,
     // (2,1) = Hfe - Hff, (2,2) = Hff, with Hee = h8[e,e], Hfe = h8[f,e], ...
-    let blk = |r: usize, c: usize| h8.fixed_view::<3, 3>(r, c).into_owned();
-    let (hee, hff, hfe) = (blk(0, 0), blk(3, 3), blk(3, 0));
-    let hef = hfe.transpose();
-    let nodes: [(usize, usize, Matrix3<Real>); 6] = [
-        (0, 0, hee),
-        (1, 0, hfe - hee),
-        (1, 1, hee - hef - hfe + hff),
-        (2, 0, -hfe),
-        (2, 1, hfe - hff),
-        (2, 2, hff),
-    ];
+    // (Read from h8 entry by entry, without the blocks as temporaries.)
     let off = [base, base + 4, base + 8];
-    for (a, b, m) in &nodes {
-        for r in 0..3 {
-            let cols = if a == b { r + 1 } else { 3 };
-            for c in 0..cols {
-                hess.add_lower(off[*a] + r, off[*b] + c, m[(r, c)]);
+    for r in 0..3 {
+        for c in 0..3 {
+            let (hee, hff, hfe, hef) = (h8[(r, c)], h8[(3 + r, 3 + c)], h8[(3 + r, c)], h8[(3 + c, r)]);
+            if c <= r {
+                hess.add_lower(off[0] + r, off[0] + c, hee);
+                hess.add_lower(off[1] + r, off[1] + c, hee - hef - hfe + hff);
+                hess.add_lower(off[2] + r, off[2] + c, hff);
             }
+            hess.add_lower(off[1] + r, off[0] + c, hfe - hee);
+            hess.add_lower(off[2] + r, off[0] + c, -hfe);
+            hess.add_lower(off[2] + r, off[1] + c, hfe - hff);
         }
     }
     // Twist rows: theta_e at base + 3, theta_f at base + 7; their coupling to the nodes is
