@@ -411,12 +411,15 @@ fn out_of_plane_modes_converge_to_the_continuum() {
 }
 
 /// The lowest mode (the in-plane sway, held against the continuum above) of the rod at N = 50
-/// and phi = 0, from the dense eigenproblem: its `omega²` and its shape.
+/// and phi = 0, from the dense eigenproblem: the solver, the equilibrium, `omega` (rad/s),
+/// the period (s), the mode's shape (free DOFs, M-normalised) and its coordinate.
 fn sway_mode() -> (
     ribbon_actuator::solver::Solver,
     ribbon_actuator::rod::RodState,
     f64,
+    f64,
     Vec<f64>,
+    Coordinate,
 ) {
     let cfg = common::kirchhoff(|c| {
         c.segments = 50;
@@ -426,7 +429,32 @@ fn sway_mode() -> (
     let mut st = s.model.base_state();
     s.newton(&mut st).unwrap();
     let (lambda, mode) = common::generalized_modes(&mut s, &mut st).swap_remove(0);
-    (s, st, lambda, mode)
+    let coordinate = Coordinate {
+        first: s.model.free_range().start,
+        weights: s.mass_free().iter().zip(&mode).map(|(m, v)| m * v).collect(),
+    };
+    let omega = lambda.sqrt();
+    (s, st, omega, 2.0 * std::f64::consts::PI / omega, mode, coordinate)
+}
+
+/// A mode's coordinate `φᵀ M x` over the free DOFs.
+struct Coordinate {
+    /// The first free DOF.
+    first: usize,
+    /// `M φ`.
+    weights: Vec<f64>,
+}
+
+impl Coordinate {
+    /// Of `x` (all DOFs) less `base` (none: of `x` itself).
+    fn of(&self, x: &[f64], base: Option<&[f64]>) -> f64 {
+        let f0 = self.first;
+        self.weights
+            .iter()
+            .enumerate()
+            .map(|(k, w)| (x[f0 + k] - base.map_or(0.0, |b| b[f0 + k])) * w)
+            .sum()
+    }
 }
 
 /// The period a scheme gives a linear oscillator of angular frequency `omega` at step `h`,
@@ -465,16 +493,8 @@ fn scheme_period(integrator: ribbon_actuator::config::Integrator, omega: f64, h:
 fn integrators_give_their_schemes_period_of_the_sway_mode() {
     use ribbon_actuator::config::{Integrator, SimConfig};
     use ribbon_actuator::dynamics::{DynState, Dynamics};
-    let (mut s, st, lambda, mode) = sway_mode();
-    let omega = lambda.sqrt();
-    let period = 2.0 * std::f64::consts::PI / omega;
-    let free = s.model.free_range();
-    let mass = s.mass_free().to_vec();
-    let proj = |q: &[f64]| -> f64 {
-        (0..mode.len())
-            .map(|k| (q[free.start + k] - st.q[free.start + k]) * mass[k] * mode[k])
-            .sum()
-    };
+    let (mut s, st, omega, period, mode, coordinate) = sway_mode();
+    let proj = |q: &[f64]| coordinate.of(q, Some(&st.q));
     let l_over_vs = s.model.rest_length / s.model.ribbon.sound_speed();
     for integrator in [
         Integrator::ImplicitEuler,
@@ -547,7 +567,7 @@ fn integrators_give_their_schemes_period_of_the_sway_mode() {
 /// Euler at the start and after a step more than 2.4 times the one before, else BDF2 with the
 /// step ratio), taken from the rod's own mode coordinate and velocity before it with the
 /// rod's accepted step. The rod's step ends where the scheme's does within 1e-4 of the
-/// amplitude (measured 4.3e-5): its Newton iteration stops when its estimated remaining
+/// amplitude (measured 4.3e-5 and 4.7e-5 as round-off moved the path): its Newton iteration stops when its estimated remaining
 /// correction, the largest over the DOFs, is a tenth of the local-error tolerance (here 1e-5
 /// of the amplitude), and the mode's coordinate sums such errors over the nodes. The step
 /// ratio 1 % off in the rod's weights moves a step by 9e-4 of the amplitude; `alpha0` 0.1 %
@@ -559,16 +579,8 @@ fn integrators_give_their_schemes_period_of_the_sway_mode() {
 fn the_adaptive_bdf2_is_the_variable_step_scheme_on_the_sway_mode() {
     use ribbon_actuator::config::{Integrator, SimConfig};
     use ribbon_actuator::dynamics::{DynState, Dynamics, StagePath, StepControl};
-    let (mut s, st, lambda, mode) = sway_mode();
-    let omega = lambda.sqrt();
-    let period = 2.0 * std::f64::consts::PI / omega;
-    let free = s.model.free_range();
-    let mass = s.mass_free().to_vec();
-    let proj = |q: &[f64], base: Option<&[f64]>| -> f64 {
-        (0..mode.len())
-            .map(|k| (q[free.start + k] - base.map_or(0.0, |b| b[free.start + k])) * mass[k] * mode[k])
-            .sum()
-    };
+    let (mut s, st, omega, period, mode, coordinate) = sway_mode();
+    let proj = |x: &[f64], base: Option<&[f64]>| coordinate.of(x, base);
     // The largest node displacement, relative to R, and the tolerance a ten-thousandth of it
     // (the default's share for a motion of the size of R).
     let amplitude = 1e-5;
