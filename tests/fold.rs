@@ -21,6 +21,7 @@ use common::{generalized_modes, solver};
 use ribbon_actuator::config::SimConfig;
 use ribbon_actuator::dynamics::hybrid::Simulation;
 use ribbon_actuator::rod::RodState;
+use ribbon_actuator::solver::Solver;
 use ribbon_actuator::solver::continuation::{Continuation, ContinuationOptions};
 use ribbon_actuator::solver::map::fold_along;
 use ribbon_actuator::solver::sweep::{SweepOptions, sweep};
@@ -55,8 +56,9 @@ fn intercept(points: &[(f64, f64)], degree: i32) -> f64 {
     x[0]
 }
 
-/// The stable equilibrium at stage angles `dir * t` (rad) on the base branch.
-fn follow(cfg: &SimConfig, dir: [f64; 2], t: f64) -> RodState {
+/// The stable equilibrium at stage angles `dir * t` (rad) on the base branch, with the
+/// solver whose last factorization is of it.
+fn follow(cfg: &SimConfig, dir: [f64; 2], t: f64) -> (Solver, RodState) {
     let mut s = solver(cfg);
     let mut st = s.model.base_state();
     s.newton(&mut st).unwrap();
@@ -64,7 +66,7 @@ fn follow(cfg: &SimConfig, dir: [f64; 2], t: f64) -> RodState {
         .advance(&mut st, dir, t)
         .unwrap();
     assert!(jumps.is_empty(), "a jump before {t} rad");
-    st
+    (s, st)
 }
 
 /// The branch's points `(travel deg along dir, lowest eigenvalue)` at `distances` (deg,
@@ -72,8 +74,7 @@ fn follow(cfg: &SimConfig, dir: [f64; 2], t: f64) -> RodState {
 /// jumps or fails, and the points so far are all.
 fn points_short_of(cfg: &SimConfig, dir: [f64; 2], near: f64, distances: &[f64]) -> Vec<(f64, f64)> {
     let mut at = near - distances[0];
-    let mut st = follow(cfg, dir, at.to_radians());
-    let mut s = solver(cfg);
+    let (mut s, mut st) = follow(cfg, dir, at.to_radians());
     let mut cont = Continuation::new(&mut s, &mut st, ContinuationOptions::default());
     let mut points = Vec::new();
     for d in distances {
@@ -153,7 +154,7 @@ fn within_claim(what: &str, located: f64, reference: f64, spread: f64) {
 /// at `speed` deg/s.
 fn tracker_onset(cfg: &SimConfig, dir: [f64; 2], rough: f64, speed: f64) -> f64 {
     let start = rough - 2.0;
-    let mut sim = Simulation::from_equilibrium(cfg, follow(cfg, dir, start.to_radians())).unwrap();
+    let mut sim = Simulation::from_equilibrium(cfg, follow(cfg, dir, start.to_radians()).1).unwrap();
     sim.drive.limits.max_speed = speed.to_radians();
     let end = (rough + 3.0).to_radians();
     sim.command([dir[0] * end, dir[1] * end]).unwrap();

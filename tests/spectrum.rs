@@ -567,9 +567,10 @@ fn integrators_give_their_schemes_period_of_the_sway_mode() {
 /// Euler at the start and after a step more than 2.4 times the one before, else BDF2 with the
 /// step ratio), taken from the rod's own mode coordinate and velocity before it with the
 /// rod's accepted step. The rod's step ends where the scheme's does within 1e-4 of the
-/// amplitude (measured 4.3e-5 and 4.7e-5 as round-off moved the path): its Newton iteration stops when its estimated remaining
-/// correction, the largest over the DOFs, is a tenth of the local-error tolerance (here 1e-5
-/// of the amplitude), and the mode's coordinate sums such errors over the nodes. The step
+/// amplitude (measured 4.3e-5 and 4.7e-5 as round-off moved the path): its Newton iteration
+/// stops when its estimated remaining correction, the largest over the DOFs, is a tenth of
+/// the local-error tolerance (here 1e-5 of the amplitude), and the mode's coordinate sums
+/// such errors over the nodes. The step
 /// ratio 1 % off in the rod's weights moves a step by 9e-4 of the amplitude; `alpha0` 0.1 %
 /// off or `alpha2` 1 % off and the steps fail outright. The period is the exact
 /// mode's within what the tolerance allows: a step's phase error is at most its local
@@ -580,7 +581,6 @@ fn the_adaptive_bdf2_is_the_variable_step_scheme_on_the_sway_mode() {
     use ribbon_actuator::config::{Integrator, SimConfig};
     use ribbon_actuator::dynamics::{DynState, Dynamics, StagePath, StepControl};
     let (mut s, st, omega, period, mode, coordinate) = sway_mode();
-    let proj = |x: &[f64], base: Option<&[f64]>| coordinate.of(x, base);
     // The largest node displacement, relative to R, and the tolerance a ten-thousandth of it
     // (the default's share for a motion of the size of R).
     let amplitude = 1e-5;
@@ -601,14 +601,14 @@ fn the_adaptive_bdf2_is_the_variable_step_scheme_on_the_sway_mode() {
         to: st.stage,
     };
     let end = 10.0 * period;
-    let y0 = proj(&d.rod.q, Some(&st.q));
+    let y0 = coordinate.of(&d.rod.q, Some(&st.q));
     let (mut times, mut y, mut v, mut steps) = (vec![0.0], vec![y0], vec![0.0], Vec::new());
     while d.time < end * (1.0 - 1e-12) {
         let stats = dy.advance_adaptive(&mut s, &mut d, &path, end).unwrap();
         steps.push(stats.dt);
         times.push(d.time);
-        y.push(proj(&d.rod.q, Some(&st.q)));
-        v.push(proj(&d.v, None));
+        y.push(coordinate.of(&d.rod.q, Some(&st.q)));
+        v.push(coordinate.of(&d.v, None));
     }
     // Each step of the scheme from the rod's history: (y, v) on y' = v, v' = -omega² y.
     let mut worst: f64 = 0.0;

@@ -12,8 +12,9 @@
 //! parallel transport, following the formulas of Jawed, Novelia & O'Reilly (2018) as
 //! implemented in DisMech; the weighted sum of the Hessians that an energy needs is formed
 //! as one (the two curvatures' Hessians have one structure, so their weighted sum is that
-//! structure with weighted vectors), at 40 % fewer instructions than summing the three. The
-//! finite-difference tests in `tests/derivatives.rs` check them.
+//! structure with weighted vectors), at 40 % fewer instructions than summing the three
+//! (docs/BENCHMARKS.md, "The vertex Hessian formed once"). The finite-difference tests in
+//! `tests/derivatives.rs` check them.
 //!
 //! ## References
 //! - M. Bergou et al., "Discrete Elastic Rods", SIGGRAPH 2008; "Discrete Viscous Threads",

@@ -14,7 +14,7 @@ Run with the interop suite's environment (tests/run-all sets it; a timing, not a
 is not in the suite):
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST RIBBON_NODE_BIN=target/release/ribbon_actuator \\
         PYTHONPATH=<target/ros2-msgs site-packages> LD_LIBRARY_PATH=<target/ros2-msgs lib> \\
-        target/venv/bin/python tests/ros2/bench_onsets.py [CYCLES] [N ...] [NAME:=VALUE ...] [-v]
+        target/venv/bin/python tests/ros2/bench_onsets.py [CYCLES] [N ...] [NAME:=VALUE ...] [-v] [-t]
 
 `NAME:=VALUE` sets a node parameter (`clock.lead:=0`, for example); `-v` prints every onset's
 lateness in order; `-t` prints where the overruns came (per 50 ms of simulated time: how
@@ -49,7 +49,7 @@ def peak_rss_mb(pid):
     return float("nan")
 
 
-def run(segments, cycles, verbose, extra, trace=False):
+def run(segments, cycles, verbose, trace, extra):
     node = NodeProcess(DOMAIN, [f"model.segments:={segments}", "iceoryx2.enabled:=false", *extra])
     peer = Peer(DOMAIN, name="onset_bench")
     try:
@@ -105,10 +105,10 @@ def run(segments, cycles, verbose, extra, trace=False):
                 last_set, since = m.setpoint_left, m.sim_time
             b = int(m.sim_time / 0.05)
             if m.overruns > last_over:
-                r = row.setdefault(b, [0, m.phi_left, m.snapping, m.sim_time - since, m.kinetic_energy])
+                r = row.setdefault(b, [0, m.phi_left, m.snapping, m.sim_time - since])
                 r[0] += m.overruns - last_over
             last_over = max(last_over, m.overruns)
-        for b, (n, phi, snapping, dt, ke) in sorted(row.items()):
+        for b, (n, phi, snapping, dt) in sorted(row.items()):
             print(f"  t {b * 0.05:7.2f} s: {n:4} overruns, phi {math.degrees(phi):6.1f} deg, snapping {snapping}, {dt:5.2f} s after the setpoint changed")
     return {
         "N": segments,
@@ -129,12 +129,13 @@ def main():
     extra = [a for a in sys.argv[1:] if ":=" in a]
     args = [a for a in sys.argv[1:] if not a.startswith("-") and ":=" not in a]
     verbose = "-v" in sys.argv
+    trace = "-t" in sys.argv
     cycles = int(args[0]) if args else 20
     sizes = [int(a) for a in args[1:]] or [50, 100]
     print(f"{cycles} cycles 0 <-> pi at the speed limit, no dwell; onset lateness at an rclpy subscriber {' '.join(extra)}")
     print(f"{'N':>4} {'onsets':>6} {'median ms':>9} {'max ms':>8} {'>5 ms':>6} {'overruns':>9} {'periods':>8} {'share':>7} {'min rtf':>8} {'late (node)':>11} {'peak MB':>8} {'sim. late':>9}")
     for n in sizes:
-        r = run(n, cycles, verbose, extra, "-t" in sys.argv)
+        r = run(n, cycles, verbose, trace, extra)
         share = r["overruns"] / max(r["periods"], 1)
         print(
             f"{r['N']:>4} {r['onsets']:>6} {r['median']:>9.2f} {r['max']:>8.2f} {r['over5']:>6} "
